@@ -1,0 +1,17 @@
+# The orchestrator library: campaigns, store, execution, statistics, recordings.
+file(GLOB_RECURSE TETRAGEL_ORCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+list(FILTER TETRAGEL_ORCH_SOURCES EXCLUDE REGEX ".*/app/.*")
+if(TETRAGEL_ORCH_SOURCES)
+  add_library(tetragel_orchestrator STATIC ${TETRAGEL_ORCH_SOURCES})
+  target_include_directories(tetragel_orchestrator PUBLIC ${CMAKE_SOURCE_DIR}
+                             ${CMAKE_BINARY_DIR}/generated ${HDF5_INCLUDE_DIRS})
+  target_link_libraries(tetragel_orchestrator PUBLIC tetragel_json spdlog::spdlog SQLite::SQLite3
+                        ${HDF5_C_LIBRARIES} Threads::Threads)
+  target_compile_definitions(tetragel_orchestrator PUBLIC
+                             TETRAGEL_SCHEMA_DIR="${CMAKE_SOURCE_DIR}/schemas")
+endif()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/app/main.cpp)
+  file(GLOB TETRAGEL_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/app/*.cpp)
+  add_executable(tetragel ${TETRAGEL_APP_SOURCES})
+  target_link_libraries(tetragel PRIVATE tetragel_orchestrator CLI11::CLI11)
+endif()

@@ -1,0 +1,22 @@
+# JSON helpers shared by solver and orchestrator (schema validation, canonical form).
+file(GLOB TETRAGEL_JSON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/json/*.cpp)
+add_library(tetragel_json STATIC ${TETRAGEL_JSON_SOURCES})
+target_include_directories(tetragel_json PUBLIC ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
+target_link_libraries(tetragel_json PUBLIC nlohmann_json::nlohmann_json)
+
+# The physics library: everything under solver/ except the executable's main.
+file(GLOB_RECURSE TETRAGEL_SOLVER_SOURCES CONFIGURE_DEPENDS
+     ${CMAKE_CURRENT_SOURCE_DIR}/state/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/contact/*.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/neighbor/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/integrate/*.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/walls/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/bead/*.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/protocol/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/io/*.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/engine/*.cpp)
+add_library(tetragel_solver STATIC ${TETRAGEL_SOLVER_SOURCES})
+target_include_directories(tetragel_solver PUBLIC ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated
+                           ${HDF5_INCLUDE_DIRS})
+target_compile_definitions(tetragel_solver PUBLIC
+                           TETRAGEL_SCHEMA_DIR="${CMAKE_SOURCE_DIR}/schemas")
+target_link_libraries(tetragel_solver PUBLIC tetragel_json spdlog::spdlog ${HDF5_C_LIBRARIES})
+
+add_executable(tetragel-solver app/main.cpp)
+target_link_libraries(tetragel-solver PRIVATE tetragel_solver CLI11::CLI11)

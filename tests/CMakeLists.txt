@@ -1,0 +1,25 @@
+include(GoogleTest)
+
+# One executable per test file; the folder gives the tier (a ctest label):
+#   unit/          laws and small units against closed forms (fast; run under ASan+UBSan too)
+#   verification/  physics scenes against analytic results and LIGGGHTS
+#   integration/   real processes, real SQLite and HDF5 files
+function(tetragel_add_tests tier)
+  file(GLOB files CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${tier}/*_test.cpp)
+  foreach(file ${files})
+    get_filename_component(name ${file} NAME_WE)
+    add_executable(${name} ${file})
+    target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main)
+    target_compile_definitions(${name} PRIVATE
+      TETRAGEL_SOURCE_DIR="${CMAKE_SOURCE_DIR}" TETRAGEL_BINARY_DIR="${CMAKE_BINARY_DIR}")
+    gtest_discover_tests(${name} PROPERTIES LABELS ${tier} DISCOVERY_TIMEOUT 60)
+  endforeach()
+endfunction()
+
+set(TETRAGEL_TEST_LIBS tetragel_solver)
+if(TARGET tetragel_orchestrator)
+  list(APPEND TETRAGEL_TEST_LIBS tetragel_orchestrator)
+endif()
+tetragel_add_tests(unit ${TETRAGEL_TEST_LIBS})
+tetragel_add_tests(verification ${TETRAGEL_TEST_LIBS})
+tetragel_add_tests(integration ${TETRAGEL_TEST_LIBS})
