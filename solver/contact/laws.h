@@ -1,0 +1,145 @@
+#pragma once
+// The contact laws. Each law fills one slot of a contact (normal, tangential, rolling, cohesion)
+// and is a parameter struct plus a pure function of the contact kinematics and its own history.
+// The pair loop (solver/engine/forces.cpp) and the wall loop call exactly these functions.
+//
+// Sign conventions, for a contact between body i and partner j (another sphere or a wall):
+//   n     unit normal pointing from j to i
+//   dn    overlap (r_i + r_j - distance), > 0 in contact
+//   vn    (v_i - v_j) . n, negative while approaching
+//   vt    tangential relative velocity of the contact points (includes spin)
+//   forces are those acting on i; j receives the opposite.
+#include <algorithm>
+#include <cmath>
+
+#include "solver/state/vec3.h"
+
+namespace tetragel::contact {
+
+// ---- normal slot: Hertz with viscous damping (LIGGGHTS `model hertz`) -------------------------
+struct HertzParams {
+  double effective_youngs;  // Y* [Pa]
+  double effective_shear;   // G* [Pa]
+  double damping_factor;    // -2 sqrt(5/6) beta, >= 0 (beta from the restitution coefficient)
+};
+
+struct HertzResult {
+  double force;      // normal force on i along n [N] (spring + damping; may be < 0 late in a collision)
+  double kn;         // 4/3 Y* sqrt(R* dn) [N/m]
+  double kt;         // 8 G* sqrt(R* dn) [N/m], the tangential stiffness the other slots use
+  double gamma_t;    // tangential damping coefficient [kg/s]
+};
+
+inline HertzResult hertz(const HertzParams& p, double dn, double vn, double reff, double meff) {
+  const double a = std::sqrt(reff * dn);  // contact radius scale
+  const double sn = 2.0 * p.effective_youngs * a;
+  const double st = 8.0 * p.effective_shear * a;
+  const double kn = (2.0 / 3.0) * sn;
+  const double gamma_n = p.damping_factor * std::sqrt(sn * meff);
+  const double gamma_t = p.damping_factor * std::sqrt(st * meff);
+  return {kn * dn - gamma_n * vn, kn, st, gamma_t};
+}
+
+// Elastic energy stored in a Hertz contact: integral of kn(d) d dd = 8/15 Y* sqrt(R*) dn^(5/2).
+inline double hertz_energy(const HertzParams& p, double dn, double reff) {
+  return (8.0 / 15.0) * p.effective_youngs * std::sqrt(reff) * dn * dn * std::sqrt(dn);
+}
+
+// ---- tangential slot: incremental spring with history and Coulomb limit (LIGGGHTS `tangential
+// history`). The history is the spring elongation, kept in the tangent plane.
+struct TangentialParams {
+  double friction;  // Coulomb coefficient mu [-]
+};
+
+inline Vec3 tangential_history(const TangentialParams& p, const Vec3& n, const Vec3& vt, double dt,
+                               double kt, double gamma_t, double normal_force, Vec3& shear) {
+  shear += vt * dt;
+  shear -= n * dot(shear, n);
+  Vec3 force = shear * (-kt);
+  const double limit = p.friction * std::fabs(normal_force);
+  const double f2 = norm2(force);
+  if (f2 > limit * limit) {
+    // Sliding: the spring is shortened to the Coulomb limit; no viscous part while sliding.
+    const double ratio = limit / std::sqrt(f2);
+    force *= ratio;
+    shear *= ratio;
+  } else {
+    force -= vt * gamma_t;
+  }
+  return force;
+}
+
+// ---- rolling slot: elastic-plastic spring-dashpot after Iwashita & Oda -------------------------
+// epsd2 (LIGGGHTS `rolling_friction epsd2`): kr = kt R*^2, no viscous torque.
+// epsd  (LIGGGHTS `rolling_friction epsd`, Ai et al. 2011): kr = 2.25 kn mu_r^2 R*^2, viscous torque
+//       -C_r w_t with C_r = eta_r 2 sqrt(I_r kr), switched off at full mobilisation.
+// Both: the spring torque is limited to mu_r R* |Fn|. The relative spin about n (torsion) is removed.
+struct RollingParams {
+  double rolling_friction;  // mu_r [-]
+  double rolling_damping;   // eta_r [-] (epsd only)
+};
+
+struct RollingInput {
+  Vec3 n;
+  Vec3 relative_spin;  // omega_i - omega_j
+  double dt;
+  double reff;
+  double kn;
+  double kt;
+  double normal_force;
+  double rolling_inertia;  // I_r for epsd damping [kg m^2]
+};
+
+enum class RollingKind { kNone, kEpsd, kEpsd2 };
+
+template <RollingKind kind>
+inline Vec3 rolling_torque(const RollingParams& p, const RollingInput& in, Vec3& spring_torque) {
+  static_assert(kind != RollingKind::kNone);
+  const Vec3 wt = in.relative_spin - in.n * dot(in.relative_spin, in.n);
+  const double kr = kind == RollingKind::kEpsd2
+                        ? in.kt * in.reff * in.reff
+                        : 2.25 * in.kn * p.rolling_friction * p.rolling_friction * in.reff * in.reff;
+  spring_torque -= in.n * dot(spring_torque, in.n);
+  spring_torque -= wt * (kr * in.dt);
+  const double limit = p.rolling_friction * in.reff * std::fabs(in.normal_force);
+  const double m2 = norm2(spring_torque);
+  if (m2 > limit * limit) {
+    spring_torque *= limit / std::sqrt(m2);
+    return spring_torque;  // full mobilisation: no damping (both variants)
+  }
+  if constexpr (kind == RollingKind::kEpsd) {
+    const double cr = p.rolling_damping * 2.0 * std::sqrt(in.rolling_inertia * kr);
+    return spring_torque - wt * cr;
+  }
+  return spring_torque;
+}
+
+// ---- cohesion slot: truncated harmonic attraction (paper Eq. 6-7, SPEC 2.2 decision) -----------
+// Distances are normalised by the mean radius rbar = (r_i + r_j)/2, so s = 2 at touching.
+// With s = distance / rbar:  F = 2 h (s_eq - s) rbar  for s_eq < s <= s_max (attractive, F < 0),
+//                             F = 0 otherwise.
+struct CohesionParams {
+  double strength;  // h [N/m]
+  double s_eq;      // equilibrium normalised centre distance [-]
+  double s_max;     // cut-off normalised centre distance [-]
+};
+
+inline double cohesion_force(const CohesionParams& p, double distance, double rbar) {
+  const double d_eq = p.s_eq * rbar;
+  if (distance <= d_eq || distance > p.s_max * rbar) return 0.0;
+  return 2.0 * p.strength * (d_eq - distance);
+}
+
+// Potential with -dU/dr = cohesion_force, zero for a broken pair (beyond the cut-off) and
+// -h (d_max - d_eq)^2 at equilibrium: continuous, so a bond that breaks releases no energy though
+// its force drops to zero there.
+inline double cohesion_energy(const CohesionParams& p, double distance, double rbar) {
+  const double d_eq = p.s_eq * rbar;
+  const double d_max = p.s_max * rbar;
+  if (distance > d_max) return 0.0;
+  const double stretch = std::max(distance - d_eq, 0.0);
+  const double full = d_max - d_eq;
+  return p.strength * (stretch * stretch - full * full);
+}
+
+}  // namespace tetragel::contact

@@ -1,0 +1,94 @@
+#pragma once
+// One DEM system: particles, walls, the chosen contact laws with their per-species-pair constants,
+// body forces, and the time integration. Built by solver/io/scene.cpp (or the bead generator).
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "solver/contact/laws.h"
+#include "solver/contact/material.h"
+#include "solver/contact/registry.h"
+#include "solver/neighbor/neighbor_list.h"
+#include "solver/state/particles.h"
+#include "solver/walls/wall.h"
+
+namespace tetragel {
+
+// Constants of one species pair (or species-wall pair), computed once.
+struct PairConstants {
+  contact::HertzParams hertz{};
+  contact::TangentialParams tangential{};
+  contact::RollingParams rolling{};
+  contact::CohesionParams cohesion{};
+  bool cohesive = false;
+  double reach_factor = 1.0;  // interaction range / (r_i + r_j): max(1, s_max / 2) when cohesive
+};
+
+struct BodyForces {
+  Vec3 gravity;                      // [m/s^2]
+  bool central = false;              // acceleration of magnitude central_acceleration toward centre
+  Vec3 central_centre;               // [m]
+  double central_acceleration = 0;   // [m/s^2]
+};
+
+struct Energies {
+  double kinetic_translational = 0;
+  double kinetic_rotational = 0;
+  double elastic = 0;      // Hertz normal springs
+  double spring = 0;       // tangential and rolling springs
+  double cohesion = 0;     // cohesive potential (zero when all bonds are broken)
+  double body_force = 0;   // gravity and central force potentials
+  double wall_work = 0;    // work done by the moving walls on the particles since t = 0
+  double kinetic() const { return kinetic_translational + kinetic_rotational; }
+  double potential() const { return elastic + spring + cohesion + body_force; }
+};
+
+// Limits that stop a run instead of letting it produce garbage.
+struct SafetyLimits {
+  double max_overlap_fraction = 0.5;      // overlap / smaller radius
+  double max_step_fraction = 0.05;        // |v| dt / smallest radius
+};
+
+class System {
+ public:
+  SphereArrays spheres;
+  TetrapodArrays tetrapods;
+  std::size_t n_free = 0;        // free spheres are rows [0, n_free); members follow
+  std::vector<Wall> walls;
+
+  std::size_t n_species = 0;
+  std::vector<std::string> species_names;
+  std::vector<PairConstants> pair;       // [si * n_species + sj], symmetric
+  std::vector<PairConstants> wall_pair;  // [si]
+  contact::ModelSelection models;
+  BodyForces body_forces;
+  SafetyLimits limits;
+
+  double dt = 0.0;
+  double skin = 0.0;
+  double time = 0.0;
+  std::uint64_t step_count = 0;
+
+  NeighborList neighbors;
+
+  // Call once after the arrays are filled: derives member spheres, builds the list, computes
+  // the first forces.
+  void initialise();
+  void step();
+  // Computes forces for the current state (initialise() and step() call it).
+  void compute_forces();
+  Energies energies() const;
+  // Throws std::runtime_error naming what went wrong (NaN, overlap, runaway speed).
+  void check_health() const;
+
+  double wall_work() const { return wall_work_; }
+
+ private:
+  void update_members();
+  void reduce_members();
+  void half_kick();
+  void drift();
+  double wall_work_ = 0.0;
+};
+
+}  // namespace tetragel

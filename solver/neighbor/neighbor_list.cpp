@@ -1,0 +1,128 @@
+#include "solver/neighbor/neighbor_list.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace tetragel {
+
+void NeighborList::build(const std::vector<Vec3>& pos, const std::vector<double>& radius,
+                         const std::vector<std::uint8_t>& species,
+                         const std::vector<std::int32_t>& group,
+                         const std::vector<double>& reach_factor, std::size_t n_species,
+                         double skin) {
+  const std::size_t n = pos.size();
+  skin_ = skin;
+  ++builds_;
+  double max_radius = 0.0;
+  for (double r : radius) max_radius = std::max(max_radius, r);
+  double max_factor = 1.0;
+  for (double f : reach_factor) max_factor = std::max(max_factor, f);
+  const double cell = 2.0 * max_radius * max_factor + skin;
+
+  Vec3 lo{1e300, 1e300, 1e300};
+  Vec3 hi{-1e300, -1e300, -1e300};
+  for (const Vec3& p : pos) {
+    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
+      throw std::runtime_error("neighbour build: a particle position is not finite");
+    lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
+    hi = {std::max(hi.x, p.x), std::max(hi.y, p.y), std::max(hi.z, p.z)};
+  }
+  auto cells_along = [&](double extent) {
+    return static_cast<long>(std::min(std::floor(extent / cell) + 1.0, 1024.0));
+  };
+  const long nx = n ? cells_along(hi.x - lo.x) : 1;
+  const long ny = n ? cells_along(hi.y - lo.y) : 1;
+  const long nz = n ? cells_along(hi.z - lo.z) : 1;
+  // Cells may be larger than `cell` when the extent is capped; they are never smaller.
+  const double cx = std::max(cell, (hi.x - lo.x) / static_cast<double>(nx));
+  const double cy = std::max(cell, (hi.y - lo.y) / static_cast<double>(ny));
+  const double cz = std::max(cell, (hi.z - lo.z) / static_cast<double>(nz));
+  auto index_of = [&](const Vec3& p, long& ix, long& iy, long& iz) {
+    ix = std::min(static_cast<long>((p.x - lo.x) / cx), nx - 1);
+    iy = std::min(static_cast<long>((p.y - lo.y) / cy), ny - 1);
+    iz = std::min(static_cast<long>((p.z - lo.z) / cz), nz - 1);
+  };
+
+  // Counting sort of spheres by cell.
+  const std::size_t ncells = static_cast<std::size_t>(nx * ny * nz);
+  std::vector<std::uint32_t> cell_start(ncells + 1, 0);
+  std::vector<std::uint32_t> cell_of(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    long ix, iy, iz;
+    index_of(pos[i], ix, iy, iz);
+    cell_of[i] = static_cast<std::uint32_t>((iz * ny + iy) * nx + ix);
+    ++cell_start[cell_of[i] + 1];
+  }
+  for (std::size_t c = 0; c < ncells; ++c) cell_start[c + 1] += cell_start[c];
+  std::vector<std::uint32_t> sorted(n);
+  {
+    std::vector<std::uint32_t> fill(cell_start.begin(), cell_start.end() - 1);
+    for (std::size_t i = 0; i < n; ++i) sorted[fill[cell_of[i]]++] = static_cast<std::uint32_t>(i);
+  }
+
+  std::vector<std::uint32_t> new_offsets(n + 1, 0);
+  std::vector<std::uint32_t> new_neighbors;
+  new_neighbors.reserve(neighbors_.size() + n * 4);
+  std::vector<std::uint32_t> partners;
+  for (std::size_t i = 0; i < n; ++i) {
+    long ix, iy, iz;
+    index_of(pos[i], ix, iy, iz);
+    partners.clear();
+    for (long dz = -1; dz <= 1; ++dz) {
+      const long jz = iz + dz;
+      if (jz < 0 || jz >= nz) continue;
+      for (long dy = -1; dy <= 1; ++dy) {
+        const long jy = iy + dy;
+        if (jy < 0 || jy >= ny) continue;
+        for (long dx = -1; dx <= 1; ++dx) {
+          const long jx = ix + dx;
+          if (jx < 0 || jx >= nx) continue;
+          const std::size_t c = static_cast<std::size_t>((jz * ny + jy) * nx + jx);
+          for (std::uint32_t s = cell_start[c]; s < cell_start[c + 1]; ++s) {
+            const std::uint32_t j = sorted[s];
+            if (j <= i || group[j] == group[i]) continue;
+            const double reach =
+                reach_factor[species[i] * n_species + species[j]] * (radius[i] + radius[j]) + skin;
+            if (norm2(pos[i] - pos[j]) < reach * reach) partners.push_back(j);
+          }
+        }
+      }
+    }
+    std::sort(partners.begin(), partners.end());
+    new_neighbors.insert(new_neighbors.end(), partners.begin(), partners.end());
+    new_offsets[i + 1] = static_cast<std::uint32_t>(new_neighbors.size());
+  }
+
+  // Carry history across: both old and new partner lists of i are sorted, so merge them.
+  std::vector<ContactHistory> new_history(new_neighbors.size());
+  std::vector<std::uint8_t> new_touching(new_neighbors.size(), 0);
+  if (offsets_.size() == n + 1) {
+    for (std::size_t i = 0; i < n; ++i) {
+      std::uint32_t a = offsets_[i];
+      const std::uint32_t a_end = offsets_[i + 1];
+      for (std::uint32_t b = new_offsets[i]; b < new_offsets[i + 1] && a < a_end; ++b) {
+        while (a < a_end && neighbors_[a] < new_neighbors[b]) ++a;
+        if (a < a_end && neighbors_[a] == new_neighbors[b]) {
+          new_history[b] = history_[a];
+          new_touching[b] = touching_[a];
+        }
+      }
+    }
+  }
+  offsets_ = std::move(new_offsets);
+  neighbors_ = std::move(new_neighbors);
+  history_ = std::move(new_history);
+  touching_ = std::move(new_touching);
+  built_at_ = pos;
+}
+
+bool NeighborList::needs_rebuild(const std::vector<Vec3>& pos) const {
+  if (built_at_.size() != pos.size()) return true;
+  const double limit2 = 0.25 * skin_ * skin_;
+  for (std::size_t i = 0; i < pos.size(); ++i)
+    if (norm2(pos[i] - built_at_[i]) > limit2) return true;
+  return false;
+}
+
+}  // namespace tetragel
