@@ -37,6 +37,7 @@ find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(SQLite3 REQUIRED)
 find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
 # The version string recorded in every result file and job hash.
 set(TETRAGEL_VERSION ${PROJECT_VERSION})

@@ -1,5 +1,5 @@
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench_main.cpp)
   add_executable(tetragel-bench bench_main.cpp)
-  target_link_libraries(tetragel-bench PRIVATE tetragel_solver CLI11::CLI11)
+  target_link_libraries(tetragel-bench PRIVATE tetragel_solver CLI11::CLI11 Eigen3::Eigen)
   target_compile_definitions(tetragel-bench PRIVATE TETRAGEL_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 endif()

@@ -23,3 +23,6 @@ endif()
 tetragel_add_tests(unit ${TETRAGEL_TEST_LIBS})
 tetragel_add_tests(verification ${TETRAGEL_TEST_LIBS})
 tetragel_add_tests(integration ${TETRAGEL_TEST_LIBS})
+
+# Peer checks against LIGGGHTS 3.8.0 (label verification): run real liggghts and tetragel-solver.
+add_subdirectory(peer)

@@ -30,14 +30,33 @@ struct HertzResult {
   double gamma_t;    // tangential damping coefficient [kg/s]
 };
 
+// The part of the Hertz law fixed by the two partners (R*, m*), computed once per neighbour-list
+// entry rather than per step:
+//   kn = 4/3 Y* sqrt(R*) sqrt(dn),  kt = 8 G* sqrt(R*) sqrt(dn)        (St = kt, Sn = 3/2 kn)
+//   gamma_n = -2 sqrt(5/6) beta sqrt(Sn m*) = c_n dn^(1/4),  gamma_t = c_t dn^(1/4)
+struct HertzPair {
+  double kn_coef;
+  double kt_coef;
+  double gamma_n_coef;
+  double gamma_t_coef;
+};
+
+inline HertzPair hertz_pair(const HertzParams& p, double reff, double meff) {
+  const double sr = std::sqrt(reff);
+  return {(4.0 / 3.0) * p.effective_youngs * sr, 8.0 * p.effective_shear * sr,
+          p.damping_factor * std::sqrt(2.0 * p.effective_youngs * sr * meff),
+          p.damping_factor * std::sqrt(8.0 * p.effective_shear * sr * meff)};
+}
+
+inline HertzResult hertz(const HertzPair& c, double dn, double vn) {
+  const double sd = std::sqrt(dn);
+  const double qd = std::sqrt(sd);
+  const double kn = c.kn_coef * sd;
+  return {kn * dn - c.gamma_n_coef * qd * vn, kn, c.kt_coef * sd, c.gamma_t_coef * qd};
+}
+
 inline HertzResult hertz(const HertzParams& p, double dn, double vn, double reff, double meff) {
-  const double a = std::sqrt(reff * dn);  // contact radius scale
-  const double sn = 2.0 * p.effective_youngs * a;
-  const double st = 8.0 * p.effective_shear * a;
-  const double kn = (2.0 / 3.0) * sn;
-  const double gamma_n = p.damping_factor * std::sqrt(sn * meff);
-  const double gamma_t = p.damping_factor * std::sqrt(st * meff);
-  return {kn * dn - gamma_n * vn, kn, st, gamma_t};
+  return hertz(hertz_pair(p, reff, meff), dn, vn);
 }
 
 // Elastic energy stored in a Hertz contact: integral of kn(d) d dd = 8/15 Y* sqrt(R*) dn^(5/2).
@@ -58,15 +77,13 @@ inline Vec3 tangential_history(const TangentialParams& p, const Vec3& n, const V
   Vec3 force = shear * (-kt);
   const double limit = p.friction * std::fabs(normal_force);
   const double f2 = norm2(force);
-  if (f2 > limit * limit) {
-    // Sliding: the spring is shortened to the Coulomb limit; no viscous part while sliding.
-    const double ratio = limit / std::sqrt(f2);
-    force *= ratio;
-    shear *= ratio;
-  } else {
-    force -= vt * gamma_t;
-  }
-  return force;
+  // Sliding: the spring is shortened to the Coulomb limit and there is no viscous part. Written
+  // as selects rather than a branch: whether a contact slides is unpredictable in a dense bed.
+  const bool sliding = f2 > limit * limit;
+  const double ratio = sliding ? limit / std::sqrt(f2) : 1.0;
+  const double viscous = sliding ? 0.0 : gamma_t;
+  shear *= ratio;
+  return force * ratio - vt * viscous;
 }
 
 // ---- rolling slot: elastic-plastic spring-dashpot after Iwashita & Oda -------------------------
@@ -103,12 +120,10 @@ inline Vec3 rolling_torque(const RollingParams& p, const RollingInput& in, Vec3&
   spring_torque -= wt * (kr * in.dt);
   const double limit = p.rolling_friction * in.reff * std::fabs(in.normal_force);
   const double m2 = norm2(spring_torque);
-  if (m2 > limit * limit) {
-    spring_torque *= limit / std::sqrt(m2);
-    return spring_torque;  // full mobilisation: no damping (both variants)
-  }
+  const bool mobilised = m2 > limit * limit;  // full mobilisation: no damping (both variants)
+  spring_torque *= mobilised ? limit / std::sqrt(m2) : 1.0;
   if constexpr (kind == RollingKind::kEpsd) {
-    const double cr = p.rolling_damping * 2.0 * std::sqrt(in.rolling_inertia * kr);
+    const double cr = mobilised ? 0.0 : p.rolling_damping * 2.0 * std::sqrt(in.rolling_inertia * kr);
     return spring_torque - wt * cr;
   }
   return spring_torque;

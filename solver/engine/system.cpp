@@ -21,16 +21,119 @@ std::vector<double> reach_factors(const System& s) {
 bool finite(const Vec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
 }  // namespace
 
+namespace {
+// Interleaves the bits of three 21-bit cell coordinates (Morton / Z order).
+std::uint64_t morton(std::uint64_t x, std::uint64_t y, std::uint64_t z) {
+  auto spread = [](std::uint64_t v) {
+    v &= 0x1fffff;
+    v = (v | v << 32) & 0x1f00000000ffffULL;
+    v = (v | v << 16) & 0x1f0000ff0000ffULL;
+    v = (v | v << 8) & 0x100f00f00f00f00fULL;
+    v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
+    v = (v | v << 2) & 0x1249249249249249ULL;
+    return v;
+  };
+  return spread(x) | spread(y) << 1 | spread(z) << 2;
+}
+
+template <typename T>
+void permute(std::vector<T>& v, const std::vector<std::uint32_t>& order, std::size_t offset) {
+  std::vector<T> copy(v.begin() + static_cast<std::ptrdiff_t>(offset),
+                      v.begin() + static_cast<std::ptrdiff_t>(offset + order.size()));
+  for (std::size_t k = 0; k < order.size(); ++k) v[offset + k] = copy[order[k]];
+}
+}  // namespace
+
+void System::sort_spatially() {
+  double r_max = 0.0;
+  for (double r : spheres.radius) r_max = std::max(r_max, r);
+  const double cell = std::max(2.0 * r_max, 1e-300);
+  Vec3 lo{1e300, 1e300, 1e300};
+  for (const Vec3& p : spheres.position) lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
+  for (const Vec3& p : tetrapods.position) lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
+  auto key = [&](const Vec3& p) {
+    return morton(static_cast<std::uint64_t>((p.x - lo.x) / cell),
+                  static_cast<std::uint64_t>((p.y - lo.y) / cell),
+                  static_cast<std::uint64_t>((p.z - lo.z) / cell));
+  };
+  auto order_by = [&](std::size_t count, auto position_of) {
+    std::vector<std::uint32_t> order(count);
+    std::vector<std::uint64_t> keys(count);
+    for (std::size_t k = 0; k < count; ++k) {
+      order[k] = static_cast<std::uint32_t>(k);
+      keys[k] = key(position_of(k));
+    }
+    std::stable_sort(order.begin(), order.end(),
+                     [&](std::uint32_t a, std::uint32_t b) { return keys[a] < keys[b]; });
+    return order;
+  };
+  // Free spheres among themselves; tetrapods (with their member rows) among themselves.
+  const auto free_order = order_by(n_free, [&](std::size_t k) { return spheres.position[k]; });
+  for (auto* v : {&spheres.position, &spheres.velocity, &spheres.angular_velocity})
+    permute(*v, free_order, 0);
+  for (auto* v : {&spheres.radius, &spheres.mass, &spheres.contact_mass}) permute(*v, free_order, 0);
+  permute(spheres.species, free_order, 0);
+  const auto body_order = order_by(tetrapods.size(), [&](std::size_t b) { return tetrapods.position[b]; });
+  for (auto* v : {&tetrapods.position, &tetrapods.velocity, &tetrapods.angular_momentum})
+    permute(*v, body_order, 0);
+  permute(tetrapods.orientation, body_order, 0);
+  free_row_of_input.assign(n_free, 0);
+  for (std::size_t k = 0; k < n_free; ++k) free_row_of_input[free_order[k]] = static_cast<std::uint32_t>(k);
+  tetrapod_row_of_input.assign(tetrapods.size(), 0);
+  for (std::size_t b = 0; b < tetrapods.size(); ++b)
+    tetrapod_row_of_input[body_order[b]] = static_cast<std::uint32_t>(b);
+  // Member rows keep their per-sphere constants (all members are alike); groups stay row-based.
+}
+
 void System::initialise() {
-  for (Wall& w : walls) {
-    w.history.assign(spheres.size(), ContactHistory{});
-    w.touching.assign(spheres.size(), 0);
+  sort_spatially();
+  for (Wall& w : walls) w.history.assign(spheres.size(), ContactHistory{});
+  inv_mass_.resize(n_free);
+  inv_inertia_.resize(n_free);
+  for (std::size_t i = 0; i < n_free; ++i) {
+    const double m = spheres.mass[i];
+    const double r = spheres.radius[i];
+    inv_mass_[i] = 1.0 / m;
+    inv_inertia_[i] = 1.0 / (0.4 * m * r * r);
   }
   update_members();
+  rebuild_neighbors();
+  compute_forces();
+  if (external_forces) external_forces(*this);
+  reduce_members();
+}
+
+void System::rebuild_neighbors() {
   neighbors.build(spheres.position, spheres.radius, spheres.species, spheres.group,
                   reach_factors(*this), n_species, skin);
-  compute_forces();
-  reduce_members();
+  const SphereArrays& sp = spheres;
+  entry_constants.resize(neighbors.entries());
+  for (std::size_t i = 0; i < sp.size(); ++i) {
+    for (std::uint32_t k = neighbors.offsets_[i]; k < neighbors.offsets_[i + 1]; ++k) {
+      const std::uint32_t j = neighbors.neighbors_[k];
+      const PairConstants& pc = pair[sp.species[i] * n_species + sp.species[j]];
+      const double ri = sp.radius[i], rj = sp.radius[j];
+      const double mi = sp.contact_mass[i], mj = sp.contact_mass[j];
+      const double reff = ri * rj / (ri + rj);
+      // I_r of Ai et al. (2011): 1 / (1/(I_i + m_i r_i^2) + 1/(I_j + m_j r_j^2)), I = 2/5 m r^2.
+      entry_constants[k] = {contact::hertz_pair(pc.hertz, reff, mi * mj / (mi + mj)), reff,
+                            1.4 / (1.0 / (mi * ri * ri) + 1.0 / (mj * rj * rj))};
+    }
+  }
+  // Spheres within a skin of each wall; valid until the wall or a sphere moves half a skin.
+  for (Wall& w : walls) {
+    w.candidates.clear();
+    w.point_at_build = w.point;
+    for (std::size_t i = 0; i < sp.size(); ++i)
+      if (dot(sp.position[i] - w.point, w.normal) < sp.radius[i] + skin)
+        w.candidates.push_back(static_cast<std::uint32_t>(i));
+  }
+}
+
+std::size_t System::contact_count() const {
+  std::size_t n = 0;
+  for (const ContactHistory& h : neighbors.history_) n += h.current(epoch_);
+  return n;
 }
 
 void System::update_members() {
@@ -65,10 +168,8 @@ void System::reduce_members() {
 void System::half_kick() {
   const double h = 0.5 * dt;
   for (std::size_t i = 0; i < n_free; ++i) {
-    const double m = spheres.mass[i];
-    const double r = spheres.radius[i];
-    spheres.velocity[i] += spheres.force[i] * (h / m);
-    spheres.angular_velocity[i] += spheres.torque[i] * (h / (0.4 * m * r * r));
+    spheres.velocity[i] += spheres.force[i] * (h * inv_mass_[i]);
+    spheres.angular_velocity[i] += spheres.torque[i] * (h * inv_inertia_[i]);
   }
   TetrapodArrays& t = tetrapods;
   for (std::size_t b = 0; b < t.size(); ++b) {
@@ -94,10 +195,12 @@ void System::step() {
   half_kick();
   drift();
   update_members();
-  if (neighbors.needs_rebuild(spheres.position))
-    neighbors.build(spheres.position, spheres.radius, spheres.species, spheres.group,
-                    reach_factors(*this), n_species, skin);
+  bool rebuild = neighbors.needs_rebuild(spheres.position);
+  for (const Wall& w : walls)
+    rebuild = rebuild || norm2(w.point - w.point_at_build) > 0.25 * skin * skin;
+  if (rebuild) rebuild_neighbors();
   compute_forces();
+  if (external_forces) external_forces(*this);
   reduce_members();
   half_kick();
   // ... and half with the new ones.
@@ -139,7 +242,7 @@ Energies System::energies() const {
         const double reff = sp.radius[i] * sp.radius[j] / rsum;
         e.elastic += contact::hertz_energy(pc.hertz, dn, reff);
         const double kt = 8.0 * pc.hertz.effective_shear * std::sqrt(reff * dn);
-        e.spring += springs(neighbors.history_[k], kt, reff);
+        if (neighbors.history_[k].current(epoch_)) e.spring += springs(neighbors.history_[k], kt, reff);
       }
       if (cohesion && pc.cohesive) e.cohesion += contact::cohesion_energy(pc.cohesion, r, 0.5 * rsum);
     }
@@ -151,7 +254,7 @@ Energies System::energies() const {
       const PairConstants& pc = wall_pair[sp.species[i]];
       e.elastic += contact::hertz_energy(pc.hertz, dn, sp.radius[i]);
       const double kt = 8.0 * pc.hertz.effective_shear * std::sqrt(sp.radius[i] * dn);
-      e.spring += springs(w.history[i], kt, sp.radius[i]);
+      if (w.history[i].current(epoch_)) e.spring += springs(w.history[i], kt, sp.radius[i]);
     }
   }
   for (std::size_t i = 0; i < sp.size(); ++i) {

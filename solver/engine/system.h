@@ -2,6 +2,7 @@
 // One DEM system: particles, walls, the chosen contact laws with their per-species-pair constants,
 // body forces, and the time integration. Built by solver/io/scene.cpp (or the bead generator).
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -22,6 +23,14 @@ struct PairConstants {
   contact::CohesionParams cohesion{};
   bool cohesive = false;
   double reach_factor = 1.0;  // interaction range / (r_i + r_j): max(1, s_max / 2) when cohesive
+};
+
+// What a neighbour-list entry's contact needs that depends only on its two spheres, computed
+// at each list build so the pair loop does no division for it.
+struct EntryConstants {
+  contact::HertzPair hertz;
+  double reff;             // R* = r_i r_j / (r_i + r_j)
+  double rolling_inertia;  // I_r of the epsd damping
 };
 
 struct BodyForces {
@@ -64,16 +73,27 @@ class System {
   BodyForces body_forces;
   SafetyLimits limits;
 
+  // Forces a protocol adds on top of the contact laws (e.g. the precompaction shell), applied
+  // after every force evaluation to spheres' force arrays. Empty by default.
+  std::function<void(System&)> external_forces;
+
   double dt = 0.0;
+  int threads = 1;  // threads of the force loop
   double skin = 0.0;
   double time = 0.0;
   std::uint64_t step_count = 0;
 
   NeighborList neighbors;
+  std::vector<EntryConstants> entry_constants;  // parallel to neighbors.neighbors_
 
-  // Call once after the arrays are filled: derives member spheres, builds the list, computes
-  // the first forces.
+  // Call once after the arrays are filled: sorts particles in space (Morton order, so that
+  // neighbours sit near each other in memory), derives member spheres, builds the list,
+  // computes the first forces.
   void initialise();
+  // Row of free sphere / tetrapod given in input position k (the sort permutes rows; results
+  // are written back in input order).
+  std::vector<std::uint32_t> free_row_of_input;
+  std::vector<std::uint32_t> tetrapod_row_of_input;
   void step();
   // Computes forces for the current state (initialise() and step() call it).
   void compute_forces();
@@ -82,13 +102,23 @@ class System {
   void check_health() const;
 
   double wall_work() const { return wall_work_; }
+  // The force evaluation counter: ContactHistory::current(epoch()) tells live contacts.
+  std::uint64_t epoch() const { return epoch_; }
+  // Live contacts between spheres (not counting walls) after the last force evaluation.
+  std::size_t contact_count() const;
 
  private:
   void update_members();
+  void rebuild_neighbors();
+  void sort_spatially();
   void reduce_members();
   void half_kick();
   void drift();
   double wall_work_ = 0.0;
+  std::uint64_t epoch_ = 0;
+  std::vector<std::uint32_t> interacting_;  // scratch of the pair loop
+  std::vector<double> inv_mass_;            // free spheres
+  std::vector<double> inv_inertia_;         // free spheres
 };
 
 }  // namespace tetragel

@@ -39,10 +39,28 @@ void write_atomically(const std::string& path,
 }
 
 namespace {
-std::vector<double> flatten(const std::vector<Vec3>& v, std::size_t from, std::size_t to) {
+// Sphere rows in input order: free spheres as given, then the members of each tetrapod.
+std::vector<std::size_t> input_order_rows(const System& s) {
+  std::vector<std::size_t> rows;
+  rows.reserve(s.spheres.size());
+  for (std::uint32_t r : s.free_row_of_input) rows.push_back(r);
+  for (std::uint32_t b : s.tetrapod_row_of_input)
+    for (std::size_t k = 0; k < 4; ++k) rows.push_back(s.n_free + 4 * b + k);
+  return rows;
+}
+
+std::vector<double> flatten(const std::vector<Vec3>& v, const std::vector<std::size_t>& rows) {
   std::vector<double> out;
-  out.reserve(3 * (to - from));
-  for (std::size_t i = from; i < to; ++i) out.insert(out.end(), {v[i].x, v[i].y, v[i].z});
+  out.reserve(3 * rows.size());
+  for (std::size_t i : rows) out.insert(out.end(), {v[i].x, v[i].y, v[i].z});
+  return out;
+}
+
+template <typename T>
+std::vector<T> gather(const std::vector<T>& v, const std::vector<std::size_t>& rows) {
+  std::vector<T> out;
+  out.reserve(rows.size());
+  for (std::size_t i : rows) out.push_back(v[i]);
   return out;
 }
 }  // namespace
@@ -58,19 +76,21 @@ void write_scene_result(const std::string& path, const System& s, const TimeSeri
 
     const SphereArrays& sp = s.spheres;
     const hsize_t n = sp.size();
+    const std::vector<std::size_t> rows = input_order_rows(s);
     f.create_group("/final");
-    f.write("/final/sphere_position", flatten(sp.position, 0, n), {n, 3});
-    f.write("/final/sphere_velocity", flatten(sp.velocity, 0, n), {n, 3});
-    f.write("/final/sphere_angular_velocity", flatten(sp.angular_velocity, 0, n), {n, 3});
-    f.write("/final/sphere_radius", sp.radius, {n});
-    std::vector<std::int64_t> species(sp.species.begin(), sp.species.end());
-    f.write("/final/sphere_species", species, {n});
+    f.write("/final/sphere_position", flatten(sp.position, rows), {n, 3});
+    f.write("/final/sphere_velocity", flatten(sp.velocity, rows), {n, 3});
+    f.write("/final/sphere_angular_velocity", flatten(sp.angular_velocity, rows), {n, 3});
+    f.write("/final/sphere_radius", gather(sp.radius, rows), {n});
+    const auto species8 = gather(sp.species, rows);
+    f.write("/final/sphere_species", std::vector<std::int64_t>(species8.begin(), species8.end()), {n});
     const TetrapodArrays& t = s.tetrapods;
     const hsize_t m = t.size();
-    f.write("/final/tetrapod_position", flatten(t.position, 0, m), {m, 3});
-    f.write("/final/tetrapod_velocity", flatten(t.velocity, 0, m), {m, 3});
+    std::vector<std::size_t> bodies(s.tetrapod_row_of_input.begin(), s.tetrapod_row_of_input.end());
+    f.write("/final/tetrapod_position", flatten(t.position, bodies), {m, 3});
+    f.write("/final/tetrapod_velocity", flatten(t.velocity, bodies), {m, 3});
     std::vector<double> omega, quat;
-    for (std::size_t b = 0; b < m; ++b) {
+    for (std::size_t b : bodies) {
       const Vec3 w = t.angular_momentum[b] * (1.0 / t.inertia);
       omega.insert(omega.end(), {w.x, w.y, w.z});
       const Quat& q = t.orientation[b];

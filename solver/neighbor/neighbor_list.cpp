@@ -96,7 +96,6 @@ void NeighborList::build(const std::vector<Vec3>& pos, const std::vector<double>
 
   // Carry history across: both old and new partner lists of i are sorted, so merge them.
   std::vector<ContactHistory> new_history(new_neighbors.size());
-  std::vector<std::uint8_t> new_touching(new_neighbors.size(), 0);
   if (offsets_.size() == n + 1) {
     for (std::size_t i = 0; i < n; ++i) {
       std::uint32_t a = offsets_[i];
@@ -105,7 +104,6 @@ void NeighborList::build(const std::vector<Vec3>& pos, const std::vector<double>
         while (a < a_end && neighbors_[a] < new_neighbors[b]) ++a;
         if (a < a_end && neighbors_[a] == new_neighbors[b]) {
           new_history[b] = history_[a];
-          new_touching[b] = touching_[a];
         }
       }
     }
@@ -113,7 +111,9 @@ void NeighborList::build(const std::vector<Vec3>& pos, const std::vector<double>
   offsets_ = std::move(new_offsets);
   neighbors_ = std::move(new_neighbors);
   history_ = std::move(new_history);
-  touching_ = std::move(new_touching);
+  owner_.resize(neighbors_.size());
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::uint32_t k = offsets_[i]; k < offsets_[i + 1]; ++k) owner_[k] = static_cast<std::uint32_t>(i);
   built_at_ = pos;
 }
 

@@ -8,10 +8,25 @@
 
 namespace tetragel {
 
+// State a contact carries from step to step. It is valid only while the contact persists:
+// `epoch` is the force evaluation that last saw the pair in contact, so a contact that
+// re-forms starts from zero without any pass resetting the entries of pairs that are apart.
+// 64 bytes: one cache line.
 struct ContactHistory {
-  Vec3 shear;         // tangential spring elongation [m]
-  Vec3 rolling;       // rolling spring torque [N m]
-  double bond = 0.0;  // slot for bond-level state of later laws (e.g. a Maxwell element) [N]
+  Vec3 shear;                // tangential spring elongation [m]
+  Vec3 rolling;              // rolling spring torque [N m]
+  double bond = 0.0;         // slot for bond-level state of later laws (e.g. a Maxwell element)
+  std::uint64_t epoch = 0;   // last force evaluation in contact (0: never)
+
+  // Called by a contact at evaluation `now`: forgets state from an earlier, broken contact.
+  void touch(std::uint64_t now) {
+    if (epoch + 1 != now) {
+      shear = {};
+      rolling = {};
+    }
+    epoch = now;
+  }
+  bool current(std::uint64_t now) const { return epoch == now; }
 };
 
 struct NeighborSettings {
@@ -35,8 +50,8 @@ class NeighborList {
   // CSR: the partners of i are neighbors[offsets[i] .. offsets[i+1]), all with j > i, sorted.
   std::vector<std::uint32_t> offsets_;
   std::vector<std::uint32_t> neighbors_;
+  std::vector<std::uint32_t> owner_;  // i of entry k
   std::vector<ContactHistory> history_;
-  std::vector<std::uint8_t> touching_;  // history_[k] holds state worth keeping
 
  private:
   std::vector<Vec3> built_at_;

@@ -18,7 +18,10 @@ struct Wall {
   Vec3 force;     // force ON the wall by the particles, from the last force evaluation [N]
   // Contact history per sphere (walls are few, spheres many: a dense table is simplest).
   std::vector<ContactHistory> history;
-  std::vector<std::uint8_t> touching;
+  // Spheres that may touch the wall before the next neighbour rebuild, and where the wall was
+  // when that list was made.
+  std::vector<std::uint32_t> candidates;
+  Vec3 point_at_build;
 };
 
 }  // namespace tetragel
