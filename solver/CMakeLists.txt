@@ -23,6 +23,8 @@ target_link_libraries(tetragel-solver PRIVATE tetragel_solver CLI11::CLI11)
 
 # Schemas are compiled into the binaries so that an installed solver validates without the tree.
 file(READ ${CMAKE_SOURCE_DIR}/schemas/scene.schema.json TETRAGEL_SCENE_SCHEMA)
+file(READ ${CMAKE_SOURCE_DIR}/schemas/run.schema.json TETRAGEL_RUN_SCHEMA)
 configure_file(${CMAKE_CURRENT_SOURCE_DIR}/io/embedded_schemas.h.in
                ${CMAKE_BINARY_DIR}/generated/solver/io/embedded_schemas.h @ONLY)
-set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/schemas/scene.schema.json)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/schemas/scene.schema.json
+             ${CMAKE_SOURCE_DIR}/schemas/run.schema.json)

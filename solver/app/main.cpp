@@ -1,5 +1,7 @@
 // tetragel-solver: runs one realisation per process.
-//   tetragel-solver run --config SCENE.json --out RESULT.h5
+//   tetragel-solver run --config SCENE.json --out RESULT.h5           a scene (schemas/scene.schema.json)
+//   tetragel-solver run --config RUN.json --seed N --out RESULT.h5    a bead (schemas/run.schema.json)
+//   tetragel-solver pack --preset paper --seed N --out PACK.h5        a packing only
 // Exit codes: 0 success, 2 invalid input, 3 the simulation became unstable, 1 anything else.
 #include <unistd.h>
 
@@ -12,6 +14,8 @@
 #include "solver/engine/run.h"
 #include "solver/io/result_file.h"
 #include "solver/io/scene.h"
+#include "solver/json/parse.h"
+#include "solver/protocol/bead_run.h"
 #include "solver/version.h"
 
 namespace {
@@ -75,6 +79,52 @@ int run_scene(const std::string& config, const std::string& out, bool progress) 
   return 0;
 }
 
+int run_bead(const nlohmann::json& config, const std::string& source, std::uint64_t seed,
+             const std::string& out, bool progress) {
+  const tetragel::bead_run::RunSpec spec = tetragel::bead_run::parse_run(config, source);
+  spdlog::info("bead run {}: preset {} lambda {}, {} at {} mm/s, seed {}", source, spec.preset,
+               spec.lambda, spec.resolved["protocol"]["kind"].get<std::string>(),
+               spec.protocol.rate * 1e3, seed);
+  const auto start = std::chrono::steady_clock::now();
+  auto last = start;
+  auto report = [&](const std::string& stage, double fraction) {
+    if (!progress) return;
+    const auto now = std::chrono::steady_clock::now();
+    if (std::chrono::duration<double>(now - last).count() < 2.0) return;
+    last = now;
+    const double elapsed = std::chrono::duration<double>(now - start).count();
+    std::fprintf(stderr, "\r%-13s %5.1f %%  elapsed %.0f s   ", stage.c_str(), 100.0 * fraction, elapsed);
+  };
+  try {
+    tetragel::bead_run::run(spec, seed, out, report);
+  } catch (const tetragel::InputError&) {
+    throw;
+  } catch (const std::runtime_error& e) {
+    throw UnstableRun(e.what());
+  }
+  if (progress) std::fprintf(stderr, "\n");
+  spdlog::info("wrote {} in {:.1f} s", out,
+               std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  return 0;
+}
+
+int pack(const std::string& preset, double lambda, double ratio, std::uint64_t seed, const std::string& out) {
+  nlohmann::json cfg = {{"preset", preset}, {"protocol", {{"kind", "monotonic"}, {"rate_mm_s", 3.0}}}};
+  if (preset != "paper") cfg["lambda"] = lambda;
+  if (preset == "small") cfg["diameter_ratio"] = ratio;
+  const tetragel::bead_run::RunSpec spec = tetragel::bead_run::parse_run(cfg, "pack options");
+  const auto recipe = tetragel::bead_run::recipe_for(spec);
+  const auto packing = tetragel::bead::generate_packing(recipe, seed);
+  tetragel::bead_run::write_packing(out, packing, {{"preset", preset}, {"lambda", spec.lambda}});
+  const auto& s = packing.stats;
+  std::printf("packing %s seed %llu: N1 = %zu tetrapods (%zu surface), N2 = %zu water, w = %.3f wt.%%, "
+              "solid fraction %.3f (of d = %.3f mm), lattice gap %.3f\n",
+              recipe.label.c_str(), static_cast<unsigned long long>(seed), s.n_tetrapods,
+              s.n_surface_tetrapods, s.n_water, 100.0 * s.alginate_mass_fraction,
+              s.solid_volume_fraction, 1e3 * s.bead_diameter, s.lattice_gap);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -86,14 +136,28 @@ int main(int argc, char** argv) {
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error or off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));
 
-  CLI::App* run = app.add_subcommand("run", "Run a scene and write its HDF5 result");
+  CLI::App* run = app.add_subcommand(
+      "run", "Run a scene (schemas/scene.schema.json) or a bead realisation (schemas/run.schema.json)");
   std::string config, out;
   bool quiet = false;
-  run->add_option("--config", config, "scene JSON (schemas/scene.schema.json)")
+  std::uint64_t seed = 1;
+  run->add_option("--config", config, "scene JSON or RUN.json (a bead: it has \"preset\")")
       ->required()
       ->check(CLI::ExistingFile);
+  run->add_option("--seed", seed, "packing seed of a bead realisation")->capture_default_str();
   run->add_option("--out", out, "result HDF5 file (written atomically)")->required();
   run->add_flag("--quiet", quiet, "no progress line");
+
+  CLI::App* pk = app.add_subcommand("pack", "Generate a bead packing (SPEC 2.3 steps 1-4) into HDF5");
+  std::string preset = "paper";
+  double lambda = 2.0, ratio = 0.5;
+  pk->add_option("--preset", preset, "paper, coarse or small")
+      ->check(CLI::IsMember({"paper", "coarse", "small"}))
+      ->capture_default_str();
+  pk->add_option("--lambda", lambda, "resolution of coarse/small presets")->capture_default_str();
+  pk->add_option("--diameter-ratio", ratio, "small preset: bead diameter / 2.22 mm")->capture_default_str();
+  pk->add_option("--seed", seed, "packing seed")->capture_default_str();
+  pk->add_option("--out", out, "packing HDF5 file")->required();
 
   CLI11_PARSE(app, argc, argv);
   auto logger = spdlog::stderr_color_mt("tetragel-solver");
@@ -101,7 +165,19 @@ int main(int argc, char** argv) {
   spdlog::set_level(spdlog::level::from_str(log_level));
 
   try {
-    if (run->parsed()) return run_scene(config, out, !quiet && ::isatty(STDERR_FILENO));
+    if (pk->parsed()) return pack(preset, lambda, ratio, seed, out);
+    if (run->parsed()) {
+      tetragel::json::Document doc;
+      try {
+        doc = tetragel::json::load_document(config);
+      } catch (const std::runtime_error& e) {
+        throw tetragel::InputError(e.what());
+      }
+      const bool progress = !quiet && ::isatty(STDERR_FILENO);
+      if (doc.value.is_object() && doc.value.contains("preset"))
+        return run_bead(doc.value, config, seed, out, progress);
+      return run_scene(config, out, progress);
+    }
   } catch (const tetragel::InputError& e) {
     spdlog::error("invalid input: {}", e.what());
     return kExitInvalidInput;
