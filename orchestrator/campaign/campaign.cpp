@@ -1,0 +1,249 @@
+#include "orchestrator/campaign/campaign.h"
+
+#include <cmath>
+#include <limits>
+#include <utility>
+
+#include "solver/json/canonical.h"
+#include "solver/json/sha256.h"
+#include "solver/version.h"
+
+namespace tetragel::campaign {
+namespace {
+
+// tetragel::json (the validator, canonical form) is `json::` here.
+using Json = nlohmann::json;
+
+std::string join_lines(const std::string& text) {
+  // format_errors ends every line with '\n'; what() should not end in one.
+  return text.empty() || text.back() != '\n' ? text : text.substr(0, text.size() - 1);
+}
+
+[[noreturn]] void fail(const std::string& source, json::SchemaError error) {
+  std::vector<json::SchemaError> errors{std::move(error)};
+  throw CampaignError(join_lines(json::format_errors(source, errors)), errors);
+}
+
+// Seeds are validated as integers in [0, 2^64 - 1], but 1.8446744073709552e19 passes that test
+// (it compares equal to 2^64 - 1 as a double) and does not fit: converting it would be undefined.
+std::uint64_t to_seed(const Json& value, const std::string& source, const std::string& pointer) {
+  if (value.is_number_integer()) return value.get<std::uint64_t>();
+  const double d = value.get<double>();
+  if (d >= 18446744073709551616.0) {
+    fail(source, {pointer, "maximum", value.dump() + " does not fit in a 64-bit seed"});
+  }
+  return static_cast<std::uint64_t>(d);
+}
+
+std::vector<std::uint64_t> resolve_seeds(const Json& seeds, const std::string& source) {
+  std::vector<std::uint64_t> out;
+  if (const auto list = seeds.find("list"); list != seeds.end()) {
+    for (std::size_t i = 0; i < list->size(); ++i) {
+      out.push_back(to_seed((*list)[i], source, "/seeds/list/" + std::to_string(i)));
+    }
+    return out;
+  }
+  const auto count = seeds.at("count").get<std::uint64_t>();
+  const std::uint64_t first = to_seed(seeds.at("first"), source, "/seeds/first");
+  if (first > std::numeric_limits<std::uint64_t>::max() - (count - 1)) {
+    fail(source, {"/seeds/first", "maximum",
+                  "seeds " + std::to_string(first) + " + " + std::to_string(count) +
+                      " - 1 exceed the largest 64-bit seed"});
+  }
+  for (std::uint64_t i = 0; i < count; ++i) out.push_back(first + i);
+  return out;
+}
+
+// Run-config members that name files: resolved against the campaign's folder, hashed, and
+// represented in job identities by their checksum. A new file-valued member is one more entry.
+constexpr const char* kInputFileMembers[] = {"packing_file"};
+
+std::map<std::string, InputFile> resolve_inputs(Json& run, const std::string& source,
+                                                const std::filesystem::path& base_directory) {
+  std::map<std::string, InputFile> inputs;
+  for (const char* member : kInputFileMembers) {
+    const auto it = run.find(member);
+    if (it == run.end()) continue;
+    InputFile file;
+    file.path =
+        std::filesystem::absolute(base_directory / it->get<std::string>()).lexically_normal();
+    try {
+      file.sha256 = json::sha256_file_hex(file.path.string());
+    } catch (const std::runtime_error& e) {
+      fail(source, {std::string("/run/") + member, "file",
+                    "input " + json::describe_value(*it) + " cannot be read: " + e.what()});
+    }
+    *it = file.path.string();
+    inputs.emplace(member, std::move(file));
+  }
+  return inputs;
+}
+
+// Each rate's run config against the solver's schema; pointers are made relative to the campaign
+// document ("/run/...") so that the errors point into the file the user wrote.
+void check_run_configs(const Campaign& c, const json::Document& document) {
+  std::vector<json::SchemaError> errors;
+  for (const double rate : c.rates_mm_s) {
+    Json run_config = c.run;
+    run_config["protocol"]["rate_mm_s"] = rate;
+    for (json::SchemaError& e : run_schema().validate(run_config)) {
+      e.pointer = "/run" + e.pointer;
+      e.message += " (schemas/run.schema.json)";
+      errors.push_back(std::move(e));
+    }
+    if (!errors.empty()) break;  // the other rates would repeat the same errors
+  }
+  if (!errors.empty()) {
+    const std::string text = join_lines(json::format_errors(document, errors));
+    throw CampaignError(text, std::move(errors));
+  }
+}
+
+Kind parse_kind(const std::string& kind) {
+  if (kind == "ensemble") return Kind::kEnsemble;
+  if (kind == "rate_sweep") return Kind::kRateSweep;
+  // The schema's enum admits only the kinds above; reaching this is a schema/code mismatch.
+  throw std::logic_error("campaign kind \"" + kind + "\" is in the schema but not implemented");
+}
+
+Json input_checksums(const std::map<std::string, InputFile>& inputs) {
+  Json out = Json::object();
+  for (const auto& [name, file] : inputs) out[name] = file.sha256;
+  return out;
+}
+
+const std::string& version_or_default(const std::string& version) {
+  static const std::string built_in = kSolverVersion;
+  return version.empty() ? built_in : version;
+}
+
+}  // namespace
+
+CampaignError::CampaignError(const std::string& text, std::vector<json::SchemaError> errors)
+    : std::runtime_error(text), errors_(std::move(errors)) {}
+
+std::string to_string(Kind kind) {
+  switch (kind) {
+    case Kind::kEnsemble:
+      return "ensemble";
+    case Kind::kRateSweep:
+      return "rate_sweep";
+  }
+  return "unknown";
+}
+
+std::string to_string(OnFailure on_failure) {
+  return on_failure == OnFailure::kAbort ? "abort" : "keep_going";
+}
+
+const json::Schema& campaign_schema() {
+  static const json::Schema schema =
+      json::Schema::from_file(std::string(TETRAGEL_SCHEMA_DIR) + "/campaign.schema.json");
+  return schema;
+}
+
+const json::Schema& run_schema() {
+  static const json::Schema schema =
+      json::Schema::from_file(std::string(TETRAGEL_SCHEMA_DIR) + "/run.schema.json");
+  return schema;
+}
+
+Campaign load_campaign_file(const std::filesystem::path& path) {
+  json::Document document;
+  try {
+    document = json::load_document(path.string());
+  } catch (const std::runtime_error& e) {
+    throw CampaignError(e.what(), {});
+  }
+  return load_campaign(document, std::filesystem::absolute(path).parent_path());
+}
+
+Campaign load_campaign(const json::Document& document,
+                       const std::filesystem::path& base_directory) {
+  const json::Schema& schema = campaign_schema();
+  if (auto errors = schema.validate(document.value); !errors.empty()) {
+    // The text first: argument evaluation order is unspecified, and the errors are moved.
+    const std::string text = join_lines(json::format_errors(document, errors));
+    throw CampaignError(text, std::move(errors));
+  }
+  Json resolved = schema.apply_defaults(document.value);
+  if (const auto errors = schema.validate(resolved); !errors.empty()) {
+    throw std::logic_error("campaign.schema.json: its defaults are not valid:\n" +
+                           json::format_errors(document.source, errors));
+  }
+  resolved.erase("$schema");  // an editor hint, not part of what the campaign asks for
+
+  Campaign c;
+  c.source = document.source;
+  c.name = resolved.at("name").get<std::string>();
+  c.description = resolved.value("description", "");
+  c.kind = parse_kind(resolved.at("kind").get<std::string>());
+  const Json& policy = resolved.at("failure_policy");
+  c.failure_policy.retries = policy.at("retries").get<int>();
+  c.failure_policy.on_failure =
+      policy.at("on_failure") == "abort" ? OnFailure::kAbort : OnFailure::kKeepGoing;
+  c.seeds = resolve_seeds(resolved.at("seeds"), c.source);
+  c.run = resolved.at("run");
+  switch (c.kind) {
+    case Kind::kEnsemble:
+      c.rates_mm_s = {c.run.at("protocol").at("rate_mm_s").get<double>()};
+      break;
+    case Kind::kRateSweep:
+      c.rates_mm_s = resolved.at("rates_mm_s").get<std::vector<double>>();
+      break;
+  }
+  c.inputs = resolve_inputs(c.run, c.source, base_directory);
+  check_run_configs(c, document);
+  c.definition_sha256 = json::sha256_hex(json::canonical_dump(resolved));
+  c.document = std::move(resolved);
+  return c;
+}
+
+std::string job_id(const nlohmann::json& run_config, std::uint64_t seed,
+                   const std::map<std::string, InputFile>& inputs,
+                   const std::string& solver_version) {
+  Json run = run_config;
+  for (const char* member : kInputFileMembers) run.erase(member);  // the checksums stand for them
+  const Json identity = {{"solver_version", version_or_default(solver_version)},
+                         {"run", std::move(run)},
+                         {"seed", seed},
+                         {"inputs", input_checksums(inputs)}};
+  return json::sha256_hex(json::canonical_dump(identity));
+}
+
+std::string param_set_id(const nlohmann::json& run_config,
+                         const std::map<std::string, InputFile>& inputs,
+                         const std::string& solver_version) {
+  const Json identity = {{"solver_version", version_or_default(solver_version)},
+                         {"preset", run_config.at("preset")},
+                         {"lambda", run_config.at("lambda")},
+                         {"overrides", run_config.at("overrides")},
+                         {"inputs", input_checksums(inputs)}};
+  return json::sha256_hex(json::canonical_dump(identity));
+}
+
+std::vector<JobSpec> expand(const Campaign& campaign, const ExpandOptions& options) {
+  const std::string& version = version_or_default(options.solver_version);
+  const std::string parameters = param_set_id(campaign.run, campaign.inputs, version);
+  const std::string protocol = campaign.run.at("protocol").at("kind").get<std::string>();
+  std::vector<JobSpec> jobs;
+  jobs.reserve(campaign.rates_mm_s.size() * campaign.seeds.size());
+  for (const double rate : campaign.rates_mm_s) {
+    Json run_config = campaign.run;
+    run_config["protocol"]["rate_mm_s"] = rate;
+    for (const std::uint64_t seed : campaign.seeds) {
+      JobSpec job;
+      job.job_id = job_id(run_config, seed, campaign.inputs, version);
+      job.campaign = campaign.name;
+      job.run_config = run_config;
+      job.seed = seed;
+      job.rate_mm_s = rate;
+      job.protocol = protocol;
+      job.param_set_id = parameters;
+      jobs.push_back(std::move(job));
+    }
+  }
+  return jobs;
+}
+
+}  // namespace tetragel::campaign

@@ -1,0 +1,120 @@
+#pragma once
+// Campaigns: a JSON file (schemas/campaign.schema.json) that says which solver realisations to
+// run. This layer loads and validates it, applies the schema's defaults and expands it into
+// jobs; it writes nothing (the store and the executors take the jobs from here).
+//
+// Every resolved run config is also checked against the solver's schemas/run.schema.json, so
+// that a misspelt override fails at submission and not in every job.
+//
+// Identities (content hashes, so re-submitting the same work adds nothing):
+//   job_id       = sha256(canonical_dump({"solver_version", "run", "seed", "inputs"}))
+//                  "run" is the resolved run config without its file paths (packing_file),
+//                  "inputs" maps each such member to its file's SHA-256 (so moving a file does
+//                  not change ids, editing it does). The campaign's name, description and
+//                  failure policy are not part of it: two campaigns asking for the same
+//                  realisation share it.
+//   param_set_id = sha256(canonical_dump({"solver_version", "preset", "lambda", "overrides",
+//                  "inputs"})): the model, without seed and protocol, so that the realisations
+//                  of one parameter set group across seeds, rates and protocols (aggregation
+//                  is per campaign x param_set_id x rate x protocol).
+// The solver version is tetragel::kSolverVersion (bump it when results change meaning).
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "solver/json/parse.h"
+#include "solver/json/schema.h"
+
+namespace tetragel::campaign {
+
+// A campaign that cannot be used: unreadable, not JSON, or against the schema. errors() holds
+// one entry per problem (empty for I/O and syntax errors, whose what() says it all); what() is
+// the full human text, one line per problem. The CLI maps it to exit code 2.
+class CampaignError : public std::runtime_error {
+ public:
+  CampaignError(const std::string& text, std::vector<json::SchemaError> errors);
+  const std::vector<json::SchemaError>& errors() const { return errors_; }
+
+ private:
+  std::vector<json::SchemaError> errors_;
+};
+
+enum class Kind { kEnsemble, kRateSweep };
+std::string to_string(Kind kind);
+
+enum class OnFailure { kKeepGoing, kAbort };
+std::string to_string(OnFailure on_failure);
+
+struct FailurePolicy {
+  int retries = 2;  // extra attempts after the first failure
+  OnFailure on_failure = OnFailure::kKeepGoing;
+};
+
+// A run-config member that names a file (today only "packing_file"; the table is
+// kInputFileMembers in campaign.cpp).
+struct InputFile {
+  std::filesystem::path path;  // absolute
+  std::string sha256;
+};
+
+struct Campaign {
+  std::string source;  // the file it came from (or the name given for in-memory text)
+  std::string name;
+  std::string description;
+  Kind kind = Kind::kEnsemble;
+  FailurePolicy failure_policy;
+  std::vector<std::uint64_t> seeds;
+  std::vector<double> rates_mm_s;  // the ensemble's one rate, or the sweep's rates in order
+  // The base run object with defaults applied and input paths made absolute; for a rate sweep
+  // it has no protocol rate yet.
+  nlohmann::json run;
+  std::map<std::string, InputFile> inputs;  // by run-config member name
+  // The validated document with all defaults filled in, and its canonical hash: the same
+  // campaign written differently (key order, 1 vs 1.0, defaults left out) has the same hash.
+  nlohmann::json document;
+  std::string definition_sha256;
+};
+
+// The campaign schema and the solver's run schema (schemas/ under TETRAGEL_SCHEMA_DIR), loaded
+// once.
+const json::Schema& campaign_schema();
+const json::Schema& run_schema();
+
+// Reads, validates and resolves a campaign file; input paths are relative to its folder.
+// Throws CampaignError.
+Campaign load_campaign_file(const std::filesystem::path& path);
+// The same for a parsed document (json::parse_document keeps line numbers for the errors);
+// input paths are relative to `base_directory`.
+Campaign load_campaign(const json::Document& document, const std::filesystem::path& base_directory);
+
+struct JobSpec {
+  std::string job_id;
+  std::string campaign;       // campaign name
+  nlohmann::json run_config;  // RUN.json: the resolved run object with this job's rate
+  std::uint64_t seed = 0;
+  double rate_mm_s = 0.0;
+  std::string protocol;  // the protocol kind ("monotonic", ...)
+  std::string param_set_id;
+};
+
+struct ExpandOptions {
+  std::string solver_version;  // empty: tetragel::kSolverVersion
+};
+
+// All jobs of a campaign, rate by rate (in the campaign's order) and seed by seed within a rate.
+// Deterministic: the same campaign gives the same jobs in the same order.
+std::vector<JobSpec> expand(const Campaign& campaign, const ExpandOptions& options = {});
+
+// The identities, exposed for tests and for tools that check a stored job against its config.
+std::string job_id(const nlohmann::json& run_config, std::uint64_t seed,
+                   const std::map<std::string, InputFile>& inputs,
+                   const std::string& solver_version);
+std::string param_set_id(const nlohmann::json& run_config,
+                         const std::map<std::string, InputFile>& inputs,
+                         const std::string& solver_version);
+
+}  // namespace tetragel::campaign

@@ -1,0 +1,385 @@
+// Campaign loading and expansion: the example campaigns, defaults, job identities that depend
+// on what a realisation computes and on nothing else, and errors that name pointer and rule.
+#include "orchestrator/campaign/campaign.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <string>
+
+#include "solver/json/canonical.h"
+#include "solver/json/sha256.h"
+#include "solver/version.h"
+
+namespace tetragel::campaign {
+namespace {
+
+// tetragel::json (the validator, canonical form) is `json::` here.
+using Json = nlohmann::json;
+
+const std::string kCampaignDir = std::string(TETRAGEL_SOURCE_DIR) + "/campaigns/";
+
+Campaign from_text(const std::string& text, const std::filesystem::path& base = ".") {
+  return load_campaign(json::parse_document(text, "c.json"), base);
+}
+
+std::vector<std::string> ids_of(const std::vector<JobSpec>& jobs) {
+  std::vector<std::string> ids;
+  for (const JobSpec& job : jobs) ids.push_back(job.job_id);
+  return ids;
+}
+
+CampaignError error_of(const std::string& text) {
+  try {
+    from_text(text);
+  } catch (const CampaignError& e) {
+    return e;
+  }
+  ADD_FAILURE() << "accepted: " << text;
+  return CampaignError("(accepted)", {});
+}
+
+const char* kEnsemble = R"({
+  "name": "e", "kind": "ensemble",
+  "run": {"preset": "coarse", "lambda": 2,
+          "overrides": {"cohesion": {"h11": 233, "h22": 5.12}, "youngs_modulus": 1e8},
+          "protocol": {"kind": "monotonic", "rate_mm_s": 3}},
+  "seeds": {"count": 4}})";
+
+TEST(ExampleCampaigns, QuickstartIsFourCoarseRealisationsAt3MmPerSecond) {
+  const Campaign c = load_campaign_file(kCampaignDir + "quickstart.json");
+  EXPECT_EQ(c.name, "quickstart");
+  EXPECT_EQ(c.kind, Kind::kEnsemble);
+  EXPECT_EQ(c.seeds, (std::vector<std::uint64_t>{1, 2, 3, 4}));
+  const auto jobs = expand(c);
+  ASSERT_EQ(jobs.size(), 4u);
+  for (const JobSpec& job : jobs) {
+    EXPECT_EQ(job.run_config.at("preset"), "coarse");
+    EXPECT_EQ(job.run_config.at("lambda"), 2);
+    EXPECT_EQ(job.rate_mm_s, 3.0);
+    EXPECT_EQ(job.protocol, "monotonic");
+    EXPECT_EQ(job.campaign, "quickstart");
+  }
+}
+
+TEST(ExampleCampaigns, PaperEnsembleUsesTable3aAndTwentySeeds) {
+  const Campaign c = load_campaign_file(kCampaignDir + "paper-ensemble.json");
+  const auto jobs = expand(c);
+  ASSERT_EQ(jobs.size(), 20u);
+  EXPECT_EQ(c.seeds.front(), 1u);
+  EXPECT_EQ(c.seeds.back(), 20u);
+  const Json& run = jobs.front().run_config;
+  EXPECT_EQ(run.at("preset"), "paper");
+  EXPECT_EQ(run.at("lambda"), 1);
+  // Table 3a of the paper (SPEC 2.2).
+  EXPECT_EQ(run.at("overrides").at("cohesion"),
+            Json::parse(R"({"h11": 233, "h22": 5.12, "h12": 1.98, "s_eq11": 1.98,
+                            "s_eq22": 1.97, "s_eq12": 1.97, "s_max": 2.10})"));
+  EXPECT_EQ(run.at("protocol").at("rate_mm_s"), 3.0);
+}
+
+TEST(ExampleCampaigns, PaperRateSweepIsTwentySeedsAtEachOfTheSixPaperRates) {
+  const Campaign c = load_campaign_file(kCampaignDir + "paper-rate-sweep.json");
+  EXPECT_EQ(c.kind, Kind::kRateSweep);
+  // SPEC section 1/3: 0.10-3.00 mm/s.
+  EXPECT_EQ(c.rates_mm_s, (std::vector<double>{0.10, 0.15, 0.30, 0.50, 1.00, 3.00}));
+  const auto jobs = expand(c);
+  ASSERT_EQ(jobs.size(), 120u);
+  EXPECT_EQ(jobs[0].rate_mm_s, 0.10);
+  EXPECT_EQ(jobs[19].rate_mm_s, 0.10);
+  EXPECT_EQ(jobs[20].rate_mm_s, 0.15);
+  EXPECT_EQ(jobs[119].rate_mm_s, 3.00);
+  EXPECT_EQ(jobs[20].run_config.at("protocol").at("rate_mm_s"), 0.15);
+  // One parameter set across all rates and seeds.
+  std::set<std::string> parameter_sets;
+  for (const JobSpec& job : jobs) parameter_sets.insert(job.param_set_id);
+  EXPECT_EQ(parameter_sets.size(), 1u);
+  // The paper's ensemble is the 3 mm/s slice of the sweep: same realisations, same ids.
+  const auto ensemble = expand(load_campaign_file(kCampaignDir + "paper-ensemble.json"));
+  const auto sweep_ids = ids_of(jobs);
+  EXPECT_EQ(ids_of(ensemble), std::vector<std::string>(sweep_ids.begin() + 100, sweep_ids.end()));
+}
+
+TEST(ExampleCampaigns, EveryFileInCampaignsValidates) {
+  int files = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(kCampaignDir)) {
+    if (entry.path().extension() != ".json") continue;
+    ++files;
+    EXPECT_NO_THROW(expand(load_campaign_file(entry.path()))) << entry.path();
+  }
+  EXPECT_GE(files, 3);
+}
+
+TEST(Defaults, EnsembleGetsTwentySeedsFromOneAndTheDocumentedPolicy) {
+  const Campaign c = from_text(R"({"name": "d", "kind": "ensemble",
+      "run": {"preset": "paper", "protocol": {"kind": "monotonic", "rate_mm_s": 1}}})");
+  ASSERT_EQ(c.seeds.size(), 20u);
+  EXPECT_EQ(c.seeds.front(), 1u);
+  EXPECT_EQ(c.seeds.back(), 20u);
+  EXPECT_EQ(c.failure_policy.retries, 2);
+  EXPECT_EQ(c.failure_policy.on_failure, OnFailure::kKeepGoing);
+  EXPECT_EQ(c.run, Json::parse(R"({"preset": "paper", "lambda": 1, "overrides": {},
+      "protocol": {"kind": "monotonic", "rate_mm_s": 1, "max_strain": 0.6}})"));
+}
+
+TEST(Defaults, RateSweepGetsThePaperRates) {
+  const Campaign c = from_text(R"({"name": "d", "kind": "rate_sweep", "seeds": {"list": [7]},
+      "run": {"preset": "paper", "protocol": {"kind": "cyclic"}}})");
+  EXPECT_EQ(c.rates_mm_s, (std::vector<double>{0.10, 0.15, 0.30, 0.50, 1.00, 3.00}));
+  EXPECT_EQ(c.seeds, std::vector<std::uint64_t>{7});
+  EXPECT_FALSE(c.run.at("protocol").contains("max_strain"));  // only monotonic has a default
+  EXPECT_EQ(expand(c).size(), 6u);
+}
+
+TEST(Identity, ExpansionIsIdempotent) {
+  const auto first = expand(from_text(kEnsemble));
+  const auto second = expand(from_text(kEnsemble));
+  EXPECT_EQ(ids_of(first), ids_of(second));
+  const auto ids = ids_of(first);
+  const std::set<std::string> unique(ids.begin(), ids.end());
+  EXPECT_EQ(unique.size(), first.size());
+  for (const std::string& id : ids) EXPECT_EQ(id.size(), 64u);
+}
+
+TEST(Identity, SpellingKeyOrderAndWrittenOutDefaultsDoNotChangeIds) {
+  const char* respelled = R"({
+    "seeds": {"first": 1.0, "count": 4.0}, "kind": "ensemble", "name": "e",
+    "failure_policy": {"retries": 2, "on_failure": "keep_going"}, "format_version": 1,
+    "run": {"protocol": {"max_strain": 0.60, "rate_mm_s": 3.0, "kind": "monotonic"},
+            "overrides": {"youngs_modulus": 100000000, "cohesion": {"h22": 5.120, "h11": 233.0}},
+            "lambda": 2.0, "preset": "coarse"}})";
+  const Campaign a = from_text(kEnsemble);
+  const Campaign b = from_text(respelled);
+  EXPECT_EQ(ids_of(expand(a)), ids_of(expand(b)));
+  EXPECT_EQ(a.definition_sha256, b.definition_sha256);
+}
+
+TEST(Identity, JobIdIsTheHashOfTheDocumentedCanonicalText) {
+  const Campaign c = from_text(R"({"name": "h", "kind": "ensemble", "seeds": {"list": [5]},
+      "run": {"preset": "coarse", "lambda": 2, "protocol": {"kind": "cyclic", "rate_mm_s": 0.5}}})");
+  const auto jobs = expand(c, {.solver_version = "9.9.9"});
+  ASSERT_EQ(jobs.size(), 1u);
+  // Written out by hand from the rule in campaign.h and canonical.h.
+  const std::string text =
+      R"({"inputs":{},"run":{"lambda":2,"overrides":{},"preset":"coarse",)"
+      R"("protocol":{"kind":"cyclic","rate_mm_s":0.5}},"seed":5,"solver_version":"9.9.9"})";
+  EXPECT_EQ(jobs[0].job_id, json::sha256_hex(text));
+  EXPECT_EQ(jobs[0].param_set_id,
+            json::sha256_hex(R"({"inputs":{},"lambda":2,"overrides":{},"preset":"coarse",)"
+                             R"("solver_version":"9.9.9"})"));
+  // Without an explicit version the built-in one is used.
+  EXPECT_EQ(expand(c)[0].job_id, job_id(jobs[0].run_config, 5, {}, kSolverVersion));
+  ASSERT_NE(std::string(kSolverVersion), "9.9.9");
+  EXPECT_NE(expand(c)[0].job_id, jobs[0].job_id);
+}
+
+TEST(Identity, ChangingOneRateChangesOnlyThatRatesJobs) {
+  const std::string sweep = R"({"name": "s", "kind": "rate_sweep", "seeds": {"count": 3},
+      "rates_mm_s": [0.1, RATE, 3.0],
+      "run": {"preset": "coarse", "lambda": 2, "protocol": {"kind": "monotonic"}}})";
+  auto with_rate = [&](const std::string& rate) {
+    std::string text = sweep;
+    text.replace(text.find("RATE"), 4, rate);
+    return ids_of(expand(from_text(text)));
+  };
+  const auto before = with_rate("0.5");
+  const auto after = with_rate("0.6");
+  ASSERT_EQ(before.size(), 9u);
+  for (std::size_t i = 0; i < 9; ++i) {
+    if (i >= 3 && i < 6) {
+      EXPECT_NE(before[i], after[i]) << i;
+    } else {
+      EXPECT_EQ(before[i], after[i]) << i;
+    }
+  }
+}
+
+TEST(Identity, MoreSeedsKeepTheExistingJobs) {
+  std::string text = kEnsemble;
+  const auto four = ids_of(expand(from_text(text)));
+  text.replace(text.find("\"count\": 4"), 10, "\"count\": 6");
+  const auto six = ids_of(expand(from_text(text)));
+  ASSERT_EQ(six.size(), 6u);
+  EXPECT_EQ(std::vector<std::string>(six.begin(), six.begin() + 4), four);
+}
+
+TEST(Identity, ParametersChangeEveryIdButBookkeepingChangesNone) {
+  const auto base = expand(from_text(kEnsemble));
+  std::string changed = kEnsemble;
+  changed.replace(changed.find("233"), 3, "234");
+  const auto other = expand(from_text(changed));
+  for (std::size_t i = 0; i < base.size(); ++i) {
+    EXPECT_NE(base[i].job_id, other[i].job_id);
+    EXPECT_NE(base[i].param_set_id, other[i].param_set_id);
+  }
+  // Name, description and failure policy say how to run, not what is computed.
+  std::string renamed = kEnsemble;
+  renamed.replace(renamed.find("\"name\": \"e\""), 11,
+                  R"("name": "other", "description": "x", "failure_policy": {"retries": 0})");
+  const Campaign r = from_text(renamed);
+  EXPECT_EQ(ids_of(expand(r)), ids_of(base));
+  EXPECT_EQ(expand(r)[0].campaign, "other");
+  EXPECT_NE(r.definition_sha256, from_text(kEnsemble).definition_sha256);
+  // The protocol is part of the job but not of the parameter set.
+  std::string slower = kEnsemble;
+  slower.replace(slower.find("\"rate_mm_s\": 3"), 14, "\"rate_mm_s\": 1");
+  const auto slow = expand(from_text(slower));
+  EXPECT_NE(slow[0].job_id, base[0].job_id);
+  EXPECT_EQ(slow[0].param_set_id, base[0].param_set_id);
+  // A new solver version is a new realisation.
+  EXPECT_NE(expand(from_text(kEnsemble), {.solver_version = "0.0.0-test"})[0].job_id,
+            base[0].job_id);
+}
+
+class TempDir {
+ public:
+  // Named per process and test: ctest runs tests in parallel, in several build trees at once.
+  TempDir()
+      : path_(std::filesystem::temp_directory_path() /
+              ("tetragel_campaign_" + std::to_string(::getpid()) + "_" +
+               ::testing::UnitTest::GetInstance()->current_test_info()->name())) {
+    std::filesystem::remove_all(path_);
+    std::filesystem::create_directories(path_);
+  }
+  ~TempDir() { std::filesystem::remove_all(path_); }
+  std::filesystem::path write(const std::string& name, const std::string& content) const {
+    const auto p = path_ / name;
+    std::filesystem::create_directories(p.parent_path());
+    std::ofstream(p, std::ios::binary) << content;
+    return p;
+  }
+  const std::filesystem::path& path() const { return path_; }
+
+ private:
+  std::filesystem::path path_;
+};
+
+TEST(Inputs, IdsHoldTheFileChecksumNotItsPath) {
+  const TempDir dir;
+  const char* campaign = R"({"name": "i", "kind": "ensemble", "seeds": {"count": 2},
+      "run": {"preset": "coarse", "packing_file": "data/PACKING",
+              "protocol": {"kind": "monotonic", "rate_mm_s": 3}}})";
+  auto text_for = [&](const std::string& file) {
+    std::string t = campaign;
+    t.replace(t.find("PACKING"), 7, file);
+    return t;
+  };
+  dir.write("data/a.h5", "packing A");
+  dir.write("data/b.h5", "packing A");
+  dir.write("data/c.h5", "packing C");
+  const auto a = from_text(text_for("a.h5"), dir.path());
+  EXPECT_EQ(a.inputs.at("packing_file").sha256, json::sha256_hex("packing A"));
+  const auto ids_a = ids_of(expand(a));
+  EXPECT_EQ(ids_of(expand(from_text(text_for("b.h5"), dir.path()))), ids_a);  // same content
+  EXPECT_NE(ids_of(expand(from_text(text_for("c.h5"), dir.path())))[0], ids_a[0]);
+  // The solver gets the absolute path.
+  EXPECT_EQ(expand(a)[0].run_config.at("packing_file"), (dir.path() / "data/a.h5").string());
+
+  try {
+    from_text(text_for("missing.h5"), dir.path());
+    ADD_FAILURE() << "accepted a missing input";
+  } catch (const CampaignError& e) {
+    ASSERT_EQ(e.errors().size(), 1u);
+    EXPECT_EQ(e.errors()[0].pointer, "/run/packing_file");
+    EXPECT_EQ(e.errors()[0].rule, "file");
+  }
+}
+
+TEST(Errors, RunConfigsAreCheckedAgainstTheSolversSchemaAtSubmission) {
+  // A misspelt override and an unknown preset would otherwise fail in every job.
+  const CampaignError e = error_of(R"({"name": "e", "kind": "ensemble",
+      "run": {"preset": "papr", "overrides": {"cohesoin": {"h11": 233}},
+              "protocol": {"kind": "monotonic", "rate_mm_s": 3}}})");
+  ASSERT_EQ(e.errors().size(), 2u) << e.what();
+  EXPECT_EQ(e.errors()[0].pointer, "/run/overrides/cohesoin");
+  EXPECT_EQ(e.errors()[0].rule, "additionalProperties");
+  EXPECT_EQ(e.errors()[1].pointer, "/run/preset");
+  EXPECT_EQ(e.errors()[1].rule, "enum");
+  // Positions counted by hand in the text above (line 2: the value of "cohesoin", of "preset").
+  const std::string text = e.what();
+  EXPECT_NE(text.find("c.json:2:59: /run/overrides/cohesoin: property \"cohesoin\" is not allowed"),
+            std::string::npos)
+      << text;
+  EXPECT_NE(text.find("c.json:2:25: /run/preset"), std::string::npos) << text;
+}
+
+TEST(Errors, SchemaViolationsCarryPointerRuleAndPosition) {
+  const CampaignError e = error_of(
+      "{\"name\": \"e\", \"kind\": \"ensemble\",\n"
+      " \"seeds\": {\"count\": -3},\n"
+      " \"failure_policy\": {\"on_failure\": \"retry\"},\n"
+      " \"run\": {\"preset\": \"coarse\", \"protocol\": {\"kind\": \"monotonic\"}},\n"
+      " \"rtaes\": [1]}");
+  ASSERT_EQ(e.errors().size(), 4u) << e.what();
+  EXPECT_EQ(e.errors()[0].pointer, "/failure_policy/on_failure");
+  EXPECT_EQ(e.errors()[0].rule, "enum");
+  EXPECT_EQ(e.errors()[1].pointer, "/rtaes");
+  EXPECT_EQ(e.errors()[1].rule, "additionalProperties");
+  EXPECT_EQ(e.errors()[2].pointer, "/seeds/count");
+  EXPECT_EQ(e.errors()[2].rule, "minimum");
+  EXPECT_EQ(e.errors()[2].message, "-3 is less than the minimum 1");
+  // An ensemble needs its rate.
+  EXPECT_EQ(e.errors()[3].pointer, "/run/protocol");
+  EXPECT_EQ(e.errors()[3].rule, "required");
+  const std::string text = e.what();
+  EXPECT_NE(text.find("c.json:2:21: /seeds/count: -3 is less than the minimum 1 [minimum]"),
+            std::string::npos)
+      << text;
+}
+
+TEST(Errors, KindSpecificMembersAreCheckedPerKind) {
+  // A rate sweep sets the rate per job: a fixed one would be ambiguous.
+  auto e = error_of(R"({"name": "s", "kind": "rate_sweep",
+      "run": {"preset": "coarse", "protocol": {"kind": "monotonic", "rate_mm_s": 3}}})");
+  ASSERT_EQ(e.errors().size(), 1u);
+  EXPECT_EQ(e.errors()[0].pointer, "/run/protocol/rate_mm_s");
+  EXPECT_EQ(e.errors()[0].rule, "false");
+  // An ensemble has one rate: a list would be ignored.
+  e = error_of(R"({"name": "s", "kind": "ensemble", "rates_mm_s": [1],
+      "run": {"preset": "coarse", "protocol": {"kind": "monotonic", "rate_mm_s": 3}}})");
+  ASSERT_EQ(e.errors().size(), 1u);
+  EXPECT_EQ(e.errors()[0].pointer, "/rates_mm_s");
+  // Seeds are a count or a list, not both.
+  e = error_of(R"({"name": "s", "kind": "ensemble", "seeds": {"count": 2, "list": [1]},
+      "run": {"preset": "coarse", "protocol": {"kind": "monotonic", "rate_mm_s": 3}}})");
+  ASSERT_EQ(e.errors().size(), 1u);
+  EXPECT_EQ(e.errors()[0].pointer, "/seeds/count");
+  // Kinds that are not implemented yet are not accepted.
+  e = error_of(R"({"name": "s", "kind": "calibration",
+      "run": {"preset": "coarse", "protocol": {"kind": "monotonic", "rate_mm_s": 3}}})");
+  ASSERT_EQ(e.errors().size(), 1u);
+  EXPECT_EQ(e.errors()[0].pointer, "/kind");
+  EXPECT_EQ(e.errors()[0].rule, "enum");
+  // Duplicate rates are one rate written twice (1 and 1.0 are equal).
+  e = error_of(R"({"name": "s", "kind": "rate_sweep", "rates_mm_s": [1, 1.0],
+      "run": {"preset": "coarse", "protocol": {"kind": "monotonic"}}})");
+  ASSERT_EQ(e.errors().size(), 1u);
+  EXPECT_EQ(e.errors()[0].rule, "uniqueItems");
+}
+
+TEST(Errors, SeedRangeBeyond64BitsIsRejected) {
+  const auto e = error_of(R"({"name": "s", "kind": "ensemble",
+      "seeds": {"count": 2, "first": 18446744073709551615},
+      "run": {"preset": "coarse", "protocol": {"kind": "monotonic", "rate_mm_s": 3}}})");
+  ASSERT_EQ(e.errors().size(), 1u);
+  EXPECT_EQ(e.errors()[0].pointer, "/seeds/first");
+}
+
+TEST(Errors, UnreadableAndMalformedFilesAreCampaignErrors) {
+  const TempDir dir;
+  EXPECT_THROW(load_campaign_file(dir.path() / "none.json"), CampaignError);
+  const auto bad = dir.write("bad.json", "{\"name\": \"x\",\n \"kind\": }");
+  try {
+    load_campaign_file(bad);
+    ADD_FAILURE() << "accepted";
+  } catch (const CampaignError& e) {
+    EXPECT_EQ(std::string(e.what()).rfind(bad.string() + ":2:10: ", 0), 0u) << e.what();
+    EXPECT_TRUE(e.errors().empty());
+  }
+}
+
+}  // namespace
+}  // namespace tetragel::campaign
