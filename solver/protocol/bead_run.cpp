@@ -95,6 +95,25 @@ double force_ratio(const System& s) {
   return net / (scale / static_cast<double>(count));
 }
 
+// The deepest sphere-sphere overlap over the smaller radius, and the species of that pair.
+std::pair<double, std::string> deepest_overlap(const System& s) {
+  const SphereArrays& sp = s.spheres;
+  double worst = 0.0;
+  std::string pair;
+  for (std::size_t i = 0; i < sp.size(); ++i) {
+    for (std::uint32_t k = s.neighbors.offsets_[i]; k < s.neighbors.offsets_[i + 1]; ++k) {
+      const std::uint32_t j = s.neighbors.neighbors_[k];
+      const double rmin = std::min(sp.radius[i], sp.radius[j]);
+      const double dn = sp.radius[i] + sp.radius[j] - norm(sp.position[i] - sp.position[j]);
+      if (dn > worst * rmin) {
+        worst = dn / rmin;
+        pair = s.species_names[sp.species[i]] + "-" + s.species_names[sp.species[j]];
+      }
+    }
+  }
+  return {worst, pair};
+}
+
 double interpolate(const std::vector<double>& x, const std::vector<double>& y, double at) {
   for (std::size_t k = 1; k < x.size(); ++k) {
     if (x[k] >= at && x[k - 1] <= at) {
@@ -248,7 +267,9 @@ System build_system(const bead::Packing& packing, const RunSpec& spec) {
   // At large strain the soft Hertz contacts of the paper's Y overlap by well over half the small
   // tetrapod radius (F ~ 0.03 N per contact at eps = 0.6); only a centre reaching the partner's
   // surface (or crossing a wall) is a failure, e.g. tetrapod spheres passing through at low Y.
-  s["limits"] = {{"max_overlap_fraction", 1.0}};
+  // The protocol ends a run whose spheres pass through each other (overlap of a whole smaller
+  // radius, see deepest_overlap); the solver's own blow-up limit sits beyond that.
+  s["limits"] = {{"max_overlap_fraction", 1.5}};
   Scene scene = load_scene(s, "bead of seed " + std::to_string(packing.seed));
   return std::move(scene.system);
 }
@@ -410,6 +431,15 @@ ProtocolResult run_protocol(System& sys, const RunSpec& spec,
         }
       }
       if (done) break;
+    }
+    if (!done) {
+      const auto [overlap, pair] = deepest_overlap(sys);
+      if (overlap >= 1.0) {
+        res.ended_early = "two spheres (" + pair + ") overlap by " + std::to_string(overlap) +
+                          " of the smaller radius at strain " + std::to_string(eps) +
+                          ": the soft contacts let them pass through each other";
+        done = true;
+      }
     }
     if (done) {
       spdlog::warn("protocol ended early: {}", res.ended_early);

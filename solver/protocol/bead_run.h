@@ -11,6 +11,7 @@
 
 #include "solver/bead/packing.h"
 #include "solver/engine/system.h"
+#include "solver/io/scene.h"  // InputError
 
 namespace tetragel::bead_run {
 
