@@ -12,7 +12,7 @@ cmake --build build -j"$(nproc)" --target tetragel-solver
 
 out=results/quickstart
 mkdir -p "$out"
-config=campaigns/quickstart-run.json
+config=campaigns/runs/quickstart-coarse.json
 for seed in 1 2; do
   if [ -f "$out/seed$seed.h5" ]; then
     echo "seed $seed: already done ($out/seed$seed.h5)"

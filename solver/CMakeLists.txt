@@ -17,6 +17,11 @@ target_include_directories(tetragel_solver PUBLIC ${CMAKE_SOURCE_DIR} ${CMAKE_BI
 target_compile_definitions(tetragel_solver PUBLIC
                            TETRAGEL_SCHEMA_DIR="${CMAKE_SOURCE_DIR}/schemas")
 target_link_libraries(tetragel_solver PUBLIC tetragel_json spdlog::spdlog ${HDF5_C_LIBRARIES})
+# The pair loop's threads (OpenMP), and its vectorised block: sqrt must not set errno for the
+# compiler to vectorise the laws (they never take the root of a negative number).
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+target_link_libraries(tetragel_solver PRIVATE OpenMP::OpenMP_CXX)
+set_source_files_properties(engine/forces.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
 
 add_executable(tetragel-solver app/main.cpp)
 target_link_libraries(tetragel-solver PRIVATE tetragel_solver CLI11::CLI11)

@@ -141,8 +141,9 @@ struct CohesionParams {
 
 inline double cohesion_force(const CohesionParams& p, double distance, double rbar) {
   const double d_eq = p.s_eq * rbar;
-  if (distance <= d_eq || distance > p.s_max * rbar) return 0.0;
-  return 2.0 * p.strength * (d_eq - distance);
+  // A select, not an early return, so that the pair loop's block vectorises.
+  const bool bonded = !(distance <= d_eq || distance > p.s_max * rbar);
+  return bonded ? 2.0 * p.strength * (d_eq - distance) : 0.0;
 }
 
 // Potential with -dU/dr = cohesion_force, zero for a broken pair (beyond the cut-off) and

@@ -1,12 +1,30 @@
 // The pair loop, written once and instantiated for the selected laws (no virtual call and no
 // branch on the law kind per pair), and the particle-wall loop reusing the same laws.
 //
-// The pair loop runs in two passes: the first walks the whole neighbour list and keeps only the
-// entries within interaction range (a compaction without unpredictable branches); the second
-// evaluates the laws on those. In a dense bed only a third of the list entries interact, and
-// the second pass then runs over a dense stream of real contacts.
+// The spheres are split into one contiguous range per thread (balanced by list entries; with one
+// thread the range is everything). Each range is evaluated in two passes: the first walks its
+// neighbour-list entries and keeps only those within interaction range (a compaction without
+// unpredictable branches; in a dense bed only a third of the entries interact); the second
+// evaluates the laws on the kept contacts in blocks:
+//   gather   the block's geometry, kinematics and history into structure-of-arrays scratch
+//            (independent loads, so the memory system fetches many contacts at once),
+//   compute  one vectorised loop calling the laws of solver/contact/laws.h, which are written
+//            with selects rather than branches so that the loop vectorises,
+//   scatter  forces, torques and history back, serially (two contacts of a block may share a
+//            sphere).
+// The per-contact constants (R*, m*, the Hertz coefficients, the rolling inertia) are computed
+// in the compute loop from the two spheres: that is cheaper than streaming a stored table.
+//
+// Threads: a contact whose partner j lies beyond the thread's range (j > i always, half list)
+// does not write sphere j; the update is queued and applied after a barrier by the thread owning
+// j, in thread order. The result is therefore the same from run to run for a given number of
+// threads (a different thread count changes only the order of summation, i.e. round-off).
+#include <algorithm>
 #include <cmath>
-#include <stdexcept>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 
 #include "solver/engine/system.h"
 
@@ -17,8 +35,41 @@ using contact::CohesionKind;
 using contact::RollingKind;
 using contact::TangentialKind;
 
+// Contacts per block: the scratch (about 40 arrays) stays well inside a 48 KiB L1 cache.
+constexpr std::size_t kBlock = 64;
+
+struct alignas(64) ContactBlock {
+  std::uint32_t i[kBlock], j[kBlock], entry[kBlock], pair[kBlock];
+  double dx[kBlock], dy[kBlock], dz[kBlock];
+  double ri[kBlock], rj[kBlock], mi[kBlock], mj[kBlock];
+  double vx[kBlock], vy[kBlock], vz[kBlock];  // v_i - v_j
+  double wix[kBlock], wiy[kBlock], wiz[kBlock];
+  double wjx[kBlock], wjy[kBlock], wjz[kBlock];
+  // History, already reset for contacts that re-form (ContactHistory::touch); updated in place.
+  double sx[kBlock], sy[kBlock], sz[kBlock];
+  double mx[kBlock], my[kBlock], mz[kBlock];
+  // Results: force on i (j gets the opposite), torques on i and on j.
+  double fx[kBlock], fy[kBlock], fz[kBlock];
+  double tix[kBlock], tiy[kBlock], tiz[kBlock];
+  double tjx[kBlock], tjy[kBlock], tjz[kBlock];
+  bool touching[kBlock];  // overlapping (with cohesion a kept pair may only attract)
+};
+
+// Component-wise select: a ternary on whole structs is a branch on two addresses and defeats
+// the vectoriser.
+inline Vec3 pick(bool c, const Vec3& a, const Vec3& b) {
+  return {c ? a.x : b.x, c ? a.y : b.y, c ? a.z : b.z};
+}
+
+// Accessors of PairLoopScratch::PairFields for the laws' parameter structs.
+contact::HertzParams hertz_of(const PairLoopScratch::PairFields& t, std::uint32_t p) {
+  return {t.youngs[p], t.shear[p], t.damping[p]};
+}
+
+// Compacts the entries of spheres [i0, i1) within interaction range into `kept`.
 template <CohesionKind kCohesion>
-std::size_t find_interacting(const System& s, std::vector<std::uint32_t>& out) {
+std::size_t find_interacting(const System& s, std::size_t i0, std::size_t i1,
+                             std::uint32_t* kept) {
   const SphereArrays& sp = s.spheres;
   const NeighborList& nl = s.neighbors;
   const Vec3* x = sp.position.data();
@@ -27,10 +78,8 @@ std::size_t find_interacting(const System& s, std::vector<std::uint32_t>& out) {
   const std::uint32_t* offsets = nl.offsets_.data();
   const std::uint32_t* nbr = nl.neighbors_.data();
   const std::size_t ns = s.n_species;
-  out.resize(nl.entries());
-  std::uint32_t* kept = out.data();
   std::size_t m = 0;
-  for (std::size_t i = 0; i < sp.size(); ++i) {
+  for (std::size_t i = i0; i < i1; ++i) {
     const Vec3 xi = x[i];
     const double ri = rad[i];
     const PairConstants* row = s.pair.data() + species[i] * ns;
@@ -46,74 +95,282 @@ std::size_t find_interacting(const System& s, std::vector<std::uint32_t>& out) {
   return m;
 }
 
-template <TangentialKind kTangential, RollingKind kRolling, CohesionKind kCohesion>
-void pair_loop(System& s, std::vector<std::uint32_t>& interacting, std::uint64_t epoch) {
-  const std::size_t m = find_interacting<kCohesion>(s, interacting);
-  SphereArrays& sp = s.spheres;
-  NeighborList& nl = s.neighbors;
+// Gathers the block of kept entries kept[0, nb). The first `ahead` contacts of the next block
+// (kept[nb, nb + ahead)) are prefetched meanwhile, one per gathered contact: their history lines
+// (a sparse subset of a large table) and the data of partner j (which is far from i in memory for
+// a few percent of the contacts) are what the pair loop otherwise waits for.
+template <TangentialKind kTangential, RollingKind kRolling>
+void gather(System& s, const std::uint32_t* kept, std::size_t nb, std::size_t ahead,
+            std::uint64_t epoch, ContactBlock& b) {
+  constexpr bool kSpin = kTangential != TangentialKind::kNone || kRolling != RollingKind::kNone;
+  const SphereArrays& sp = s.spheres;
+  const NeighborList& nl = s.neighbors;
   const Vec3* x = sp.position.data();
   const Vec3* v = sp.velocity.data();
   const Vec3* w = sp.angular_velocity.data();
   const double* rad = sp.radius.data();
+  const double* mass = sp.contact_mass.data();
   const std::uint8_t* species = sp.species.data();
-  Vec3* force = sp.force.data();
-  Vec3* torque = sp.torque.data();
   const std::uint32_t* owner = nl.owner_.data();
   const std::uint32_t* nbr = nl.neighbors_.data();
-  ContactHistory* hist = nl.history_.data();
-  const EntryConstants* entry = s.entry_constants.data();
-  const PairConstants* table = s.pair.data();
-  const std::size_t ns = s.n_species;
-  const double dt = s.dt;
-
-  for (std::size_t c = 0; c < m; ++c) {
-    const std::uint32_t k = interacting[c];
+  const ContactHistory* hist = nl.history_.data();
+  const std::uint32_t ns = static_cast<std::uint32_t>(s.n_species);
+  Vec3* force = s.spheres.force.data();
+  Vec3* torque = s.spheres.torque.data();
+  for (std::size_t c = 0; c < nb; ++c) {
+    if (c < ahead) {
+      const std::uint32_t k_next = kept[nb + c];
+      const std::uint32_t j_next = nbr[k_next];
+      __builtin_prefetch(hist + k_next, 1);
+      __builtin_prefetch(x + j_next);
+      __builtin_prefetch(v + j_next);
+      __builtin_prefetch(w + j_next);
+      __builtin_prefetch(force + j_next, 1);
+      __builtin_prefetch(torque + j_next, 1);
+    }
+    const std::uint32_t k = kept[c];
     const std::uint32_t i = owner[k];
     const std::uint32_t j = nbr[k];
-    const PairConstants& pc = table[species[i] * ns + species[j]];
+    b.i[c] = i;
+    b.j[c] = j;
+    b.entry[c] = k;
+    b.pair[c] = species[i] * ns + species[j];
     const Vec3 d = x[i] - x[j];
+    b.dx[c] = d.x;
+    b.dy[c] = d.y;
+    b.dz[c] = d.z;
+    b.ri[c] = rad[i];
+    b.rj[c] = rad[j];
+    b.mi[c] = mass[i];
+    b.mj[c] = mass[j];
+    const Vec3 vrel = v[i] - v[j];
+    b.vx[c] = vrel.x;
+    b.vy[c] = vrel.y;
+    b.vz[c] = vrel.z;
+    if constexpr (kSpin) {
+      b.wix[c] = w[i].x;
+      b.wiy[c] = w[i].y;
+      b.wiz[c] = w[i].z;
+      b.wjx[c] = w[j].x;
+      b.wjy[c] = w[j].y;
+      b.wjz[c] = w[j].z;
+    }
+    ContactHistory h = hist[k];
+    h.touch(epoch);
+    b.sx[c] = h.shear.x;
+    b.sy[c] = h.shear.y;
+    b.sz[c] = h.shear.z;
+    b.mx[c] = h.rolling.x;
+    b.my[c] = h.rolling.y;
+    b.mz[c] = h.rolling.z;
+  }
+}
+
+template <TangentialKind kTangential, RollingKind kRolling, CohesionKind kCohesion>
+void compute(const PairLoopScratch::PairFields& t, double dt, std::size_t nb,
+             ContactBlock& __restrict b) {
+  // Vectorised by the compiler (no `omp simd`: GCC 12 then keeps the Vec3 temporaries of the laws
+  // in memory). It needs sqrt without errno (-fno-math-errno, solver/CMakeLists.txt) and the
+  // restrict above, which tells it the table gathers do not alias the block.
+  for (std::size_t c = 0; c < nb; ++c) {
+    const std::uint32_t p = b.pair[c];
+    const Vec3 d{b.dx[c], b.dy[c], b.dz[c]};
     const double r = std::sqrt(norm2(d));
-    const double ri = rad[i];
-    const double rj = rad[j];
+    const double ri = b.ri[c];
+    const double rj = b.rj[c];
     const double rsum = ri + rj;
     const Vec3 nrm = d * (1.0 / r);
     const double dn = rsum - r;
-    double fn = 0.0;
+    // Without cohesion every kept pair overlaps (up to round-off at touching, where the laws
+    // give zero). With cohesion the laws are evaluated at zero overlap for the pairs that only
+    // attract, and their contact results are discarded.
+    const bool touching = kCohesion == CohesionKind::kNone || dn > 0.0;
+    const double overlap = touching ? dn : 0.0;
+    const double mi = b.mi[c];
+    const double mj = b.mj[c];
+    const double reff = ri * rj / rsum;
+    const Vec3 vrel{b.vx[c], b.vy[c], b.vz[c]};
+    const double vn = dot(vrel, nrm);
+    const contact::HertzResult hz =
+        contact::hertz(hertz_of(t, p), overlap, vn, reff, mi * mj / (mi + mj));
+    double fn = touching ? hz.force : 0.0;
     Vec3 f{};
-    if (kCohesion == CohesionKind::kNone || dn > 0.0) {
-      const EntryConstants& ec = entry[k];
-      const Vec3 vrel = v[i] - v[j];
-      const double vn = dot(vrel, nrm);
-      const contact::HertzResult hz = contact::hertz(ec.hertz, dn, vn);
-      fn = hz.force;
-      ContactHistory& h = hist[k];
-      h.touch(epoch);
-      if constexpr (kTangential == TangentialKind::kHistory) {
-        // Lever arms to the contact point, as LIGGGHTS: r - dn/2 on each side.
-        const double cri = ri - 0.5 * dn;
-        const double crj = rj - 0.5 * dn;
-        const Vec3 vt = vrel - nrm * vn + cross(nrm, w[i] * cri + w[j] * crj);
-        const Vec3 ft = contact::tangential_history(pc.tangential, nrm, vt, dt, hz.kt, hz.gamma_t,
-                                                    hz.force, h.shear);
-        f += ft;
-        const Vec3 tor = cross(nrm, ft);
-        torque[i] -= tor * cri;
-        torque[j] -= tor * crj;
-      }
-      if constexpr (kRolling != RollingKind::kNone) {
-        const contact::RollingInput in{nrm,   w[i] - w[j], dt,       ec.reff,
-                                       hz.kn, hz.kt,       hz.force, ec.rolling_inertia};
-        const Vec3 mr = contact::rolling_torque<kRolling>(pc.rolling, in, h.rolling);
-        torque[i] += mr;
-        torque[j] -= mr;
-      }
+    Vec3 ti{};
+    Vec3 tj{};
+    if constexpr (kTangential == TangentialKind::kHistory) {
+      const Vec3 wi{b.wix[c], b.wiy[c], b.wiz[c]};
+      const Vec3 wj{b.wjx[c], b.wjy[c], b.wjz[c]};
+      // Lever arms to the contact point, as LIGGGHTS: r - dn/2 on each side.
+      const double cri = ri - 0.5 * overlap;
+      const double crj = rj - 0.5 * overlap;
+      const Vec3 vt = vrel - nrm * vn + cross(nrm, wi * cri + wj * crj);
+      const Vec3 shear0{b.sx[c], b.sy[c], b.sz[c]};
+      Vec3 shear = shear0;
+      const Vec3 ft = contact::tangential_history({t.friction[p]}, nrm, vt, dt, hz.kt, hz.gamma_t,
+                                                  hz.force, shear);
+      const Vec3 tor = cross(nrm, ft);
+      f = pick(touching, ft, Vec3{});
+      ti = pick(touching, tor * (-cri), Vec3{});
+      tj = pick(touching, tor * (-crj), Vec3{});
+      if constexpr (kCohesion != CohesionKind::kNone) shear = pick(touching, shear, shear0);
+      b.sx[c] = shear.x;
+      b.sy[c] = shear.y;
+      b.sz[c] = shear.z;
+    }
+    if constexpr (kRolling != RollingKind::kNone) {
+      // I_r of Ai et al. (2011): 1 / (1/(I_i + m_i r_i^2) + 1/(I_j + m_j r_j^2)), I = 2/5 m r^2.
+      const double inertia = 1.4 / (1.0 / (mi * ri * ri) + 1.0 / (mj * rj * rj));
+      const Vec3 spin{b.wix[c] - b.wjx[c], b.wiy[c] - b.wjy[c], b.wiz[c] - b.wjz[c]};
+      const contact::RollingInput in{nrm,   spin,    dt,       reff,
+                                     hz.kn, hz.kt,   hz.force, inertia};
+      const Vec3 spring0{b.mx[c], b.my[c], b.mz[c]};
+      Vec3 spring = spring0;
+      const Vec3 mr = contact::rolling_torque<kRolling>({t.rolling_friction[p], t.rolling_damping[p]}, in, spring);
+      ti += pick(touching, mr, Vec3{});
+      tj -= pick(touching, mr, Vec3{});
+      if constexpr (kCohesion != CohesionKind::kNone) spring = pick(touching, spring, spring0);
+      b.mx[c] = spring.x;
+      b.my[c] = spring.y;
+      b.mz[c] = spring.z;
     }
     if constexpr (kCohesion == CohesionKind::kTruncatedHarmonic) {
-      if (pc.cohesive) fn += contact::cohesion_force(pc.cohesion, r, 0.5 * rsum);
+      // A pair without cohesion has strength 0 in the table, for which the law gives 0.
+      fn += contact::cohesion_force({t.strength[p], t.s_eq[p], t.s_max[p]}, r, 0.5 * rsum);
     }
     f += nrm * fn;
+    b.fx[c] = f.x;
+    b.fy[c] = f.y;
+    b.fz[c] = f.z;
+    b.tix[c] = ti.x;
+    b.tiy[c] = ti.y;
+    b.tiz[c] = ti.z;
+    b.tjx[c] = tj.x;
+    b.tjy[c] = tj.y;
+    b.tjz[c] = tj.z;
+    b.touching[c] = touching;
+  }
+}
+
+// Writes the block's results. Sphere j beyond `i_end` belongs to another thread: queued.
+void scatter(System& s, const ContactBlock& b, std::size_t nb, std::uint64_t epoch,
+             std::uint32_t i_end, std::vector<PairLoopScratch::Deferred>& deferred) {
+  Vec3* force = s.spheres.force.data();
+  Vec3* torque = s.spheres.torque.data();
+  ContactHistory* hist = s.neighbors.history_.data();
+  for (std::size_t c = 0; c < nb; ++c) {
+    const std::uint32_t i = b.i[c];
+    const std::uint32_t j = b.j[c];
+    const Vec3 f{b.fx[c], b.fy[c], b.fz[c]};
+    const Vec3 tj{b.tjx[c], b.tjy[c], b.tjz[c]};
     force[i] += f;
-    force[j] -= f;
+    torque[i] += Vec3{b.tix[c], b.tiy[c], b.tiz[c]};
+    if (j < i_end) {
+      force[j] -= f;
+      torque[j] += tj;
+    } else {
+      deferred.push_back({j, -f, tj});
+    }
+    if (b.touching[c]) {
+      ContactHistory& h = hist[b.entry[c]];
+      h.shear = {b.sx[c], b.sy[c], b.sz[c]};
+      h.rolling = {b.mx[c], b.my[c], b.mz[c]};
+      h.epoch = epoch;
+    }
+  }
+}
+
+template <TangentialKind kT, RollingKind kR, CohesionKind kC>
+void pair_range(System& s, const PairLoopScratch::PairFields& fields, std::size_t i0,
+                std::size_t i1, std::uint32_t* kept, std::uint64_t epoch,
+                std::vector<PairLoopScratch::Deferred>& deferred) {
+  const std::size_t m = find_interacting<kC>(s, i0, i1, kept);
+  ContactBlock block;
+  for (std::size_t c0 = 0; c0 < m; c0 += kBlock) {
+    const std::size_t nb = std::min(kBlock, m - c0);
+    const std::size_t ahead = std::min(kBlock, m - c0 - nb);
+    gather<kT, kR>(s, kept + c0, nb, ahead, epoch, block);
+    compute<kT, kR, kC>(fields, s.dt, nb, block);
+    scatter(s, block, nb, epoch, static_cast<std::uint32_t>(i1), deferred);
+  }
+}
+
+void fill_fields(const std::vector<PairConstants>& pairs, PairLoopScratch::PairFields& t) {
+  for (auto* v : {&t.youngs, &t.shear, &t.damping, &t.friction, &t.rolling_friction,
+                  &t.rolling_damping, &t.strength, &t.s_eq, &t.s_max})
+    v->resize(pairs.size());
+  for (std::size_t p = 0; p < pairs.size(); ++p) {
+    const PairConstants& pc = pairs[p];
+    t.youngs[p] = pc.hertz.effective_youngs;
+    t.shear[p] = pc.hertz.effective_shear;
+    t.damping[p] = pc.hertz.damping_factor;
+    t.friction[p] = pc.tangential.friction;
+    t.rolling_friction[p] = pc.rolling.rolling_friction;
+    t.rolling_damping[p] = pc.rolling.rolling_damping;
+    t.strength[p] = pc.cohesive ? pc.cohesion.strength : 0.0;
+    t.s_eq[p] = pc.cohesion.s_eq;
+    t.s_max[p] = pc.cohesion.s_max;
+  }
+}
+
+// Thread t evaluates spheres [bounds[t], bounds[t+1]): contiguous ranges with about equal numbers
+// of list entries. They change only with the list, so they are made once per build.
+void partition(const System& s, int threads, PairLoopScratch& scratch) {
+  const std::size_t n = s.spheres.size();
+  const auto& offsets = s.neighbors.offsets_;
+  const auto t_count = static_cast<std::size_t>(threads);
+  scratch.bounds.assign(t_count + 1, 0);
+  scratch.bounds[t_count] = static_cast<std::uint32_t>(n);
+  for (std::size_t t = 1; t < t_count; ++t) {
+    const std::size_t target = s.neighbors.entries() * t / t_count;
+    const auto it = std::lower_bound(offsets.begin(), offsets.begin() + static_cast<std::ptrdiff_t>(n), target);
+    scratch.bounds[t] = std::max(scratch.bounds[t - 1], static_cast<std::uint32_t>(it - offsets.begin()));
+  }
+  scratch.bounds_build = s.neighbors.builds();
+  scratch.bounds_threads = threads;
+  scratch.deferred.resize(t_count);
+}
+
+template <TangentialKind kT, RollingKind kR, CohesionKind kC>
+void pair_loop(System& s, PairLoopScratch& scratch, std::uint64_t epoch) {
+  const int threads = std::max(1, s.threads);
+  if (scratch.bounds_threads != threads || scratch.bounds_build != s.neighbors.builds())
+    partition(s, threads, scratch);
+  scratch.interacting.resize(s.neighbors.entries());
+  fill_fields(s.pair, scratch.fields);
+  const std::uint32_t* offsets = s.neighbors.offsets_.data();
+  auto run = [&](std::size_t t) {
+    const std::size_t i0 = scratch.bounds[t];
+    const std::size_t i1 = scratch.bounds[t + 1];
+    scratch.deferred[t].clear();
+    // Each range compacts into its own slice of the scratch, starting at its first entry.
+    pair_range<kT, kR, kC>(s, scratch.fields, i0, i1, scratch.interacting.data() + offsets[i0], epoch,
+                           scratch.deferred[t]);
+  };
+  if (threads == 1) {
+    run(0);
+    return;
+  }
+#pragma omp parallel num_threads(threads)
+  {
+#ifdef _OPENMP
+    const auto t = static_cast<std::size_t>(omp_get_thread_num());
+#else
+    const std::size_t t = 0;
+#endif
+    run(t);
+#pragma omp barrier
+    // Updates of this thread's spheres queued by the threads before it, in thread order.
+    const std::uint32_t lo = scratch.bounds[t];
+    const std::uint32_t hi = scratch.bounds[t + 1];
+    Vec3* force = s.spheres.force.data();
+    Vec3* torque = s.spheres.torque.data();
+    for (std::size_t u = 0; u < t; ++u) {
+      for (const PairLoopScratch::Deferred& d : scratch.deferred[u]) {
+        if (d.sphere < lo || d.sphere >= hi) continue;
+        force[d.sphere] += d.force;
+        torque[d.sphere] += d.torque;
+      }
+    }
   }
 }
 
@@ -156,7 +413,7 @@ void wall_loop(System& s, std::uint64_t epoch) {
 }
 
 template <TangentialKind kT, RollingKind kR>
-void dispatch_cohesion(System& s, std::vector<std::uint32_t>& scratch, std::uint64_t epoch) {
+void dispatch_cohesion(System& s, PairLoopScratch& scratch, std::uint64_t epoch) {
   if (s.models.cohesion == CohesionKind::kTruncatedHarmonic)
     pair_loop<kT, kR, CohesionKind::kTruncatedHarmonic>(s, scratch, epoch);
   else
@@ -165,7 +422,7 @@ void dispatch_cohesion(System& s, std::vector<std::uint32_t>& scratch, std::uint
 }
 
 template <TangentialKind kT>
-void dispatch_rolling(System& s, std::vector<std::uint32_t>& scratch, std::uint64_t epoch) {
+void dispatch_rolling(System& s, PairLoopScratch& scratch, std::uint64_t epoch) {
   switch (s.models.rolling) {
     case RollingKind::kNone: return dispatch_cohesion<kT, RollingKind::kNone>(s, scratch, epoch);
     case RollingKind::kEpsd: return dispatch_cohesion<kT, RollingKind::kEpsd>(s, scratch, epoch);
@@ -194,9 +451,9 @@ void System::compute_forces() {
     }
   }
   if (models.tangential == TangentialKind::kHistory)
-    dispatch_rolling<TangentialKind::kHistory>(*this, interacting_, epoch_);
+    dispatch_rolling<TangentialKind::kHistory>(*this, pair_scratch_, epoch_);
   else
-    dispatch_rolling<TangentialKind::kNone>(*this, interacting_, epoch_);
+    dispatch_rolling<TangentialKind::kNone>(*this, pair_scratch_, epoch_);
 }
 
 }  // namespace tetragel

@@ -52,6 +52,29 @@ struct Energies {
   double potential() const { return elastic + spring + cohesion + body_force; }
 };
 
+// Working memory of the pair loop (solver/engine/forces.cpp), kept between force evaluations so
+// that a step does not allocate.
+struct PairLoopScratch {
+  // An update of sphere `sphere` by a contact evaluated on another thread's range.
+  struct Deferred {
+    std::uint32_t sphere;
+    Vec3 force;
+    Vec3 torque;
+  };
+  // The species-pair constants the laws read, one array per field (the vectorised loop loads
+  // them with gathers, which need an element stride of at most 8 bytes).
+  struct PairFields {
+    std::vector<double> youngs, shear, damping, friction, rolling_friction, rolling_damping;
+    std::vector<double> strength, s_eq, s_max;  // strength 0 for a pair without cohesion
+  };
+  PairFields fields;
+  std::vector<std::uint32_t> interacting;  // kept list entries; each range in its own slice
+  std::vector<std::uint32_t> bounds;       // thread t evaluates spheres [bounds[t], bounds[t+1])
+  std::size_t bounds_build = 0;            // NeighborList::builds() the bounds were made for
+  int bounds_threads = 0;                  // thread count the bounds were made for (0: none yet)
+  std::vector<std::vector<Deferred>> deferred;  // per thread
+};
+
 // Limits that stop a run instead of letting it produce garbage.
 struct SafetyLimits {
   double max_overlap_fraction = 0.5;      // overlap / smaller radius
@@ -78,7 +101,7 @@ class System {
   std::function<void(System&)> external_forces;
 
   double dt = 0.0;
-  int threads = 1;  // threads of the force loop
+  int threads = 1;  // threads of the pair loop (OpenMP); results are repeatable for a given count
   double skin = 0.0;
   double time = 0.0;
   std::uint64_t step_count = 0;
@@ -116,7 +139,7 @@ class System {
   void drift();
   double wall_work_ = 0.0;
   std::uint64_t epoch_ = 0;
-  std::vector<std::uint32_t> interacting_;  // scratch of the pair loop
+  PairLoopScratch pair_scratch_;
   std::vector<double> inv_mass_;            // free spheres
   std::vector<double> inv_inertia_;         // free spheres
 };

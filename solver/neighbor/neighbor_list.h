@@ -11,8 +11,8 @@ namespace tetragel {
 // State a contact carries from step to step. It is valid only while the contact persists:
 // `epoch` is the force evaluation that last saw the pair in contact, so a contact that
 // re-forms starts from zero without any pass resetting the entries of pairs that are apart.
-// 64 bytes: one cache line.
-struct ContactHistory {
+// 64 bytes, aligned: one cache line, so a contact's history costs one line transfer.
+struct alignas(64) ContactHistory {
   Vec3 shear;                // tangential spring elongation [m]
   Vec3 rolling;              // rolling spring torque [N m]
   double bond = 0.0;         // slot for bond-level state of later laws (e.g. a Maxwell element)
