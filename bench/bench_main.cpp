@@ -6,6 +6,7 @@
 //   cohesion  rigid tetrapods with the paper's Table 3a cohesion instead of the central force
 // Prints sphere-steps per second and peak memory (table or --format json).
 #include <sys/resource.h>
+#include <time.h>
 
 #include <CLI/CLI.hpp>
 #include <Eigen/Dense>
@@ -151,6 +152,14 @@ Json bench_scene(const std::vector<CsvSphere>& csv, const std::string& mode, std
   return s;
 }
 
+// CPU time of the whole process (all threads): unlike wall time it does not count the time the
+// process waits for a core, so it stays meaningful on a machine shared with other jobs.
+double process_cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
 long peak_rss_kib() {
   rusage u{};
   getrusage(RUSAGE_SELF, &u);
@@ -183,7 +192,9 @@ int main(int argc, char** argv) {
     tetragel::System& sys = scene.system;
     sys.threads = threads;
     const auto t0 = std::chrono::steady_clock::now();
+    const double cpu0 = process_cpu_seconds();
     for (std::uint64_t s = 0; s < steps; ++s) sys.step();
+    const double cpu_secs = process_cpu_seconds() - cpu0;
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     sys.check_health();
     const std::size_t contacts = sys.contact_count();
@@ -197,6 +208,8 @@ int main(int argc, char** argv) {
                       {"steps", steps},
                       {"seconds", secs},
                       {"sphere_steps_per_second", rate},
+                      {"cpu_seconds", cpu_secs},
+                      {"sphere_steps_per_cpu_second", static_cast<double>(sys.spheres.size() * steps) / cpu_secs},
                       {"neighbour_builds", sys.neighbors.builds()},
                       {"neighbour_entries", sys.neighbors.entries()},
                       {"contacts_per_sphere", 2.0 * static_cast<double>(contacts) / static_cast<double>(sys.spheres.size())},
@@ -207,11 +220,11 @@ int main(int argc, char** argv) {
     if (format == "json") {
       std::printf("%s\n", out.dump(2).c_str());
     } else {
-      std::printf("case %-9s threads %d: %zu spheres, %llu steps in %.3f s -> %.3e sphere-steps/s, "
-                  "peak memory %.1f MiB, %.2f contacts/sphere, %zu neighbour builds\n",
+      std::printf("case %-9s threads %d: %zu spheres, %llu steps in %.3f s -> %.3e sphere-steps/s "
+                  "(CPU %.3f s), peak memory %.1f MiB, %.2f contacts/sphere, %zu neighbour builds\n",
                   mode.c_str(), threads, sys.spheres.size(), static_cast<unsigned long long>(steps), secs,
-                  rate, out["peak_memory_MiB"].get<double>(), out["contacts_per_sphere"].get<double>(),
-                  sys.neighbors.builds());
+                  rate, cpu_secs, out["peak_memory_MiB"].get<double>(),
+                  out["contacts_per_sphere"].get<double>(), sys.neighbors.builds());
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "tetragel-bench: %s\n", e.what());
