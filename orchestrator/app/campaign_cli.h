@@ -1,0 +1,48 @@
+#pragma once
+// What the campaign commands (run, submit, status, query, plot, repair, aggregate) share: their
+// registration functions, the results folder, campaign lookup and number formatting.
+#include <spdlog/logger.h>
+
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "orchestrator/app/cli.h"
+#include "orchestrator/app/table.h"
+#include "orchestrator/store/jobs.h"
+
+namespace tetragel::app {
+
+// Command groups (main.cpp lists them).
+void add_run_commands(CLI::App& app, Context& context);    // run, submit
+void add_status_command(CLI::App& app, Context& context);  // status
+void add_query_commands(CLI::App& app, Context& context);  // query ..., aggregate
+void add_plot_command(CLI::App& app, Context& context);    // plot
+void add_repair_command(CLI::App& app, Context& context);  // repair
+
+// --results DIR; empty means the folder of the database (results/ for the default database).
+std::filesystem::path results_root(const Context& context, const std::string& results_option);
+void add_results_option(CLI::App& command, std::string& results);
+
+// Opens an existing results database (a status or query must not create one).
+store::Database open_existing_database(const Context& context);
+
+// The named campaign, or the only one when `name` is empty; UsageError otherwise (listing the
+// campaigns there are).
+store::CampaignInfo resolve_campaign(store::JobStore& store, const std::string& name);
+
+// A logger writing to results_root/<campaign>/campaign.log (appending), and warnings and
+// errors to stderr unless quiet.
+std::shared_ptr<spdlog::logger> campaign_logger(const std::filesystem::path& results_root,
+                                                const std::string& campaign, bool quiet);
+
+// Numbers in tables: 4 significant digits in table format (columns mix newtons, pascals and
+// counts), full precision in CSV and JSON.
+Cell number(std::optional<double> value, Format format);
+Cell count(std::size_t value);
+
+// Rates as given on a command line match stored ones within 1e-9 mm/s.
+bool same_rate(double a, double b);
+
+}  // namespace tetragel::app

@@ -1,0 +1,172 @@
+// tetragel status [--campaign NAME] [--format table|csv|json | --json]
+#include <iostream>
+#include <memory>
+#include <sstream>
+
+#include "orchestrator/app/campaign_cli.h"
+#include "orchestrator/stats/aggregate.h"
+
+namespace tetragel::app {
+namespace {
+
+struct StatusArgs {
+  std::string campaign;
+  Format format = Format::kTable;
+  bool json = false;
+  bool all_jobs = false;
+};
+
+std::string short_id(const std::string& id) { return id.substr(0, 12); }
+
+Cell seed_cell(const std::optional<std::uint64_t>& seed) {
+  if (!seed) return std::monostate{};
+  return static_cast<std::int64_t>(store::seed_to_sql(*seed));
+}
+
+std::string aggregates_state(store::Database& db, std::int64_t campaign_id,
+                             const store::StateCounts& c) {
+  const auto groups = stats::stored_groups(db, campaign_id);
+  if (groups.empty()) return c.done > 0 ? "stale" : "none";
+  if (!stats::aggregates_current(db, campaign_id)) return "stale";
+  for (const auto& g : groups) {
+    if (g.partial) return "partial";
+  }
+  return "complete";
+}
+
+int run_overview(store::JobStore& store, Format format, const Context& context) {
+  Table table{{{"campaign"},
+               {"kind"},
+               {"jobs"},
+               {"queued"},
+               {"running"},
+               {"done"},
+               {"failed"},
+               {"aggregates"},
+               {"updated_at"}},
+              {}};
+  for (const store::CampaignInfo& c : store.campaigns()) {
+    const store::StateCounts n = store.counts(c.id);
+    table.rows.push_back(row_of(c.record.name, c.record.kind, count(n.total()), count(n.queued),
+                                count(n.running), count(n.done), count(n.failed),
+                                aggregates_state(store.database(), c.id, n), c.updated_at));
+  }
+  print(std::cout, table, format,
+        format == Format::kJson ? nlohmann::json{{"database", context.database}}
+                                : nlohmann::json(nullptr));
+  return kExitOk;
+}
+
+int run_campaign_status(store::JobStore& store, const StatusArgs& args, Format format,
+                        const Context& context) {
+  const store::CampaignInfo c = resolve_campaign(store, args.campaign);
+  const store::StateCounts n = store.counts(c.id);
+  const std::string aggregates = aggregates_state(store.database(), c.id, n);
+
+  Table groups{{{"rate_mm_s"},
+                {"protocol"},
+                {"param_set"},
+                {"jobs"},
+                {"queued"},
+                {"running"},
+                {"done"},
+                {"failed"}},
+               {}};
+  for (const store::GroupCounts& g : store.group_counts(c.id)) {
+    groups.rows.push_back(row_of(number(g.rate_mm_s, format), g.protocol, short_id(g.param_set_id),
+                                 count(g.counts.total()), count(g.counts.queued),
+                                 count(g.counts.running), count(g.counts.done),
+                                 count(g.counts.failed)));
+  }
+  Table jobs{{{"job"},
+              {"seed"},
+              {"rate_mm_s"},
+              {"state"},
+              {"attempts"},
+              {"failures"},
+              {"host"},
+              {"pid"},
+              {"heartbeat_age_s", 1},
+              {"error"}},
+             {}};
+  const bool full = format != Format::kTable || args.all_jobs;
+  for (const store::JobRow& j : store.jobs(c.id)) {
+    // A person reading a table wants what needs attention; scripts get every job.
+    if (!full && j.state != store::JobState::kRunning && j.state != store::JobState::kFailed) {
+      continue;
+    }
+    jobs.rows.push_back(
+        row_of(format == Format::kTable ? short_id(j.job_id) : j.job_id, seed_cell(j.seed),
+               number(j.rate_mm_s, format), std::string(store::to_string(j.state)),
+               static_cast<std::int64_t>(j.attempts), static_cast<std::int64_t>(j.failures), j.host,
+               cell(j.pid), cell(j.heartbeat_age_s), j.error));
+  }
+
+  if (format == Format::kJson) {
+    auto rows_of = [](const Table& t) {
+      std::ostringstream out;
+      print(out, t, Format::kJson);
+      return nlohmann::json::parse(out.str());
+    };
+    nlohmann::json doc{{"database", context.database},
+                       {"campaign", c.record.name},
+                       {"kind", c.record.kind},
+                       {"description", c.record.description},
+                       {"jobs", n.total()},
+                       {"queued", n.queued},
+                       {"running", n.running},
+                       {"done", n.done},
+                       {"failed", n.failed},
+                       {"aggregates", aggregates},
+                       {"retries", c.record.retries},
+                       {"on_failure", c.record.on_failure},
+                       {"groups", rows_of(groups)},
+                       {"job_list", rows_of(jobs)}};
+    std::cout << doc.dump(2) << '\n';
+    return kExitOk;
+  }
+  if (format == Format::kCsv) {
+    print(std::cout, jobs, format);
+    return kExitOk;
+  }
+  std::cout << "campaign '" << c.record.name << "' (" << c.record.kind << "): " << n.done << " of "
+            << n.total() << " done, " << n.running << " running, " << n.failed << " failed, "
+            << n.queued << " queued; aggregates " << aggregates
+            << "; failure policy: " << c.record.retries << " retries, " << c.record.on_failure
+            << "\n";
+  if (!groups.rows.empty()) {
+    std::cout << '\n';
+    print(std::cout, groups, format);
+  }
+  if (!jobs.rows.empty()) {
+    std::cout << '\n' << (args.all_jobs ? "jobs:" : "running and failed jobs:") << '\n';
+    print(std::cout, jobs, format);
+  }
+  return kExitOk;
+}
+
+int run_status(const StatusArgs& args, const Context& context) {
+  const Format format = args.json ? Format::kJson : args.format;
+  store::Database db = open_existing_database(context);
+  store::JobStore store(db);
+  if (args.campaign.empty()) return run_overview(store, format, context);
+  return run_campaign_status(store, args, format, context);
+}
+
+}  // namespace
+
+void add_status_command(CLI::App& app, Context& context) {
+  auto args = std::make_shared<StatusArgs>();
+  CLI::App* status = app.add_subcommand(
+      "status", "Campaigns and their jobs: queued, running, done, failed (with reasons)");
+  status->add_option("--campaign", args->campaign, "One campaign in detail");
+  status->add_flag("--json", args->json, "Same as --format json");
+  status->add_flag("--all", args->all_jobs, "List every job, not only running and failed ones");
+  add_format_option(*status, args->format);
+  add_database_option(*status, context);
+  status->callback([args, &context] {
+    context.action = [args, &context] { return run_status(*args, context); };
+  });
+}
+
+}  // namespace tetragel::app

@@ -1,0 +1,208 @@
+#include "orchestrator/recordings/synth/synthesizer.h"
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <random>
+
+#include "orchestrator/recordings/csv.h"
+#include "orchestrator/recordings/issues.h"
+#include "orchestrator/recordings/metadata.h"
+#include "solver/version.h"
+
+namespace tetragel::recordings {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+// Digits after the point that print `step` exactly (0.002 -> 3, 0.001 -> 3, 0.0005 -> 4).
+int decimals_for(double step) {
+  for (int d = 0; d <= 9; ++d) {
+    const double scaled = step * std::pow(10.0, d);
+    if (std::abs(scaled - std::round(scaled)) < 1e-6 * std::max(1.0, scaled)) return d;
+  }
+  return 9;
+}
+
+void write_file(const fs::path& path, const std::string& text) {
+  // Written under a temporary name and renamed, so that a crash never leaves half a file
+  // with the final name.
+  const fs::path temporary = path.string() + ".partial";
+  {
+    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
+    if (!out) throw std::runtime_error("cannot write " + temporary.string());
+    out << text;
+    if (!out) throw std::runtime_error("cannot write " + temporary.string());
+  }
+  fs::rename(temporary, path);
+}
+
+void check(bool ok, const std::string& message, std::vector<Issue>& issues) {
+  if (!ok) issues.push_back({"", std::nullopt, std::nullopt, message});
+}
+
+}  // namespace
+
+std::string synthetic_file_name(ProtocolKind kind, double rate, int replicate) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof buffer, "%s_v%.2f_r%02d.csv", std::string(to_string(kind)).c_str(),
+                rate, replicate);
+  return buffer;
+}
+
+SynthSummary write_synthetic_set(const Truth& truth, const SynthOptions& o, const fs::path& dir) {
+  std::vector<Issue> issues;
+  check(o.replicates >= 1, "--replicates must be at least 1", issues);
+  check(!o.rates_mm_s.empty(), "give at least one rate", issues);
+  for (double rate : o.rates_mm_s) check(rate > 0.0, "rates must be positive", issues);
+  check(o.max_strain > 0.0 && o.max_strain < 1.0, "--max-strain must lie in (0, 1)", issues);
+  check(o.diameter_mean_mm > 0.0 && o.diameter_sd_mm >= 0.0,
+        "the diameter mean must be positive and its sd non-negative", issues);
+  check(o.diameter_mean_mm + 4.0 * o.diameter_sd_mm < o.instrument.start_height_mm,
+        "the start height must clear the largest beads (mean + 4 sd)", issues);
+  if (o.protocol.kind != ProtocolKind::kMonotonic) {
+    check(o.protocol.target_strain.has_value(), "cyclic and relaxation tests need --target-strain",
+          issues);
+  }
+  if (o.protocol.kind == ProtocolKind::kRelaxation) {
+    check(o.protocol.hold_time_s.has_value(), "relaxation tests need --hold-time", issues);
+  }
+  StiffnessScatter scatter;
+  if (!o.cv_targets.empty()) {
+    const double size_cv = o.diameter_sd_mm / o.diameter_mean_mm;
+    try {
+      scatter = scatter_from_cv(o.cv_targets, 4.0 * std::log1p(size_cv * size_cv));
+    } catch (const std::invalid_argument& error) {
+      issues.push_back({"", std::nullopt, std::nullopt, std::string("--cv: ") + error.what()});
+    }
+  }
+  if (fs::exists(dir) && !fs::is_directory(dir)) {
+    issues.push_back({dir.string(), std::nullopt, std::nullopt, "exists and is not a folder"});
+  } else if (fs::exists(dir) && !o.overwrite) {
+    for (const auto& item : fs::directory_iterator(dir)) {
+      const auto ext = item.path().extension();
+      if (ext == ".csv" || item.path().filename() == kManifestFileName) {
+        issues.push_back({dir.string(), std::nullopt, std::nullopt,
+                          "already holds recordings (use --overwrite to replace them)"});
+        break;
+      }
+    }
+  }
+  if (!issues.empty()) throw InvalidInput(std::move(issues));
+  fs::create_directories(dir);
+  if (o.overwrite) {
+    for (const auto& item : fs::directory_iterator(dir)) {
+      if (item.path().extension() == ".csv") fs::remove(item.path());
+    }
+  }
+
+  const InstrumentModel& im = o.instrument;
+  const int time_decimals = decimals_for(1.0 / im.sample_rate_hz);
+  const int force_decimals = decimals_for(im.force_resolution_n);
+  const int displacement_decimals = decimals_for(im.displacement_resolution_mm);
+
+  SynthSummary summary;
+  summary.scatter = scatter;
+  json entries = json::array();
+  for (std::size_t r = 0; r < o.rates_mm_s.size(); ++r) {
+    const double rate = o.rates_mm_s[r];
+    const auto n = static_cast<std::size_t>(o.replicates);
+    // The bead population of a rate: diameters and stiffness draws from one stream per rate,
+    // so that moment matching can see all replicates at once.
+    std::seed_seq population_seq{static_cast<std::uint32_t>(o.seed),
+                                 static_cast<std::uint32_t>(o.seed >> 32),
+                                 static_cast<std::uint32_t>(r), 0xbeadu};
+    std::mt19937_64 population(population_seq);
+    const std::vector<BeadDraw> beads =
+        draw_beads(o.diameter_mean_mm, o.diameter_sd_mm, scatter, n, o.match_moments, population);
+    for (int k = 1; k <= o.replicates; ++k) {
+      // Each recording's instrument noise has its own stream, so adding rates or replicates
+      // leaves the others unchanged.
+      std::seed_seq seq{static_cast<std::uint32_t>(o.seed),
+                        static_cast<std::uint32_t>(o.seed >> 32), static_cast<std::uint32_t>(r),
+                        static_cast<std::uint32_t>(k)};
+      std::mt19937_64 rng(seq);
+      const double d = beads[static_cast<std::size_t>(k - 1)].diameter_mm;
+      if (!(d > 0.5 * o.diameter_mean_mm && d < o.instrument.start_height_mm)) {
+        throw InvalidInput("a drawn bead diameter (" + std::to_string(d) +
+                           " mm) does not fit under the start height; lower --diameter-sd");
+      }
+      const StiffnessDraw draw = beads[static_cast<std::size_t>(k - 1)].stiffness;
+      const BeadLaw law = truth.bead(d, rate);
+      if (o.protocol.target_strain && *o.protocol.target_strain * d > law.max_compression_mm) {
+        throw InvalidInput("--target-strain " + std::to_string(*o.protocol.target_strain) +
+                           " lies beyond the truth's range");
+      }
+      TestPlan plan;
+      plan.rate_mm_s = rate;
+      plan.protocol = o.protocol;
+      plan.max_strain = o.max_strain;
+      const SynthRecording rec =
+          simulate_recording(law, d, plan, im, scatter, draw, o.unloading, o.relaxation, rng);
+      const std::string file = synthetic_file_name(o.protocol.kind, rate, k);
+      char bead[160];
+      std::snprintf(bead, sizeof bead,
+                    "%s at %.2f mm/s, replicate %d: bead diameter %.4f mm, contact at %.4f mm "
+                    "travel (the manifest holds the full truth)",
+                    std::string(to_string(o.protocol.kind)).c_str(), rate, k, d,
+                    rec.truth.contact_travel_mm);
+      const std::string text =
+          write_recording_csv(rec.samples, time_decimals, displacement_decimals, force_decimals,
+                              {std::string(kSyntheticLabel), "generated by: " + o.command, bead});
+      write_file(dir / file, text);
+      summary.recordings += 1;
+      summary.samples += rec.samples.size();
+      summary.bytes += text.size();
+
+      char replicate[16];
+      std::snprintf(replicate, sizeof replicate, "r%02d", k);
+      entries.push_back({{"file", file},
+                         {"replicate", replicate},
+                         {"rate_mm_s", rate},
+                         {"truth", rec.truth.to_json()}});
+    }
+  }
+
+  RecordingMetadata defaults;
+  defaults.protocol = o.protocol;
+  defaults.precompression_speed_mm_s = im.precompression_speed_mm_s;
+  defaults.batch = o.batch;
+  defaults.age_days = o.age_days;
+  defaults.start_height_mm = im.start_height_mm;
+  defaults.apparent_poisson_ratio = o.apparent_poisson_ratio;
+  json defaults_json = to_json(defaults);
+  defaults_json.erase("replicate");
+  defaults_json.erase("rate_mm_s");
+
+  json manifest{{"format", kManifestFormat},
+                {"version", kFormatVersion},
+                {"synthetic", true},
+                {"description", std::string(kSyntheticLabel) + (o.description.empty() ? "" : ": ") +
+                                    o.description},
+                {"provenance",
+                 {{"generator", "tetragel synth"},
+                  {"command", o.command},
+                  {"tetragel_version", std::string(kSolverVersion) + " (" + kSolverBuild + ")"},
+                  {"seed", o.seed},
+                  {"truth", truth.describe()},
+                  {"instrument", im.to_json()},
+                  {"diameter",
+                   {{"distribution", "normal"},
+                    {"mean_mm", o.diameter_mean_mm},
+                    {"sd_mm", o.diameter_sd_mm}}},
+                  {"stiffness_scatter", scatter.to_json()},
+                  {"cv_targets", o.cv_targets},
+                  {"max_strain", o.max_strain},
+                  {"match_moments", o.match_moments},
+                  {"unloading", o.unloading.to_json()},
+                  {"relaxation", o.relaxation.to_json()}}},
+                {"defaults", defaults_json},
+                {"recordings", entries}};
+  const std::string text = manifest.dump(2) + "\n";
+  write_file(dir / kManifestFileName, text);
+  summary.bytes += text.size();
+  return summary;
+}
+
+}  // namespace tetragel::recordings
