@@ -160,6 +160,19 @@ double process_cpu_seconds() {
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
+// FNV-1a over the bytes of the final sphere state: equal hashes mean bit-identical runs.
+std::uint64_t state_hash(const tetragel::SphereArrays& sp) {
+  std::uint64_t h = 1469598103934665603ULL;
+  auto mix = [&](const std::vector<Vec3>& v) {
+    const auto* bytes = reinterpret_cast<const unsigned char*>(v.data());
+    for (std::size_t k = 0; k < v.size() * sizeof(Vec3); ++k) h = (h ^ bytes[k]) * 1099511628211ULL;
+  };
+  mix(sp.position);
+  mix(sp.velocity);
+  mix(sp.angular_velocity);
+  return h;
+}
+
 long peak_rss_kib() {
   rusage u{};
   getrusage(RUSAGE_SELF, &u);
@@ -216,7 +229,8 @@ int main(int argc, char** argv) {
                       {"top_wall_force_N", sys.walls[1].force.z},
                       {"max_sphere_speed_m_s", max_speed},
                       {"peak_memory_MiB", static_cast<double>(peak_rss_kib()) / 1024.0},
-                      {"tetrapod_fit_residual_m", residual}};
+                      {"tetrapod_fit_residual_m", residual},
+                      {"state_hash", state_hash(sys.spheres)}};
     if (format == "json") {
       std::printf("%s\n", out.dump(2).c_str());
     } else {
@@ -225,6 +239,8 @@ int main(int argc, char** argv) {
                   mode.c_str(), threads, sys.spheres.size(), static_cast<unsigned long long>(steps), secs,
                   rate, cpu_secs, out["peak_memory_MiB"].get<double>(),
                   out["contacts_per_sphere"].get<double>(), sys.neighbors.builds());
+      std::printf("final state hash %016llx\n",
+                  static_cast<unsigned long long>(out["state_hash"].get<std::uint64_t>()));
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "tetragel-bench: %s\n", e.what());

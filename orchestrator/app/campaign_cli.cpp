@@ -1,11 +1,14 @@
 #include "orchestrator/app/campaign_cli.h"
 
+#include <linux/magic.h>
 #include <spdlog/sinks/basic_file_sink.h>
 #include <spdlog/sinks/stdout_sinks.h>
+#include <sys/vfs.h>
 #include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 
 #include "orchestrator/store/migrations.h"
 
@@ -25,12 +28,51 @@ void add_results_option(CLI::App& command, std::string& results) {
                      "of the database");
 }
 
+namespace {
+
+// statfs(2) magic numbers of file systems shared between machines; those <linux/magic.h> lacks
+// are spelt out.
+bool network_file_system(const fs::path& dir) {
+  struct statfs st {};
+  if (::statfs(dir.c_str(), &st) != 0) return false;
+  constexpr long kCifs = 0xFF534D42, kSmb2 = 0xFE534D42, kLustre = 0x0BD00BD0, kGpfs = 0x47504653,
+                 kBeegfs = 0x19830326, kCeph = 0x00C36400, kFuse = 0x65735546;
+  const long type = static_cast<long>(st.f_type);
+  for (long network : {static_cast<long>(NFS_SUPER_MAGIC), static_cast<long>(SMB_SUPER_MAGIC),
+                       kCifs, kSmb2, kLustre, kGpfs, kBeegfs, kCeph, kFuse}) {
+    if (type == network) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+store::DatabaseOptions database_options(const Context& context) {
+  store::DatabaseOptions options;
+  if (const char* forced = std::getenv("TETRAGEL_DB_JOURNAL"); forced != nullptr && *forced) {
+    const std::string mode = forced;
+    if (mode != "wal" && mode != "delete") {
+      throw UsageError("TETRAGEL_DB_JOURNAL must be 'wal' or 'delete', not '" + mode + "'");
+    }
+    options.journal = mode == "wal" ? store::JournalMode::kWal : store::JournalMode::kDelete;
+    return options;
+  }
+  fs::path dir = fs::absolute(context.database).parent_path();
+  while (!dir.empty() && !fs::exists(dir) && dir != dir.root_path()) dir = dir.parent_path();
+  if (network_file_system(dir)) options.journal = store::JournalMode::kDelete;
+  return options;
+}
+
+store::Database open_database(const Context& context) {
+  return store::open_results_database(context.database, database_options(context));
+}
+
 store::Database open_existing_database(const Context& context) {
   if (!fs::exists(context.database)) {
     throw UsageError("no results database at " + context.database +
                      " (submit a campaign first: tetragel run CAMPAIGN.json, or give --db)");
   }
-  store::DatabaseOptions options;
+  store::DatabaseOptions options = database_options(context);
   options.create = false;
   return store::open_results_database(context.database, options);
 }

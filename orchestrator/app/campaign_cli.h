@@ -25,6 +25,12 @@ void add_repair_command(CLI::App& app, Context& context);  // repair
 std::filesystem::path results_root(const Context& context, const std::string& results_option);
 void add_results_option(CLI::App& command, std::string& results);
 
+// How to open the results database: WAL on local disks, the rollback journal where WAL's shared
+// memory is unsafe (the database's folder is on NFS, SMB, Lustre, GPFS, BeeGFS, Ceph or FUSE).
+// TETRAGEL_DB_JOURNAL=wal|delete overrides the detection.
+store::DatabaseOptions database_options(const Context& context);
+// Opens (creating) the results database with those options and migrates it.
+store::Database open_database(const Context& context);
 // Opens an existing results database (a status or query must not create one).
 store::Database open_existing_database(const Context& context);
 

@@ -12,6 +12,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "orchestrator/store/migrations.h"
+
 namespace tetragel::app {
 
 enum ExitCode : int {
@@ -29,7 +31,7 @@ class UsageError : public std::runtime_error {
 enum class Format { kTable, kCsv, kJson };
 
 struct Context {
-  std::string database = "results/tetragel.db";
+  std::string database{store::kDefaultDatabasePath};
   // The selected command's work, set by its parse callback and run by main after parsing, so
   // that parse errors never leave half-done work.
   std::function<int()> action;

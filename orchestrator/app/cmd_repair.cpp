@@ -9,9 +9,6 @@
 //                 the record) -> kept; the next attempt replaces it
 //   orphan        .h5 files no job of the campaign names -> kept, reported
 //   aggregates    brought up to date
-#include <signal.h>
-
-#include <cerrno>
 #include <iostream>
 #include <memory>
 #include <regex>
@@ -32,8 +29,6 @@ struct RepairArgs {
   int grace_s = 120;
   Format format = Format::kTable;
 };
-
-bool pid_alive(long pid) { return ::kill(static_cast<pid_t>(pid), 0) == 0 || errno == EPERM; }
 
 int run_repair(const RepairArgs& args, const Context& context) {
   store::Database db = open_existing_database(context);
@@ -95,7 +90,7 @@ int run_repair(const RepairArgs& args, const Context& context) {
       const std::string name = e.path().filename().string();
       std::smatch m;
       if (std::regex_match(name, m, partial_name)) {
-        if (pid_alive(std::stol(m[2].str()))) {
+        if (store::process_running(std::stoll(m[2].str()))) {
           add("partial", e.path().string(), "kept", "its writer (pid " + m[2].str() + ") runs");
         } else {
           if (!args.dry_run) fs::remove(e.path());

@@ -68,7 +68,7 @@ struct SubmitArgs {
 
 int run_submit(const SubmitArgs& args, const Context& context) {
   const campaign::Campaign c = load_or_explain(args.file);
-  store::Database db = store::open_results_database(context.database);
+  store::Database db = open_database(context);
   print_submit(c.name, submit(db, c), context, args.format);
   return kExitOk;
 }
@@ -115,8 +115,7 @@ int run_run(const RunArgs& args, const Context& context) {
     throw UsageError("no tetragel-solver next to this tetragel; give --solver PATH");
   }
 
-  store::Database db =
-      loaded ? store::open_results_database(context.database) : open_existing_database(context);
+  store::Database db = loaded ? open_database(context) : open_existing_database(context);
   std::string name = args.campaign;
   if (loaded) {
     const store::SubmitReport report = submit(db, *loaded);

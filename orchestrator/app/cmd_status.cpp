@@ -1,7 +1,6 @@
 // tetragel status [--campaign NAME] [--format table|csv|json | --json]
 #include <iostream>
 #include <memory>
-#include <sstream>
 
 #include "orchestrator/app/campaign_cli.h"
 #include "orchestrator/stats/aggregate.h"
@@ -72,7 +71,8 @@ int run_campaign_status(store::JobStore& store, const StatusArgs& args, Format f
                 {"done"},
                 {"failed"}},
                {}};
-  for (const store::GroupCounts& g : store.group_counts(c.id)) {
+  const std::vector<store::GroupCounts> group_counts = store.group_counts(c.id);
+  for (const store::GroupCounts& g : group_counts) {
     groups.rows.push_back(row_of(number(g.rate_mm_s, format), g.protocol, short_id(g.param_set_id),
                                  count(g.counts.total()), count(g.counts.queued),
                                  count(g.counts.running), count(g.counts.done),
@@ -89,12 +89,64 @@ int run_campaign_status(store::JobStore& store, const StatusArgs& args, Format f
               {"heartbeat_age_s", 1},
               {"error"}},
              {}};
-  const bool full = format != Format::kTable || args.all_jobs;
-  for (const store::JobRow& j : store.jobs(c.id)) {
-    // A person reading a table wants what needs attention; scripts get every job.
-    if (!full && j.state != store::JobState::kRunning && j.state != store::JobState::kFailed) {
-      continue;
+  // A person reading a table wants what needs attention; scripts get every job.
+  std::vector<store::JobRow> listed;
+  if (format != Format::kTable || args.all_jobs) {
+    listed = store.jobs(c.id);
+  } else {
+    listed = store.jobs(c.id, store::JobState::kRunning);
+    for (store::JobRow& j : store.jobs(c.id, store::JobState::kFailed)) {
+      listed.push_back(std::move(j));
     }
+  }
+  if (format == Format::kJson) {
+    nlohmann::json group_list = nlohmann::json::array();
+    for (const store::GroupCounts& g : group_counts) {
+      group_list.push_back({{"rate_mm_s", g.rate_mm_s},
+                            {"protocol", g.protocol},
+                            {"param_set_id", g.param_set_id},
+                            {"jobs", g.counts.total()},
+                            {"queued", g.counts.queued},
+                            {"running", g.counts.running},
+                            {"done", g.counts.done},
+                            {"failed", g.counts.failed}});
+    }
+    nlohmann::json job_list = nlohmann::json::array();
+    for (const store::JobRow& j : listed) {
+      auto optional = [](const auto& v) { return v ? nlohmann::json(*v) : nlohmann::json(); };
+      job_list.push_back({{"job_id", j.job_id},
+                          {"kind", store::to_string(j.kind)},
+                          {"seed", optional(j.seed)},
+                          {"rate_mm_s", optional(j.rate_mm_s)},
+                          {"state", store::to_string(j.state)},
+                          {"attempts", j.attempts},
+                          {"failures", j.failures},
+                          {"host", j.host},
+                          {"pid", optional(j.pid)},
+                          {"heartbeat_age_s", optional(j.heartbeat_age_s)},
+                          {"exit_status", optional(j.exit_status)},
+                          {"signal", optional(j.signal)},
+                          {"error", j.error},
+                          {"result_path", j.result_path}});
+    }
+    const nlohmann::json doc{{"database", context.database},
+                             {"campaign", c.record.name},
+                             {"kind", c.record.kind},
+                             {"description", c.record.description},
+                             {"jobs", n.total()},
+                             {"queued", n.queued},
+                             {"running", n.running},
+                             {"done", n.done},
+                             {"failed", n.failed},
+                             {"aggregates", aggregates},
+                             {"retries", c.record.retries},
+                             {"on_failure", c.record.on_failure},
+                             {"groups", std::move(group_list)},
+                             {"job_list", std::move(job_list)}};
+    std::cout << doc.dump(2) << '\n';
+    return kExitOk;
+  }
+  for (const store::JobRow& j : listed) {
     jobs.rows.push_back(
         row_of(format == Format::kTable ? short_id(j.job_id) : j.job_id, seed_cell(j.seed),
                number(j.rate_mm_s, format), std::string(store::to_string(j.state)),
@@ -102,29 +154,6 @@ int run_campaign_status(store::JobStore& store, const StatusArgs& args, Format f
                cell(j.pid), cell(j.heartbeat_age_s), j.error));
   }
 
-  if (format == Format::kJson) {
-    auto rows_of = [](const Table& t) {
-      std::ostringstream out;
-      print(out, t, Format::kJson);
-      return nlohmann::json::parse(out.str());
-    };
-    nlohmann::json doc{{"database", context.database},
-                       {"campaign", c.record.name},
-                       {"kind", c.record.kind},
-                       {"description", c.record.description},
-                       {"jobs", n.total()},
-                       {"queued", n.queued},
-                       {"running", n.running},
-                       {"done", n.done},
-                       {"failed", n.failed},
-                       {"aggregates", aggregates},
-                       {"retries", c.record.retries},
-                       {"on_failure", c.record.on_failure},
-                       {"groups", rows_of(groups)},
-                       {"job_list", rows_of(jobs)}};
-    std::cout << doc.dump(2) << '\n';
-    return kExitOk;
-  }
   if (format == Format::kCsv) {
     print(std::cout, jobs, format);
     return kExitOk;

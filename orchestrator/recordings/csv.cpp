@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <system_error>
@@ -147,10 +148,13 @@ NumberProblem parse_number(std::string_view text, char decimal_separator, double
     std::replace(buffer.begin(), buffer.end(), decimal_separator, '.');
   }
   // Spelled-out NaN and infinity are named as such, whatever from_chars makes of them.
-  std::string word = lower(buffer);
-  if (!word.empty() && (word.front() == '+' || word.front() == '-')) word.erase(0, 1);
-  if (word == "nan" || word.rfind("nan(", 0) == 0) return NumberProblem::kNan;
-  if (word == "inf" || word == "infinity") return NumberProblem::kInfinite;
+  const std::size_t lead = buffer[0] == '+' || buffer[0] == '-' ? 1 : 0;
+  if (lead < buffer.size() && std::isalpha(static_cast<unsigned char>(buffer[lead]))) {
+    const std::string word = lower(std::string_view(buffer).substr(lead));
+    if (word == "nan" || word.rfind("nan(", 0) == 0) return NumberProblem::kNan;
+    if (word == "inf" || word == "infinity") return NumberProblem::kInfinite;
+    return NumberProblem::kNotNumeric;
+  }
   const char* begin = buffer.data();
   const char* end = buffer.data() + buffer.size();
   if (*begin == '+') ++begin;

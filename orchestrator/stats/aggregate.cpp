@@ -27,7 +27,7 @@ std::vector<Group> read_groups(store::Database& db, std::int64_t campaign_id,
     store::Statement q = db.prepare(
         "SELECT j.param_set_id, j.rate_mm_s, j.protocol, count(*), "
         "sum(j.state = 'done'), sum(j.state = 'failed') "
-        "FROM campaign_jobs cj JOIN jobs j ON j.job_id = cj.job_id "
+        "FROM campaign_jobs cj JOIN jobs j INDEXED BY jobs_summary ON j.job_id = cj.job_id "
         "WHERE cj.campaign_id = ?1 AND j.kind = 'bead' "
         "GROUP BY j.param_set_id, j.rate_mm_s, j.protocol "
         "ORDER BY j.rate_mm_s, j.protocol, j.param_set_id");
@@ -72,19 +72,17 @@ std::vector<Group> read_groups(store::Database& db, std::int64_t campaign_id,
   return groups;
 }
 
-std::size_t stored_group_count(store::Database& db, std::int64_t campaign_id) {
-  store::Statement q = db.prepare("SELECT count(*) FROM aggregate_groups WHERE campaign_id = ?1");
-  q.bind(1, campaign_id);
-  q.step();
-  return static_cast<std::size_t>(q.column_int64(0));
-}
-
-bool all_current(const std::vector<Group>& groups, std::size_t stored_count) {
-  if (stored_count != groups.size()) return false;
-  for (const Group& g : groups) {
-    if (!g.stored_id || g.stored_inputs != g.inputs_sha256) return false;
-  }
-  return true;
+// The cheap test: campaigns.aggregates_stale is set by triggers whenever a member job enters or
+// leaves done or failed, or the membership changes, and cleared by aggregation; the grid must
+// also be the one asked for.
+bool flagged_current(store::Database& db, std::int64_t campaign_id, const StrainGrid& grid) {
+  store::Statement q = db.prepare(
+      "SELECT c.aggregates_stale, (SELECT count(*) FROM aggregate_groups g "
+      "WHERE g.campaign_id = c.id AND NOT (g.grid_start = ?2 AND g.grid_step = ?3 AND "
+      "g.grid_points = ?4)) FROM campaigns c WHERE c.id = ?1");
+  q.bind(1, campaign_id).bind(2, grid.start).bind(3, grid.step);
+  q.bind(4, static_cast<std::int64_t>(grid.points));
+  return q.step() && q.column_int64(0) == 0 && q.column_int64(1) == 0;
 }
 
 void bind_summary(store::Statement& q, int first, const Summary& s) {
@@ -265,7 +263,7 @@ std::vector<Summary> force_at_strains(store::Database& db, std::int64_t campaign
 }
 
 bool aggregates_current(store::Database& db, std::int64_t campaign_id, const StrainGrid& grid) {
-  return all_current(read_groups(db, campaign_id, grid), stored_group_count(db, campaign_id));
+  return flagged_current(db, campaign_id, grid);
 }
 
 std::vector<GroupReport> aggregate_campaign(store::Database& db, std::int64_t campaign_id,
@@ -283,12 +281,18 @@ std::vector<GroupReport> aggregate_campaign(store::Database& db, std::int64_t ca
   };
   std::vector<GroupReport> reports;
   // A read-only look first: the common case of a query on a finished campaign takes no lock.
-  {
-    const std::vector<Group> groups = read_groups(db, campaign_id, grid);
-    if (all_current(groups, stored_group_count(db, campaign_id))) {
-      for (const Group& g : groups) reports.push_back(report_of(g, false));
-      return reports;
+  if (flagged_current(db, campaign_id, grid)) {
+    for (const StoredGroup& g : stored_groups(db, campaign_id)) {
+      GroupReport r;
+      r.key = g.key;
+      r.n_jobs = g.n_jobs;
+      r.n_done = g.n_done;
+      r.n_failed = g.n_failed;
+      r.n_pending = g.n_pending;
+      r.partial = g.partial;
+      reports.push_back(r);
     }
+    return reports;
   }
   store::Transaction transaction(db);
   const std::vector<Group> groups = read_groups(db, campaign_id, grid);
@@ -317,6 +321,8 @@ std::vector<GroupReport> aggregate_campaign(store::Database& db, std::int64_t ca
     drop.reset();
     drop.bind(1, id).run();
   }
+  store::Statement clean = db.prepare("UPDATE campaigns SET aggregates_stale = 0 WHERE id = ?1");
+  clean.bind(1, campaign_id).run();
   transaction.commit();
   return reports;
 }

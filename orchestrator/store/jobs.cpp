@@ -4,6 +4,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -182,6 +183,8 @@ Owner current_owner() {
   return cached;
 }
 
+bool process_running(std::int64_t pid) { return process_start_ticks(pid).has_value(); }
+
 bool owner_alive_on_this_host(const Owner& owner) {
   const auto start = process_start_ticks(owner.pid);
   return start && *start == owner.start_ticks;
@@ -331,7 +334,8 @@ std::vector<CampaignInfo> JobStore::campaigns() {
 
 StateCounts JobStore::counts(std::int64_t campaign_id) {
   Statement q = db_.prepare(
-      "SELECT j.state, count(*) FROM campaign_jobs cj JOIN jobs j ON j.job_id = cj.job_id "
+      "SELECT j.state, count(*) FROM campaign_jobs cj "
+      "JOIN jobs j INDEXED BY jobs_summary ON j.job_id = cj.job_id "
       "WHERE cj.campaign_id = ?1 GROUP BY j.state");
   q.bind(1, campaign_id);
   StateCounts c;
@@ -363,7 +367,11 @@ std::vector<JobRow> JobStore::jobs(std::int64_t campaign_id, std::optional<JobSt
       "CASE WHEN a.outcome = 'running' THEN "
       "(julianday('now') - julianday(a.heartbeat_at)) * 86400.0 END, "
       "a.exit_status, a.term_signal, coalesce(r.path, '') "
-      "FROM campaign_jobs cj JOIN jobs j ON j.job_id = cj.job_id "
+      // One state: found through the state index (status asks for the few running and failed
+      // jobs of campaigns with thousands done).
+      + std::string(state ? "FROM jobs j INDEXED BY jobs_by_state CROSS JOIN campaign_jobs cj "
+                            "ON cj.job_id = j.job_id AND cj.campaign_id = ?1 "
+                          : "FROM campaign_jobs cj JOIN jobs j ON j.job_id = cj.job_id ") +
       "LEFT JOIN attempts a ON a.id = j.last_attempt LEFT JOIN results r ON r.job_id = j.job_id "
       "WHERE cj.campaign_id = ?1 AND (?2 IS NULL OR j.state = ?2) ORDER BY cj.position");
   q.bind(1, campaign_id);
@@ -401,7 +409,7 @@ std::vector<GroupCounts> JobStore::group_counts(std::int64_t campaign_id) {
   Statement q = db_.prepare(
       "SELECT j.param_set_id, j.rate_mm_s, j.protocol, sum(j.state = 'queued'), "
       "sum(j.state = 'running'), sum(j.state = 'done'), sum(j.state = 'failed') "
-      "FROM campaign_jobs cj JOIN jobs j ON j.job_id = cj.job_id "
+      "FROM campaign_jobs cj JOIN jobs j INDEXED BY jobs_summary ON j.job_id = cj.job_id "
       "WHERE cj.campaign_id = ?1 AND j.kind = 'bead' "
       "GROUP BY j.param_set_id, j.rate_mm_s, j.protocol "
       "ORDER BY j.rate_mm_s, j.protocol, j.param_set_id");
@@ -425,21 +433,47 @@ std::vector<Claim> JobStore::claim(std::int64_t campaign_id, const Owner& owner,
   std::vector<Claim> claims;
   if (max == 0) return claims;
   Transaction transaction(db_);
-  Statement pick = db_.prepare(
-      "SELECT j.job_id, j.kind, j.config_json, j.seed, j.solver_version, j.attempts "
-      "FROM campaign_jobs cj JOIN jobs j ON j.job_id = cj.job_id "
-      "WHERE cj.campaign_id = ?1 AND j.state = 'queued' ORDER BY cj.position LIMIT ?2");
-  pick.bind(1, campaign_id).bind(2, static_cast<std::int64_t>(max));
-  while (pick.step()) {
-    Claim c;
-    c.job_id = pick.column_text(0);
-    c.kind = parse_kind(pick.column_text(1));
-    c.config = Json::parse(pick.column_text(2));
-    if (const auto seed = pick.column_optional_int64(3)) c.seed = seed_from_sql(*seed);
-    c.solver_version = pick.column_text(4);
-    c.attempt = static_cast<int>(pick.column_int64(5)) + 1;
-    c.campaign_id = campaign_id;
-    claims.push_back(std::move(c));
+  auto read = [&](Statement& pick) {
+    std::int64_t last_position = -1;
+    while (pick.step()) {
+      Claim c;
+      c.job_id = pick.column_text(0);
+      c.kind = parse_kind(pick.column_text(1));
+      c.config = Json::parse(pick.column_text(2));
+      if (const auto seed = pick.column_optional_int64(3)) c.seed = seed_from_sql(*seed);
+      c.solver_version = pick.column_text(4);
+      c.attempt = static_cast<int>(pick.column_int64(5)) + 1;
+      c.campaign_id = campaign_id;
+      last_position = pick.column_int64(6);
+      claims.push_back(std::move(c));
+    }
+    return last_position;
+  };
+  constexpr std::string_view kColumns =
+      "SELECT j.job_id, j.kind, j.config_json, j.seed, j.solver_version, j.attempts, "
+      "cj.position ";
+  // Forward from where this store's last claim stopped: the jobs before it are running or done,
+  // and stepping over them on every claim would make a claim cost O(done).
+  std::int64_t& cursor = claim_cursor_[campaign_id];
+  const std::int64_t from = cursor;
+  Statement forward =
+      db_.prepare(std::string(kColumns) +
+                  "FROM campaign_jobs cj JOIN jobs j ON j.job_id = cj.job_id "
+                  "WHERE cj.campaign_id = ?1 AND cj.position >= ?3 AND j.state = 'queued' "
+                  "ORDER BY cj.position LIMIT ?2");
+  forward.bind(1, campaign_id).bind(2, static_cast<std::int64_t>(max)).bind(3, from);
+  if (const std::int64_t last = read(forward); last >= 0) cursor = last + 1;
+  if (claims.size() < max) {
+    // Then the queued jobs behind the cursor (re-queued ones), found from the queued jobs of the
+    // store, which are few by then.
+    Statement behind =
+        db_.prepare(std::string(kColumns) +
+                    "FROM jobs j INDEXED BY jobs_by_state CROSS JOIN campaign_jobs cj "
+                    "ON cj.job_id = j.job_id AND cj.campaign_id = ?1 "
+                    "WHERE j.state = 'queued' AND cj.position < ?3 ORDER BY cj.position LIMIT ?2");
+    behind.bind(1, campaign_id).bind(2, static_cast<std::int64_t>(max - claims.size()));
+    behind.bind(3, from);
+    read(behind);
   }
   Statement attempt = db_.prepare(sql_with_now(
       "INSERT INTO attempts (job_id, number, campaign_id, host, owner_pid, owner_start, "
@@ -563,6 +597,7 @@ FailureOutcome JobStore::record_failure(const Claim& claim, const AttemptFailure
                    "WHERE job_id = ?1"));
   job.bind(1, claim.job_id).bind(2, final ? "failed" : "queued").bind(3, failures);
   job.bind(4, reason).run();
+  if (!final) rewind_cursor(claim);
   transaction.commit();
   return final ? FailureOutcome::kFailed : FailureOutcome::kRequeued;
 }
@@ -577,8 +612,19 @@ bool JobStore::release(const Claim& claim, const std::string& reason) {
   Statement job = db_.prepare(sql_with_now(
       "UPDATE jobs SET state = 'queued', error = ?2, updated_at = {now} WHERE job_id = ?1"));
   job.bind(1, claim.job_id).bind(2, reason).run();
+  rewind_cursor(claim);
   transaction.commit();
   return true;
+}
+
+void JobStore::rewind_cursor(const Claim& claim) {
+  // A job this store puts back comes next again, in campaign order (a retry right away).
+  const auto it = claim_cursor_.find(claim.campaign_id);
+  if (it == claim_cursor_.end()) return;
+  Statement q =
+      db_.prepare("SELECT position FROM campaign_jobs WHERE campaign_id = ?1 AND job_id = ?2");
+  q.bind(1, claim.campaign_id).bind(2, claim.job_id);
+  if (q.step()) it->second = std::min(it->second, q.column_int64(0));
 }
 
 namespace {
@@ -639,6 +685,7 @@ std::vector<Requeue> JobStore::reap(const ReapOptions& options) {
     reaped.push_back({s.job_id, s.reason});
   }
   transaction.commit();
+  if (!reaped.empty()) claim_cursor_.clear();  // rare: look from the start again
   return reaped;
 }
 
@@ -717,6 +764,7 @@ std::vector<Requeue> JobStore::verify_done(std::int64_t campaign_id, VerifyMode 
     requeue.bind(1, b.job->job_id).bind(2, "re-queued: " + b.reason).run();
     requeued.push_back({b.job->job_id, b.reason});
   }
+  if (!requeued.empty()) claim_cursor_.erase(campaign_id);
   Statement touch =
       db_.prepare("UPDATE results SET mtime_ns = ?3 WHERE job_id = ?1 AND sha256 = ?2");
   for (const auto& [d, mtime] : touched) {
@@ -736,6 +784,7 @@ std::size_t JobStore::requeue_failed(std::int64_t campaign_id) {
   update.bind(1, campaign_id).run();
   const int n = db_.changes();
   transaction.commit();
+  claim_cursor_.erase(campaign_id);
   return static_cast<std::size_t>(n);
 }
 

@@ -21,6 +21,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -91,6 +92,9 @@ struct Owner {
 Owner current_owner();
 // Whether `owner` (which must be on this host) still runs.
 bool owner_alive_on_this_host(const Owner& owner);
+// Whether a process of this pid runs on this host (a zombie does not: it has exited and waits
+// only for its parent, or for init, to collect it).
+bool process_running(std::int64_t pid);
 
 struct Claim {
   std::string job_id;
@@ -209,8 +213,10 @@ class JobStore {
   // Bead jobs only, by rate.
   std::vector<GroupCounts> group_counts(std::int64_t campaign_id);
 
-  // Claims up to `max` queued jobs of the campaign for `owner`, in campaign order, in one
-  // transaction: each becomes running with a new attempt.
+  // Claims up to `max` queued jobs of the campaign for `owner` in one transaction: each becomes
+  // running with a new attempt. Jobs come in campaign order (a job this store re-queues comes
+  // next again); jobs that another process re-queued behind the ones this store claimed already
+  // come once the queue ahead is empty.
   std::vector<Claim> claim(std::int64_t campaign_id, const Owner& owner, std::size_t max);
   // Records the solver processes' pids once started (one transaction for the batch).
   void set_pids(const std::vector<std::pair<std::int64_t, std::int64_t>>& attempt_pids);
@@ -238,7 +244,11 @@ class JobStore {
   Database& database() { return db_; }
 
  private:
+  void rewind_cursor(const Claim& claim);
+
   Database& db_;
+  // Per campaign: the position after this store's last claim (where the next one looks first).
+  std::map<std::int64_t, std::int64_t> claim_cursor_;
 };
 
 // Timestamps are ISO-8601 UTC text with milliseconds, as SQLite writes them.

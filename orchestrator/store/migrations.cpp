@@ -76,6 +76,7 @@ CREATE TABLE campaigns (
   definition_sha256 TEXT NOT NULL,
   retries           INTEGER NOT NULL CHECK (retries >= 0),
   on_failure        TEXT NOT NULL CHECK (on_failure IN ('keep_going', 'abort')),
+  aggregates_stale  INTEGER NOT NULL DEFAULT 1 CHECK (aggregates_stale IN (0, 1)),
   created_at        TEXT NOT NULL,
   updated_at        TEXT NOT NULL
 );
@@ -102,7 +103,7 @@ CREATE TABLE jobs (
   CHECK (state <> 'running' OR last_attempt IS NOT NULL)
 );
 CREATE INDEX jobs_by_state ON jobs (state);
-CREATE INDEX jobs_by_group ON jobs (param_set_id, rate_mm_s, protocol);
+CREATE INDEX jobs_summary ON jobs (job_id, state, kind, param_set_id, rate_mm_s, protocol);
 
 CREATE TABLE campaign_jobs (
   campaign_id INTEGER NOT NULL REFERENCES campaigns(id) ON DELETE CASCADE,
@@ -174,6 +175,23 @@ CREATE TRIGGER jobs_done_needs_result_insert BEFORE INSERT ON jobs
 WHEN NEW.state = 'done' AND NOT EXISTS (SELECT 1 FROM results WHERE job_id = NEW.job_id)
 BEGIN
   SELECT RAISE(ABORT, 'a job is done only with a recorded result (row in results)');
+END;
+
+CREATE TRIGGER jobs_outcome_marks_aggregates AFTER UPDATE OF state ON jobs
+WHEN OLD.state <> NEW.state AND
+     (OLD.state IN ('done', 'failed') OR NEW.state IN ('done', 'failed'))
+BEGIN
+  UPDATE campaigns SET aggregates_stale = 1
+  WHERE aggregates_stale = 0
+    AND id IN (SELECT campaign_id FROM campaign_jobs WHERE job_id = NEW.job_id);
+END;
+CREATE TRIGGER campaign_jobs_insert_marks_aggregates AFTER INSERT ON campaign_jobs
+BEGIN
+  UPDATE campaigns SET aggregates_stale = 1 WHERE id = NEW.campaign_id AND aggregates_stale = 0;
+END;
+CREATE TRIGGER campaign_jobs_delete_marks_aggregates AFTER DELETE ON campaign_jobs
+BEGIN
+  UPDATE campaigns SET aggregates_stale = 1 WHERE id = OLD.campaign_id AND aggregates_stale = 0;
 END;
 
 CREATE TABLE aggregate_groups (

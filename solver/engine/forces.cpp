@@ -78,12 +78,18 @@ std::size_t find_interacting(const System& s, std::size_t i0, std::size_t i1,
   const std::uint32_t* offsets = nl.offsets_.data();
   const std::uint32_t* nbr = nl.neighbors_.data();
   const std::size_t ns = s.n_species;
+  // Partners a few spheres ahead are prefetched: for a few percent of the entries j is far from
+  // i in memory (the space-filling order cannot keep every neighbour near), and those misses
+  // otherwise dominate this pass.
+  constexpr std::uint32_t kAhead = 32;
+  const std::uint32_t k_end = offsets[i1];
   std::size_t m = 0;
   for (std::size_t i = i0; i < i1; ++i) {
     const Vec3 xi = x[i];
     const double ri = rad[i];
     const PairConstants* row = s.pair.data() + species[i] * ns;
     for (std::uint32_t k = offsets[i]; k < offsets[i + 1]; ++k) {
+      if (k + kAhead < k_end) __builtin_prefetch(x + nbr[k + kAhead]);
       const std::uint32_t j = nbr[k];
       const double rsum = ri + rad[j];
       double reach = rsum;
@@ -100,7 +106,7 @@ std::size_t find_interacting(const System& s, std::size_t i0, std::size_t i1,
 // (a sparse subset of a large table) and the data of partner j (which is far from i in memory for
 // a few percent of the contacts) are what the pair loop otherwise waits for.
 template <TangentialKind kTangential, RollingKind kRolling>
-void gather(System& s, const std::uint32_t* kept, std::size_t nb, std::size_t ahead,
+void gather(const System& s, const std::uint32_t* kept, std::size_t nb, std::size_t ahead,
             std::uint64_t epoch, ContactBlock& b) {
   constexpr bool kSpin = kTangential != TangentialKind::kNone || kRolling != RollingKind::kNone;
   const SphereArrays& sp = s.spheres;
@@ -115,8 +121,8 @@ void gather(System& s, const std::uint32_t* kept, std::size_t nb, std::size_t ah
   const std::uint32_t* nbr = nl.neighbors_.data();
   const ContactHistory* hist = nl.history_.data();
   const std::uint32_t ns = static_cast<std::uint32_t>(s.n_species);
-  Vec3* force = s.spheres.force.data();
-  Vec3* torque = s.spheres.torque.data();
+  const Vec3* force = sp.force.data();
+  const Vec3* torque = sp.torque.data();
   for (std::size_t c = 0; c < nb; ++c) {
     if (c < ahead) {
       const std::uint32_t k_next = kept[nb + c];
@@ -437,18 +443,21 @@ void System::compute_forces() {
   SphereArrays& sp = spheres;
   const std::size_t n = sp.size();
   const Vec3 g = body_forces.gravity;
+  const bool central = body_forces.central;
+  const Vec3 c = body_forces.central_centre;
+  const double a = body_forces.central_acceleration;
+  const int nt = std::max(1, threads);
+#pragma omp parallel for num_threads(nt) if (nt > 1) schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
-    sp.force[i] = g * sp.mass[i];
-    sp.torque[i] = {};
-  }
-  if (body_forces.central) {
-    const Vec3 c = body_forces.central_centre;
-    const double a = body_forces.central_acceleration;
-    for (std::size_t i = 0; i < n; ++i) {
+    const double m = sp.mass[i];
+    Vec3 f = g * m;
+    if (central) {
       const Vec3 d = sp.position[i] - c;
       const double r2 = norm2(d);
-      if (r2 > 0.0) sp.force[i] -= d * (sp.mass[i] * a / std::sqrt(r2));
+      if (r2 > 0.0) f -= d * (m * a / std::sqrt(r2));
     }
+    sp.force[i] = f;
+    sp.torque[i] = {};
   }
   if (models.tangential == TangentialKind::kHistory)
     dispatch_rolling<TangentialKind::kHistory>(*this, pair_scratch_, epoch_);

@@ -138,6 +138,8 @@ std::size_t System::contact_count() const {
 
 void System::update_members() {
   TetrapodArrays& t = tetrapods;
+  const int nt = std::max(1, threads);
+#pragma omp parallel for num_threads(nt) if (nt > 1) schedule(static)
   for (std::size_t b = 0; b < t.size(); ++b) {
     const Vec3 omega = t.angular_momentum[b] * (1.0 / t.inertia);
     for (std::size_t k = 0; k < 4; ++k) {
@@ -152,6 +154,8 @@ void System::update_members() {
 
 void System::reduce_members() {
   TetrapodArrays& t = tetrapods;
+  const int nt = std::max(1, threads);
+#pragma omp parallel for num_threads(nt) if (nt > 1) schedule(static)
   for (std::size_t b = 0; b < t.size(); ++b) {
     Vec3 f{};
     Vec3 tq{};
@@ -165,26 +169,48 @@ void System::reduce_members() {
   }
 }
 
+// The per-particle loops are shared among the threads (each element is independent, so the
+// result does not depend on the thread count).
 void System::half_kick() {
   const double h = 0.5 * dt;
-  for (std::size_t i = 0; i < n_free; ++i) {
-    spheres.velocity[i] += spheres.force[i] * (h * inv_mass_[i]);
-    spheres.angular_velocity[i] += spheres.torque[i] * (h * inv_inertia_[i]);
-  }
   TetrapodArrays& t = tetrapods;
-  for (std::size_t b = 0; b < t.size(); ++b) {
-    t.velocity[b] += t.force[b] * (h / t.mass);
-    t.angular_momentum[b] += t.torque[b] * h;
+  const int nt = std::max(1, threads);
+#pragma omp parallel num_threads(nt) if (nt > 1)
+  {
+#pragma omp for schedule(static) nowait
+    for (std::size_t i = 0; i < n_free; ++i) {
+      spheres.velocity[i] += spheres.force[i] * (h * inv_mass_[i]);
+      spheres.angular_velocity[i] += spheres.torque[i] * (h * inv_inertia_[i]);
+    }
+#pragma omp for schedule(static)
+    for (std::size_t b = 0; b < t.size(); ++b) {
+      t.velocity[b] += t.force[b] * (h / t.mass);
+      t.angular_momentum[b] += t.torque[b] * h;
+    }
   }
 }
 
-void System::drift() {
-  for (std::size_t i = 0; i < n_free; ++i) spheres.position[i] += spheres.velocity[i] * dt;
+// The first half kick and the drift in one pass over the arrays (the step is memory-bound).
+void System::kick_drift() {
+  const double h = 0.5 * dt;
   TetrapodArrays& t = tetrapods;
-  for (std::size_t b = 0; b < t.size(); ++b) {
-    t.position[b] += t.velocity[b] * dt;
-    const Vec3 omega = t.angular_momentum[b] * (1.0 / t.inertia);
-    t.orientation[b] = normalized(from_rotation_vector(omega * dt) * t.orientation[b]);
+  const int nt = std::max(1, threads);
+#pragma omp parallel num_threads(nt) if (nt > 1)
+  {
+#pragma omp for schedule(static) nowait
+    for (std::size_t i = 0; i < n_free; ++i) {
+      spheres.velocity[i] += spheres.force[i] * (h * inv_mass_[i]);
+      spheres.angular_velocity[i] += spheres.torque[i] * (h * inv_inertia_[i]);
+      spheres.position[i] += spheres.velocity[i] * dt;
+    }
+#pragma omp for schedule(static)
+    for (std::size_t b = 0; b < t.size(); ++b) {
+      t.velocity[b] += t.force[b] * (h / t.mass);
+      t.angular_momentum[b] += t.torque[b] * h;
+      t.position[b] += t.velocity[b] * dt;
+      const Vec3 omega = t.angular_momentum[b] * (1.0 / t.inertia);
+      t.orientation[b] = normalized(from_rotation_vector(omega * dt) * t.orientation[b]);
+    }
   }
   for (Wall& w : walls) w.point += w.velocity * dt;
 }
@@ -192,8 +218,7 @@ void System::drift() {
 void System::step() {
   // Work of the walls on the particles, trapezoidal in time: half with the old forces...
   for (const Wall& w : walls) wall_work_ -= 0.5 * dt * dot(w.force, w.velocity);
-  half_kick();
-  drift();
+  kick_drift();
   update_members();
   bool rebuild = neighbors.needs_rebuild(spheres.position);
   for (const Wall& w : walls)

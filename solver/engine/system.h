@@ -136,7 +136,7 @@ class System {
   void sort_spatially();
   void reduce_members();
   void half_kick();
-  void drift();
+  void kick_drift();  // half_kick() then the drift, fused
   double wall_work_ = 0.0;
   std::uint64_t epoch_ = 0;
   PairLoopScratch pair_scratch_;

@@ -44,10 +44,14 @@ void NeighborList::build(const std::vector<Vec3>& pos, const std::vector<double>
     iz = std::min(static_cast<long>((p.z - lo.z) / cz), nz - 1);
   };
 
-  // Counting sort of spheres by cell.
+  // Counting sort of spheres by cell. The work arrays are members, reused from build to build:
+  // a rebuild allocates (and page-faults) nothing once the sizes have settled.
   const std::size_t ncells = static_cast<std::size_t>(nx * ny * nz);
-  std::vector<std::uint32_t> cell_start(ncells + 1, 0);
-  std::vector<std::uint32_t> cell_of(n);
+  std::vector<std::uint32_t>& cell_start = work_.cell_start;
+  std::vector<std::uint32_t>& cell_of = work_.cell_of;
+  std::vector<std::uint32_t>& sorted = work_.sorted;
+  cell_start.assign(ncells + 1, 0);
+  cell_of.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
     long ix, iy, iz;
     index_of(pos[i], ix, iy, iz);
@@ -55,16 +59,19 @@ void NeighborList::build(const std::vector<Vec3>& pos, const std::vector<double>
     ++cell_start[cell_of[i] + 1];
   }
   for (std::size_t c = 0; c < ncells; ++c) cell_start[c + 1] += cell_start[c];
-  std::vector<std::uint32_t> sorted(n);
+  sorted.resize(n);
   {
-    std::vector<std::uint32_t> fill(cell_start.begin(), cell_start.end() - 1);
+    std::vector<std::uint32_t>& fill = work_.fill;
+    fill.assign(cell_start.begin(), cell_start.end() - 1);
     for (std::size_t i = 0; i < n; ++i) sorted[fill[cell_of[i]]++] = static_cast<std::uint32_t>(i);
   }
 
-  std::vector<std::uint32_t> new_offsets(n + 1, 0);
-  std::vector<std::uint32_t> new_neighbors;
-  new_neighbors.reserve(neighbors_.size() + n * 4);
-  std::vector<std::uint32_t> partners;
+  std::vector<std::uint32_t>& new_offsets = work_.offsets;
+  std::vector<std::uint32_t>& new_neighbors = work_.neighbors;
+  new_offsets.assign(n + 1, 0);
+  new_neighbors.clear();
+  new_neighbors.reserve(neighbors_.size() + neighbors_.size() / 8 + n);
+  std::vector<std::uint32_t>& partners = work_.partners;
   for (std::size_t i = 0; i < n; ++i) {
     long ix, iy, iz;
     index_of(pos[i], ix, iy, iz);
@@ -94,23 +101,23 @@ void NeighborList::build(const std::vector<Vec3>& pos, const std::vector<double>
     new_offsets[i + 1] = static_cast<std::uint32_t>(new_neighbors.size());
   }
 
-  // Carry history across: both old and new partner lists of i are sorted, so merge them.
-  std::vector<ContactHistory> new_history(new_neighbors.size());
-  if (offsets_.size() == n + 1) {
-    for (std::size_t i = 0; i < n; ++i) {
-      std::uint32_t a = offsets_[i];
-      const std::uint32_t a_end = offsets_[i + 1];
-      for (std::uint32_t b = new_offsets[i]; b < new_offsets[i + 1] && a < a_end; ++b) {
-        while (a < a_end && neighbors_[a] < new_neighbors[b]) ++a;
-        if (a < a_end && neighbors_[a] == new_neighbors[b]) {
-          new_history[b] = history_[a];
-        }
-      }
+  // Carry history across: both old and new partner lists of i are sorted, so merge them. Every
+  // new entry is written (carried or fresh), so the reused buffer needs no clearing.
+  std::vector<ContactHistory>& new_history = work_.history;
+  new_history.reserve(new_neighbors.size() + new_neighbors.size() / 8);
+  new_history.resize(new_neighbors.size());
+  const bool carry = offsets_.size() == n + 1;
+  for (std::size_t i = 0; i < n; ++i) {
+    std::uint32_t a = carry ? offsets_[i] : 0;
+    const std::uint32_t a_end = carry ? offsets_[i + 1] : 0;
+    for (std::uint32_t b = new_offsets[i]; b < new_offsets[i + 1]; ++b) {
+      while (a < a_end && neighbors_[a] < new_neighbors[b]) ++a;
+      new_history[b] = a < a_end && neighbors_[a] == new_neighbors[b] ? history_[a] : ContactHistory{};
     }
   }
-  offsets_ = std::move(new_offsets);
-  neighbors_ = std::move(new_neighbors);
-  history_ = std::move(new_history);
+  offsets_.swap(new_offsets);
+  neighbors_.swap(new_neighbors);
+  history_.swap(new_history);
   owner_.resize(neighbors_.size());
   for (std::size_t i = 0; i < n; ++i)
     for (std::uint32_t k = offsets_[i]; k < offsets_[i + 1]; ++k) owner_[k] = static_cast<std::uint32_t>(i);

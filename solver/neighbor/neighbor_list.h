@@ -54,6 +54,14 @@ class NeighborList {
   std::vector<ContactHistory> history_;
 
  private:
+  // Work arrays of build(), kept so that rebuilding does not allocate. offsets, neighbors and
+  // history hold the previous list's storage between builds (swapped in and out).
+  struct BuildWork {
+    std::vector<std::uint32_t> cell_start, cell_of, sorted, fill, partners;
+    std::vector<std::uint32_t> offsets, neighbors;
+    std::vector<ContactHistory> history;
+  };
+  BuildWork work_;
   std::vector<Vec3> built_at_;
   double skin_ = 0.0;
   std::size_t builds_ = 0;

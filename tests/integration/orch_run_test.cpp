@@ -263,8 +263,7 @@ TEST_F(OrchestratorRun, KillNineAtRandomMomentsThenResumeFinishesEverythingOnce)
       run_cli({(kBin / "tetragel").string(), "repair", "--db", db_path_.string()}, "repair");
   EXPECT_EQ(repair.code, 0) << repair.out << repair.err;
   for (const auto& e : fs::directory_iterator(dir_ / "c")) {
-    EXPECT_EQ(e.path().string().find(".tmp."), std::string::npos) << e.path() << "\n"
-                                                                   << repair.out;
+    EXPECT_EQ(e.path().string().find(".tmp."), std::string::npos) << e.path() << "\n" << repair.out;
   }
 }
 

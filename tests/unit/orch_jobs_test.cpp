@@ -163,6 +163,33 @@ TEST_F(JobStoreTest, ClaimsInCampaignOrderAndNeverTwice) {
   EXPECT_EQ(c.queued, 0u);
 }
 
+TEST_F(JobStoreTest, AJobPutBackComesNextAndOneRequeuedElsewhereAfterTheQueueAhead) {
+  Database db = open();
+  JobStore store(db);
+  const auto jobs = scenes(0, 6);
+  store.submit(campaign("c"), jobs);
+  const std::int64_t id = store.find_campaign("c")->id;
+  const auto first = store.claim(id, current_owner(), 3);  // jobs 0, 1, 2
+  ASSERT_EQ(first.size(), 3u);
+  // This store puts job 1 back: it is claimed next, before 3.
+  ASSERT_TRUE(store.release(first[1], "stopped"));
+  EXPECT_EQ(store.claim(id, current_owner(), 1).at(0).job_id, jobs[1].job_id);
+  // Another connection (another orchestrator) puts job 0 back: this store finds it once the
+  // jobs ahead of its cursor (3, 4, 5) are claimed, and in the same claim if there is room.
+  {
+    Database other = open();
+    JobStore elsewhere(other);
+    ASSERT_TRUE(elsewhere.release(first[0], "stopped elsewhere"));
+  }
+  const auto rest = store.claim(id, current_owner(), 10);
+  ASSERT_EQ(rest.size(), 4u);
+  EXPECT_EQ(rest[0].job_id, jobs[3].job_id);
+  EXPECT_EQ(rest[2].job_id, jobs[5].job_id);
+  EXPECT_EQ(rest[3].job_id, jobs[0].job_id);
+  EXPECT_EQ(rest[3].attempt, 2);
+  EXPECT_TRUE(store.claim(id, current_owner(), 10).empty());
+}
+
 TEST_F(JobStoreTest, DoneNeedsARecordedResult) {
   Database db = open();
   JobStore store(db);

@@ -40,7 +40,8 @@ RecordingAnalysis analyse_recording(const Recording& recording, const AnalysisOp
 
   // Smoothing the travel removes the 1 um quantisation steps at slow rates; during the test
   // the probe moves at constant speed, where a centred average is unbiased.
-  const std::vector<double> travel = running_average(travel_of(recording), options.contact.window);
+  const std::vector<double> raw_travel = travel_of(recording);
+  const std::vector<double> travel = running_average(raw_travel, options.contact.window);
   a.trigger = find_trigger(samples.force_n, options.contact);
   if (!a.trigger) {
     a.failure = "the force never rises consistently above the trigger (" +
@@ -53,7 +54,6 @@ RecordingAnalysis analyse_recording(const Recording& recording, const AnalysisOp
   // The loading branch ends where the probe first reaches its deepest position (the hold of a
   // relaxation test, the turning point of a cycle, the end of a monotonic test), judged on the
   // raw travel: a running average would reach it up to half a window early.
-  const std::vector<double> raw_travel = travel_of(recording);
   const double deepest = *std::max_element(raw_travel.begin(), raw_travel.end());
   a.loading_end_index = 0;
   while (a.loading_end_index + 1 < raw_travel.size() &&
