@@ -9,6 +9,10 @@ if(TETRAGEL_ORCH_SOURCES)
                         ${HDF5_C_LIBRARIES} Threads::Threads)
   target_compile_definitions(tetragel_orchestrator PUBLIC
                              TETRAGEL_SCHEMA_DIR="${CMAKE_SOURCE_DIR}/schemas")
+  # calibrate/: Eigen, Boost.Math (header-only) and NLopt.
+  find_package(Boost 1.74 REQUIRED)
+  find_package(NLopt REQUIRED)
+  target_link_libraries(tetragel_orchestrator PUBLIC Eigen3::Eigen Boost::headers NLopt::nlopt)
 endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/app/main.cpp)
   file(GLOB TETRAGEL_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/app/*.cpp)

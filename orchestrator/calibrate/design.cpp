@@ -1,0 +1,133 @@
+#include "orchestrator/calibrate/design.h"
+
+#include <algorithm>
+#include <cmath>
+#include <set>
+#include <stdexcept>
+
+namespace tetragel::calibrate {
+
+void to_json(nlohmann::json& j, const Parameter& p) {
+  j = nlohmann::json{{"name", p.name}, {"min", p.min}, {"max", p.max}};
+}
+
+void from_json(const nlohmann::json& j, Parameter& p) {
+  j.at("name").get_to(p.name);
+  j.at("min").get_to(p.min);
+  j.at("max").get_to(p.max);
+}
+
+void validate(std::span<const Parameter> parameters) {
+  if (parameters.empty()) throw std::invalid_argument("calibration: no parameters");
+  std::set<std::string> names;
+  for (const Parameter& p : parameters) {
+    if (p.name.empty()) throw std::invalid_argument("calibration: a parameter has no name");
+    if (!names.insert(p.name).second)
+      throw std::invalid_argument("calibration: parameter '" + p.name + "' given twice");
+    if (!std::isfinite(p.min) || !std::isfinite(p.max) || !(p.min < p.max))
+      throw std::invalid_argument("calibration: parameter '" + p.name +
+                                  "' needs finite bounds with min < max");
+  }
+}
+
+double to_natural(double coded, const Parameter& p) {
+  return 0.5 * (p.min + p.max) + coded * 0.5 * (p.max - p.min);
+}
+
+double to_coded(double natural, const Parameter& p) {
+  return (natural - 0.5 * (p.min + p.max)) / (0.5 * (p.max - p.min));
+}
+
+namespace {
+void check_size(std::size_t n, std::span<const Parameter> parameters) {
+  if (n != parameters.size())
+    throw std::invalid_argument("calibration: point has " + std::to_string(n) + " values for " +
+                                std::to_string(parameters.size()) + " parameters");
+}
+}  // namespace
+
+Point to_natural(std::span<const double> coded, std::span<const Parameter> parameters) {
+  check_size(coded.size(), parameters);
+  Point v(coded.size());
+  for (std::size_t i = 0; i < v.size(); ++i) v[i] = to_natural(coded[i], parameters[i]);
+  return v;
+}
+
+Point to_coded(std::span<const double> natural, std::span<const Parameter> parameters) {
+  check_size(natural.size(), parameters);
+  Point c(natural.size());
+  for (std::size_t i = 0; i < c.size(); ++i) c[i] = to_coded(natural[i], parameters[i]);
+  return c;
+}
+
+FactorialDesign full_factorial(std::span<const Parameter> parameters) {
+  validate(parameters);
+  const std::size_t k = parameters.size();
+  if (k > 20) throw std::invalid_argument("full factorial: more than 20 factors");
+  FactorialDesign d;
+  d.parameters.assign(parameters.begin(), parameters.end());
+  const std::size_t runs = std::size_t{1} << k;
+  d.coded.reserve(runs);
+  d.natural.reserve(runs);
+  for (std::size_t r = 0; r < runs; ++r) {
+    std::vector<double> c(k);
+    Point v(k);
+    for (std::size_t i = 0; i < k; ++i) {
+      const bool high = ((r >> i) & 1U) != 0;
+      c[i] = high ? 1.0 : -1.0;
+      v[i] = high ? parameters[i].max : parameters[i].min;  // exact bounds, no rounding
+    }
+    d.coded.push_back(std::move(c));
+    d.natural.push_back(std::move(v));
+  }
+  return d;
+}
+
+Point centre_point(std::span<const Parameter> parameters) {
+  validate(parameters);
+  Point v(parameters.size());
+  for (std::size_t i = 0; i < v.size(); ++i) v[i] = to_natural(0.0, parameters[i]);
+  return v;
+}
+
+std::vector<Parameter> Subspace::active_parameters() const {
+  std::vector<Parameter> out;
+  for (std::size_t i : active) out.push_back(all[i]);
+  return out;
+}
+
+Point Subspace::embed(std::span<const double> active_point) const {
+  if (active_point.size() != active.size())
+    throw std::invalid_argument("subspace: point has " + std::to_string(active_point.size()) +
+                                " values for " + std::to_string(active.size()) +
+                                " active parameters");
+  Point full = full_values;
+  for (std::size_t a = 0; a < active.size(); ++a) full[active[a]] = active_point[a];
+  return full;
+}
+
+Point Subspace::project(std::span<const double> full_point) const {
+  check_size(full_point.size(), all);
+  Point p(active.size());
+  for (std::size_t a = 0; a < active.size(); ++a) p[a] = full_point[active[a]];
+  return p;
+}
+
+Subspace fix_at_mid_range(std::span<const Parameter> all, std::span<const std::string> keep) {
+  validate(all);
+  Subspace s;
+  s.all.assign(all.begin(), all.end());
+  s.full_values = centre_point(all);
+  for (const std::string& name : keep) {
+    const auto it =
+        std::find_if(all.begin(), all.end(), [&](const Parameter& p) { return p.name == name; });
+    if (it == all.end())
+      throw std::invalid_argument("subspace: '" + name + "' is not a calibrated parameter");
+    s.active.push_back(static_cast<std::size_t>(it - all.begin()));
+  }
+  std::sort(s.active.begin(), s.active.end());
+  s.active.erase(std::unique(s.active.begin(), s.active.end()), s.active.end());
+  return s;
+}
+
+}  // namespace tetragel::calibrate
