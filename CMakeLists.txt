@@ -38,6 +38,9 @@ find_package(SQLite3 REQUIRED)
 find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+# MPI execution of campaigns (tetragel run --mpi); the C API only, no MPI-2 C++ bindings.
+set(MPI_CXX_SKIP_MPICXX ON)
+find_package(MPI REQUIRED COMPONENTS CXX)
 
 # The version string recorded in every result file and job hash.
 set(TETRAGEL_VERSION ${PROJECT_VERSION})

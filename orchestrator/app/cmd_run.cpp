@@ -1,13 +1,16 @@
 // tetragel run CAMPAIGN.json | --campaign NAME     submit (idempotent) and run to the end
+//   [--mpi]                                        ... on the ranks of an MPI job (docs/cluster.md)
 // tetragel submit CAMPAIGN.json                    submit only
 #include <unistd.h>
 
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include "orchestrator/app/campaign_cli.h"
 #include "orchestrator/campaign/campaign.h"
 #include "orchestrator/exec/local_pool.h"
+#include "orchestrator/exec/mpi_executor.h"
 #include "orchestrator/exec/runner.h"
 #include "orchestrator/store/migrations.h"
 #include "solver/version.h"
@@ -84,12 +87,34 @@ struct RunArgs {
   bool retry_failed = false;
   bool no_wait = false;
   bool quiet = false;
+  bool mpi = false;
   int heartbeat_s = 10;
   int grace_s = 120;
   Format format = Format::kTable;
 };
 
 int run_run(const RunArgs& args, const Context& context) {
+  // Under --mpi every rank runs this command: ranks >= 1 serve rank 0's tasks and return; only
+  // rank 0 goes on, and only it opens the database. Checks that need no MPI come first, so that
+  // no rank waits for a rank 0 that has already given up.
+  if (args.mpi && args.workers > 0) {
+    throw UsageError(
+        "--workers does not apply with --mpi: every rank but rank 0 runs one realisation "
+        "(mpirun -n N gives N - 1 at once)");
+  }
+  std::optional<exec::MpiWorld> world;
+  if (args.mpi) {
+    world.emplace();
+    if (world->size() < 2) {
+      throw UsageError(
+          "--mpi needs at least 2 MPI ranks (mpirun -n N, N >= 2): rank 0 runs the campaign, "
+          "ranks 1 to N-1 one realisation each; on one machine, run without --mpi");
+    }
+    if (world->rank() > 0) {
+      exec::serve_tasks(*world);
+      return kExitOk;
+    }
+  }
   if (args.file.empty() && args.campaign.empty()) {
     throw UsageError("give a campaign file (tetragel run CAMPAIGN.json) or --campaign NAME");
   }
@@ -131,6 +156,8 @@ int run_run(const RunArgs& args, const Context& context) {
   exec::RunOptions options;
   options.solver = solver;
   options.results_root = results_root(context, args.results);
+  // Workers may start in another directory (another node): give them absolute paths.
+  if (world) options.results_root = fs::absolute(options.results_root);
   options.heartbeat_interval = std::chrono::seconds(args.heartbeat_s);
   options.heartbeat_grace = std::chrono::seconds(args.grace_s);
   options.on_interrupt =
@@ -140,8 +167,14 @@ int run_run(const RunArgs& args, const Context& context) {
   options.wait_for_others = !args.no_wait;
   options.progress = !args.quiet && ::isatty(STDERR_FILENO) != 0;
   auto log = campaign_logger(options.results_root, name, args.quiet);
-  exec::LocalPool pool(args.workers > 0 ? args.workers : exec::LocalPool::default_slots());
-  const exec::RunSummary s = exec::run_campaign(db, name, pool, options, *log);
+  std::unique_ptr<exec::Executor> executor;
+  if (world) {
+    executor = std::make_unique<exec::MpiExecutor>(*world);
+  } else {
+    executor = std::make_unique<exec::LocalPool>(
+        args.workers > 0 ? args.workers : exec::LocalPool::default_slots());
+  }
+  const exec::RunSummary s = exec::run_campaign(db, name, *executor, options, *log);
 
   if (args.format == Format::kJson) {
     std::cout << nlohmann::json{{"campaign", name},
@@ -223,6 +256,11 @@ void add_run_commands(CLI::App& app, Context& context) {
                   "(default 120)")
       ->check(CLI::Range(2, 86400));
   run->add_flag("--quiet,-q", args->quiet, "No progress line, summary or warnings on stderr");
+  run->add_flag("--mpi", args->mpi,
+                "Run on the ranks of an MPI job (mpirun -n N / srun, N >= 2): rank 0 runs the "
+                "campaign and alone opens the database, ranks 1 to N-1 run one realisation each "
+                "in the results directory, which all nodes must share; N = 1 is an error (exit "
+                "2); see docs/cluster.md");
   add_format_option(*run, args->format);
   add_database_option(*run, context);
   run->callback(

@@ -1,8 +1,8 @@
 #pragma once
 // Where solver processes run. The campaign runner (runner.h) hands an Executor one task per
 // realisation and collects how each ended; it does not know whether the process is a child of
-// this one (LocalPool) or runs on another node (an MPI backend, issue 5, implements the same
-// interface: start() sends the task to an idle rank, wait() collects the ranks' reports).
+// this one (LocalPool) or runs on another node (MpiExecutor, mpi_executor.h: start() sends the
+// task to an idle rank, wait() collects the ranks' reports).
 #include <chrono>
 #include <cstdint>
 #include <filesystem>
@@ -17,6 +17,15 @@ struct Task {
   std::vector<std::string> argv;  // argv[0] is the executable's path
   // The process's stdout and stderr go here (truncated at start).
   std::filesystem::path log_file;
+  // The file the process is expected to write (empty: none). Executors whose processes run on
+  // another host read its checksum there (TaskResult::remote_read).
+  std::filesystem::path result_file;
+};
+
+// What the host that ran a task read of its result file after the process ended.
+struct RemoteRead {
+  std::optional<std::string> sha256;  // lower-case hex; unset when the file could not be read
+  std::string error;                  // why it could not
 };
 
 struct TaskResult {
@@ -30,6 +39,11 @@ struct TaskResult {
   bool stopped = false;
   // A task that could not be started at all (exec failed) ends with exit status 127 and this.
   std::string start_error;
+  // Where the process ran, for the log (e.g. "rank 3 on node17"); empty for a local child.
+  std::string where;
+  // Set by executors whose processes run on another host (MPI) for tasks with a result_file:
+  // the runner records a result only if it reads the same bytes there.
+  std::optional<RemoteRead> remote_read;
 };
 
 class Executor {

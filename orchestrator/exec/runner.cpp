@@ -94,6 +94,10 @@ std::string last_line(const std::string& text) {
                      end + 1 - (start == std::string::npos ? 0 : start + 1));
 }
 
+void sleep_interruptibly(std::chrono::milliseconds ms) {
+  ::poll(nullptr, 0, static_cast<int>(ms.count()));
+}
+
 struct Checked {
   std::optional<store::ResultRecord> record;
   std::string error;
@@ -158,6 +162,34 @@ Checked check_result(const store::Claim& claim, const fs::path& path) {
   return out;
 }
 
+// check_result, and for a process that ran on another host (TaskResult::remote_read), that this
+// host reads the bytes that one read. A shared file system may show a file renamed into place
+// on another node a moment late: a file missing or different here is looked at again a few times
+// before the attempt counts as failed.
+Checked check_remote_result(const store::Claim& claim, const fs::path& path, const TaskResult& r) {
+  if (!r.remote_read) return check_result(claim, path);
+  const RemoteRead& remote = *r.remote_read;
+  if (!remote.sha256) {
+    Checked out;
+    out.error =
+        "the solver exited 0 but " + r.where + " could not read its result file: " + remote.error;
+    return out;
+  }
+  Checked checked;
+  for (const int delay_ms : {0, 100, 300, 1000}) {
+    if (delay_ms > 0) sleep_interruptibly(std::chrono::milliseconds(delay_ms));
+    checked = check_result(claim, path);
+    if (!checked.retriable) return checked;
+    if (checked.record && checked.record->sha256 == *remote.sha256) return checked;
+  }
+  if (!checked.record) return checked;
+  Checked out;
+  out.error = "result file " + path.string() + " has SHA-256 " + checked.record->sha256 +
+              " here but " + *remote.sha256 + " on " + r.where +
+              " (is the results directory shared by all nodes?)";
+  return out;
+}
+
 store::AttemptFailure failure_of(const TaskResult& r, const fs::path& log_file) {
   store::AttemptFailure f;
   f.exit_status = r.exit_status;
@@ -194,10 +226,6 @@ std::string duration_text(double seconds) {
   char buffer[32];
   std::snprintf(buffer, sizeof buffer, "%lld:%02lld:%02lld", s / 3600, (s / 60) % 60, s % 60);
   return buffer;
-}
-
-void sleep_interruptibly(std::chrono::milliseconds ms) {
-  ::poll(nullptr, 0, static_cast<int>(ms.count()));
 }
 
 struct Running {
@@ -352,13 +380,15 @@ RunSummary run_campaign(store::Database& db, const std::string& campaign_name, E
     std::error_code ec;
     fs::remove(job.paths.result.string() + ".tmp." + std::to_string(r.pid), ec);
 
+    const std::string on = r.where.empty() ? std::string() : " (" + r.where + ")";
     if (r.exit_status == 0 && r.start_error.empty()) {
-      Checked checked = check_result(claim, job.paths.result);
+      Checked checked = check_remote_result(claim, job.paths.result, r);
       if (checked.record) {
         if (store.record_success(claim, *checked.record)) {
           ++summary.succeeded;
-          log.info("job {} done (attempt {}, {:.2f} s, sha256 {})", claim.job_id, claim.attempt,
-                   r.wall_seconds, checked.record->sha256.substr(0, 16));
+          log.info("job {} done (attempt {}, {:.2f} s{}, sha256 {})", claim.job_id, claim.attempt,
+                   r.wall_seconds, r.where.empty() ? "" : ", " + r.where,
+                   checked.record->sha256.substr(0, 16));
         } else {
           ++summary.lost_claims;
           log.warn("job {}: finished, but its claim was taken back meanwhile; not recorded",
@@ -373,7 +403,7 @@ RunSummary run_campaign(store::Database& db, const std::string& campaign_name, E
       f.stderr_tail = file_tail(job.paths.log);
       const auto outcome = store.record_failure(claim, f, retries);
       ++summary.failed_attempts;
-      log.error("job {} attempt {}: {}", claim.job_id, claim.attempt, f.error);
+      log.error("job {} attempt {}{}: {}", claim.job_id, claim.attempt, on, f.error);
       if (outcome == store::FailureOutcome::kFailed && abort_on_failure) {
         summary.aborted = true;
         summary.abort_reason = "job " + claim.job_id + " failed: " + f.error;
@@ -396,10 +426,11 @@ RunSummary run_campaign(store::Database& db, const std::string& campaign_name, E
     ++summary.failed_attempts;
     switch (outcome) {
       case store::FailureOutcome::kRequeued:
-        log.warn("job {} attempt {} failed, will retry: {}", claim.job_id, claim.attempt, f.error);
+        log.warn("job {} attempt {}{} failed, will retry: {}", claim.job_id, claim.attempt, on,
+                 f.error);
         break;
       case store::FailureOutcome::kFailed:
-        log.error("job {} failed for good after attempt {}: {}", claim.job_id, claim.attempt,
+        log.error("job {} failed for good after attempt {}{}: {}", claim.job_id, claim.attempt, on,
                   f.error);
         if (abort_on_failure) {
           summary.aborted = true;
@@ -445,6 +476,7 @@ RunSummary run_campaign(store::Database& db, const std::string& campaign_name, E
           task.argv.push_back(std::to_string(*claim.seed));
         }
         task.log_file = job.paths.log;
+        task.result_file = job.paths.result;
         try {
           // A file under the final name that was never recorded (an attempt killed after its
           // rename) must not pass for this attempt's result.

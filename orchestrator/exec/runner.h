@@ -11,9 +11,10 @@
 //            `tetragel-solver run --config CFG [--seed N] --out RESULT --quiet`; when a process
 //            ends, the job is done only if it exited 0 and RESULT exists under its final name,
 //            reads as a complete result of the right kind, seed and solver version, and its
-//            SHA-256 is recorded; anything else is a failed attempt (retried up to the
-//            campaign's `retries`, except exit status 2, invalid input, which would fail the same
-//            way again); heartbeats and reaping every heartbeat interval
+//            SHA-256 is recorded (for a process that ran on another host, the SHA-256 that host
+//            read of the file must match this host's); anything else is a failed attempt
+//            (retried up to the campaign's `retries`, except exit status 2, invalid input, which
+//            would fail the same way again); heartbeats and reaping every heartbeat interval
 //   end      when nothing of the campaign is queued or running; then aggregate
 // Signals: the first SIGINT/SIGTERM stops dispatching; running solvers are stopped (SIGTERM,
 // then SIGKILL after a grace) and their jobs re-queued without counting a failure, or, with
