@@ -1,26 +1,24 @@
 #!/usr/bin/env bash
-# README command 1: install what is missing, build, and run a small real bead compression
-# (coarse resolution lambda = 2, Table 3a cohesion, 30 mm/s, two packing seeds in parallel),
-# then print the forces at strain 0.2 / 0.4 / 0.5 and write a force-strain plot.
+# README command 1: install what is missing, build, and run the campaign campaigns/quickstart.json
+# end to end with the tetragel orchestrator (two coarse beads, lambda = 2, Table 3a cohesion, one
+# solver process per core), then print the ensemble's Table-4 statistics and write the envelope
+# plot. Running it again finds everything done and reprints the table. Interrupt it (Ctrl-C) at
+# any moment and run it again: it resumes.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/deps.sh
 tetragel_install_deps
 
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release > /dev/null
-cmake --build build -j"$(nproc)" --target tetragel-solver
+cmake --build build -j"$(nproc)" --target tetragel tetragel-solver
 
-out=results/quickstart
-mkdir -p "$out"
-config=campaigns/runs/quickstart-coarse.json
-for seed in 1 2; do
-  if [ -f "$out/seed$seed.h5" ]; then
-    echo "seed $seed: already done ($out/seed$seed.h5)"
-  else
-    build/bin/tetragel-solver run --config "$config" --seed "$seed" --out "$out/seed$seed.h5" \
-      > "$out/seed$seed.log" 2>&1 &
-  fi
-done
-echo "running the realisations (a few minutes; logs in $out/seed*.log) ..."
-wait
-/usr/bin/python3 scripts/plot_curve.py "$out/force_strain.png" "$out"/seed*.h5
+echo "running campaigns/quickstart.json (two realisations, a few minutes on 2 cores;"
+echo "store: results/tetragel.db, files and logs: results/quickstart/) ..."
+build/bin/tetragel run campaigns/quickstart.json
+echo
+echo "Table 4 of the ensemble (mean, sample s and CV over the realisations):"
+build/bin/tetragel query table4 --campaign quickstart
+echo
+echo "Force at chosen strains:"
+build/bin/tetragel query stats --campaign quickstart --strains 0.1,0.2,0.3,0.4,0.5
+build/bin/tetragel plot --campaign quickstart

@@ -10,6 +10,8 @@
 
 #include "orchestrator/app/cli.h"
 #include "orchestrator/app/table.h"
+#include "orchestrator/campaign/campaign.h"
+#include "orchestrator/exec/runner.h"
 #include "orchestrator/store/jobs.h"
 
 namespace tetragel::app {
@@ -20,6 +22,27 @@ void add_status_command(CLI::App& app, Context& context);  // status
 void add_query_commands(CLI::App& app, Context& context);  // query ..., aggregate
 void add_plot_command(CLI::App& app, Context& context);    // plot
 void add_repair_command(CLI::App& app, Context& context);  // repair
+// query calibration, query validation (cmd_calibration.cpp), under `query`.
+void add_calibration_queries(CLI::App& query, Context& context);
+
+// The calibration campaign's state and result as JSON (query calibration and its plot): stage,
+// active and fixed parameters, points, per-iteration best, ANOVA, the best point with its mean
+// curve and the target curve on the aggregation grid.
+nlohmann::json calibration_document(store::Database& db, const store::CampaignInfo& campaign);
+// Per rate of the campaign: the mean simulated curve against the recording set's replicate mean,
+// RMSLE (both forms) over the window and the strain of the largest log ratio. The set is the
+// validation campaign's own unless `recordings` names one (required for other kinds).
+// A campaign completed from the database before submission: a validation's default rates (every
+// monotonic rate of its recording set but the calibration rate); a calibration's target checked.
+// UsageError (exit 2) when the recording set or its rate is missing.
+campaign::Campaign resolve_with_database(store::Database& db, const campaign::Campaign& campaign);
+// Runs the campaign to its end if it is a calibration (printing its summary in `format`) and
+// returns the exit code; nullopt for the other kinds.
+std::optional<int> run_if_calibration(store::Database& db, const std::string& name,
+                                      exec::Executor& executor, const exec::RunOptions& options,
+                                      spdlog::logger& log, Format format, bool quiet);
+nlohmann::json validation_document(store::Database& db, const store::CampaignInfo& campaign,
+                                   const std::string& recordings);
 
 // --results DIR; empty means the folder of the database (results/ for the default database).
 std::filesystem::path results_root(const Context& context, const std::string& results_option);

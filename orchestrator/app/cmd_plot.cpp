@@ -1,12 +1,16 @@
-// tetragel plot [--campaign NAME] [--kind envelope|rate-sweep] [--out PNG]
-// Brings the aggregates up to date and draws them with scripts/plot_envelope.py (matplotlib),
-// which reads the database itself, so the same figure can be redrawn without tetragel.
+// tetragel plot [--campaign NAME] [--kind envelope|rate-sweep|calibration|validation] [--out PNG]
+// envelope, rate-sweep: brings the aggregates up to date and draws them with
+// scripts/plot_envelope.py (matplotlib), which reads the database itself, so the same figure can
+// be redrawn without tetragel. calibration, validation: writes the data (the documents of
+// `tetragel query calibration|validation --format json`, with the curves) to PNG.json beside the
+// figure and draws it with scripts/plot_calibration.py.
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <fstream>
 #include <iostream>
 #include <memory>
 
@@ -27,15 +31,18 @@ struct PlotArgs {
   std::string results;
   std::string python = "/usr/bin/python3";
   std::string script;
+  std::string recordings;
 };
 
 // The script ships in the source tree's scripts/, next to schemas/ (whose path the build
 // records); TETRAGEL_PLOT_SCRIPT overrides it for installed copies.
-fs::path default_script() {
+fs::path default_script(const std::string& kind) {
   if (const char* env = std::getenv("TETRAGEL_PLOT_SCRIPT"); env != nullptr && *env != '\0') {
     return env;
   }
-  return fs::path(TETRAGEL_SCHEMA_DIR).parent_path() / "scripts" / "plot_envelope.py";
+  const bool data = kind == "calibration" || kind == "validation";
+  return fs::path(TETRAGEL_SCHEMA_DIR).parent_path() / "scripts" /
+         (data ? "plot_calibration.py" : "plot_envelope.py");
 }
 
 int run_program(const std::vector<std::string>& argv) {
@@ -60,7 +67,7 @@ int run_plot(const PlotArgs& args, const Context& context) {
   store::JobStore store(db);
   const store::CampaignInfo c = resolve_campaign(store, args.campaign);
   stats::aggregate_campaign(db, c.id);
-  const fs::path script = args.script.empty() ? default_script() : fs::path(args.script);
+  const fs::path script = args.script.empty() ? default_script(args.kind) : fs::path(args.script);
   if (!fs::exists(script)) {
     throw UsageError("plot script " + script.string() +
                      " not found (give --script PATH or set TETRAGEL_PLOT_SCRIPT)");
@@ -68,6 +75,27 @@ int run_plot(const PlotArgs& args, const Context& context) {
   const fs::path out =
       args.out.empty() ? results_root(context, args.results) / c.record.name / (args.kind + ".png")
                        : fs::absolute(args.out);
+  if (args.kind == "calibration" || args.kind == "validation") {
+    const nlohmann::json doc = args.kind == "calibration"
+                                   ? calibration_document(db, c)
+                                   : validation_document(db, c, args.recordings);
+    fs::create_directories(out.parent_path());
+    const fs::path data = out.string() + ".json";
+    {
+      const fs::path partial = data.string() + ".tmp";
+      std::ofstream(partial) << doc.dump() << '\n';
+      fs::rename(partial, data);
+    }
+    const int code =
+        run_program({args.python, script.string(), "--data", data.string(), "--out", out.string()});
+    if (code != 0) {
+      std::cerr << "error: " << args.python << ' ' << script.string() << " exited with status "
+                << code << '\n';
+      return kExitFailure;
+    }
+    std::cout << out.string() << '\n';
+    return kExitOk;
+  }
   std::vector<std::string> argv = {
       args.python,  script.string(), "--db",   fs::absolute(context.database).string(),
       "--campaign", c.record.name,   "--kind", args.kind,
@@ -99,8 +127,12 @@ void add_plot_command(CLI::App& app, Context& context) {
       "PNG of a campaign: the force envelope (mean, +-s, min-max) with every realisation as a "
       "thin line (the paper's Fig. 4d), or a rate sweep's force at one strain against the rate");
   plot->add_option("--campaign", args->campaign, "Campaign name (optional with one campaign)");
-  plot->add_option("--kind", args->kind, "envelope (default) or rate-sweep")
-      ->check(CLI::IsMember({"envelope", "rate-sweep"}));
+  plot->add_option("--kind", args->kind,
+                   "envelope (default), rate-sweep, calibration (convergence and the best fit "
+                   "against the target) or validation (envelopes against the recordings per rate)")
+      ->check(CLI::IsMember({"envelope", "rate-sweep", "calibration", "validation"}));
+  plot->add_option("--recordings", args->recordings,
+                   "validation: the recording set (default: the validation campaign's own)");
   plot->add_option("--rate", args->rate, "envelope: only this rate [mm/s]");
   plot->add_option("--strain", args->strain, "rate-sweep: the strain (default 0.3)")
       ->check(CLI::Range(0.0, 1.0));

@@ -1,4 +1,5 @@
 // tetragel query envelope | stats | table4 | rate-sweep | jobs   answers from the database
+//                (calibration | validation: cmd_calibration.cpp)
 // tetragel aggregate                                              brings aggregates up to date
 #include <iostream>
 #include <memory>
@@ -276,6 +277,7 @@ void add_query_commands(CLI::App& app, Context& context) {
       add("jobs", "The campaign's jobs with state, attempts, result file and error", run_jobs);
   jobs_command->add_option("--state", jobs_args->state, "Only jobs in this state")
       ->check(CLI::IsMember({"queued", "running", "done", "failed"}));
+  add_calibration_queries(*query, context);
 
   auto aggregate_args = std::make_shared<QueryArgs>();
   CLI::App* aggregate = app.add_subcommand(

@@ -8,6 +8,7 @@
 #include <optional>
 
 #include "orchestrator/app/campaign_cli.h"
+#include "orchestrator/calibrate/driver.h"
 #include "orchestrator/campaign/campaign.h"
 #include "orchestrator/exec/local_pool.h"
 #include "orchestrator/exec/mpi_executor.h"
@@ -31,7 +32,10 @@ campaign::Campaign load_or_explain(const std::string& file) {
   }
 }
 
-store::SubmitReport submit(store::Database& db, const campaign::Campaign& c) {
+store::SubmitReport submit(store::Database& db, const campaign::Campaign& loaded) {
+  // Validation and calibration campaigns need the database first (their recording set).
+  const campaign::Campaign c = resolve_with_database(db, loaded);
+  if (c.kind == campaign::Kind::kCalibration) return calibrate::submit_calibration(db, c);
   store::JobStore store(db);
   std::vector<store::NewJob> jobs;
   for (const campaign::JobSpec& spec : campaign::expand(c)) {
@@ -173,6 +177,9 @@ int run_run(const RunArgs& args, const Context& context) {
   } else {
     executor = std::make_unique<exec::LocalPool>(
         args.workers > 0 ? args.workers : exec::LocalPool::default_slots());
+  }
+  if (auto code = run_if_calibration(db, name, *executor, options, *log, args.format, args.quiet)) {
+    return *code;
   }
   const exec::RunSummary s = exec::run_campaign(db, name, *executor, options, *log);
 

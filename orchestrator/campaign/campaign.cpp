@@ -1,5 +1,6 @@
 #include "orchestrator/campaign/campaign.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <utility>
@@ -83,9 +84,26 @@ std::map<std::string, InputFile> resolve_inputs(Json& run, const std::string& so
 // document ("/run/...") so that the errors point into the file the user wrote.
 void check_run_configs(const Campaign& c, const json::Document& document) {
   std::vector<json::SchemaError> errors;
-  for (const double rate : c.rates_mm_s) {
+  // The configs the campaign can produce: per rate (a validation whose rates come from its
+  // recording set later: any rate), and for a calibration its parameters at either bound.
+  std::vector<Json> configs;
+  const std::vector<double> rates = c.rates_mm_s.empty() ? std::vector<double>{1.0} : c.rates_mm_s;
+  for (const double rate : rates) {
     Json run_config = c.run;
     run_config["protocol"]["rate_mm_s"] = rate;
+    if (c.kind != Kind::kCalibration) {
+      configs.push_back(std::move(run_config));
+      continue;
+    }
+    for (std::size_t bound = 0; bound < 2; ++bound) {
+      Json at_bound = run_config;
+      for (const auto& [name, range] : c.kind_settings.at("parameters").items()) {
+        at_bound["overrides"]["cohesion"][name] = range.at(bound);
+      }
+      configs.push_back(std::move(at_bound));
+    }
+  }
+  for (const Json& run_config : configs) {
     for (json::SchemaError& e : run_schema().validate(run_config)) {
       e.pointer = "/run" + e.pointer;
       e.message += " (schemas/run.schema.json)";
@@ -102,6 +120,8 @@ void check_run_configs(const Campaign& c, const json::Document& document) {
 Kind parse_kind(const std::string& kind) {
   if (kind == "ensemble") return Kind::kEnsemble;
   if (kind == "rate_sweep") return Kind::kRateSweep;
+  if (kind == "validation") return Kind::kValidation;
+  if (kind == "calibration") return Kind::kCalibration;
   // The schema's enum admits only the kinds above; reaching this is a schema/code mismatch.
   throw std::logic_error("campaign kind \"" + kind + "\" is in the schema but not implemented");
 }
@@ -128,6 +148,10 @@ std::string to_string(Kind kind) {
       return "ensemble";
     case Kind::kRateSweep:
       return "rate_sweep";
+    case Kind::kValidation:
+      return "validation";
+    case Kind::kCalibration:
+      return "calibration";
   }
   return "unknown";
 }
@@ -191,6 +215,35 @@ Campaign load_campaign(const json::Document& document,
     case Kind::kRateSweep:
       c.rates_mm_s = resolved.at("rates_mm_s").get<std::vector<double>>();
       break;
+    case Kind::kValidation:
+      c.kind_settings = resolved.at("validation");
+      if (resolved.contains("rates_mm_s")) {
+        c.rates_mm_s = resolved.at("rates_mm_s").get<std::vector<double>>();
+      }
+      break;
+    case Kind::kCalibration: {
+      c.kind_settings = resolved.at("calibration");
+      c.rates_mm_s = {c.run.at("protocol").at("rate_mm_s").get<double>()};
+      for (const auto& [name, range] : c.kind_settings.at("parameters").items()) {
+        if (!(range.at(0).get<double>() < range.at(1).get<double>())) {
+          fail(c.source, {"/calibration/parameters/" + name, "bounds",
+                          "the lower bound " + range.at(0).dump() +
+                              " must be below the upper bound " + range.at(1).dump()});
+        }
+      }
+      const Json& objective = c.kind_settings.at("objective");
+      if (!(objective.at("window").at(0).get<double>() <
+            objective.at("window").at(1).get<double>())) {
+        fail(c.source, {"/calibration/objective/window", "bounds",
+                        "the window must be [lo, hi] with lo < hi"});
+      }
+      if (c.kind_settings.at("min_iterations").get<int>() >
+          c.kind_settings.at("max_iterations").get<int>()) {
+        fail(c.source, {"/calibration/min_iterations", "bounds",
+                        "min_iterations exceeds max_iterations"});
+      }
+      break;
+    }
   }
   c.inputs = resolve_inputs(c.run, c.source, base_directory);
   check_run_configs(c, document);
@@ -222,7 +275,46 @@ std::string param_set_id(const nlohmann::json& run_config,
   return json::sha256_hex(json::canonical_dump(identity));
 }
 
+void resolve_validation_rates(Campaign& campaign, const std::vector<double>& set_rates) {
+  if (campaign.kind != Kind::kValidation || !campaign.rates_mm_s.empty()) return;
+  const auto calibration = campaign.kind_settings.find("calibration_rate_mm_s");
+  std::vector<double> rates;
+  for (const double rate : set_rates) {
+    if (calibration != campaign.kind_settings.end() &&
+        std::abs(rate - calibration->get<double>()) <= 1e-9) {
+      continue;
+    }
+    if (std::find_if(rates.begin(), rates.end(),
+                     [&](double r) { return std::abs(r - rate) <= 1e-9; }) == rates.end()) {
+      rates.push_back(rate);
+    }
+  }
+  std::sort(rates.begin(), rates.end());
+  if (rates.empty()) {
+    fail(campaign.source,
+         {"/validation/recordings", "rates",
+          "recording set \"" + campaign.kind_settings.at("recordings").get<std::string>() +
+              "\" has no monotonic rate to validate at (besides the calibration rate)"});
+  }
+  campaign.rates_mm_s = std::move(rates);
+}
+
+std::vector<JobSpec> expand_point(const Campaign& campaign, const nlohmann::json& cohesion,
+                                  const ExpandOptions& options) {
+  Campaign point = campaign;
+  point.kind = Kind::kEnsemble;
+  for (const auto& [name, value] : cohesion.items()) {
+    point.run["overrides"]["cohesion"][name] = value;
+  }
+  return expand(point, options);
+}
+
 std::vector<JobSpec> expand(const Campaign& campaign, const ExpandOptions& options) {
+  if (campaign.kind == Kind::kCalibration) return {};
+  if (campaign.kind == Kind::kValidation && campaign.rates_mm_s.empty()) {
+    throw std::logic_error("validation campaign '" + campaign.name +
+                           "': rates not resolved from its recording set");
+  }
   const std::string& version = version_or_default(options.solver_version);
   const std::string parameters = param_set_id(campaign.run, campaign.inputs, version);
   const std::string protocol = campaign.run.at("protocol").at("kind").get<std::string>();

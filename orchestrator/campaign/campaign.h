@@ -43,7 +43,7 @@ class CampaignError : public std::runtime_error {
   std::vector<json::SchemaError> errors_;
 };
 
-enum class Kind { kEnsemble, kRateSweep };
+enum class Kind { kEnsemble, kRateSweep, kValidation, kCalibration };
 std::string to_string(Kind kind);
 
 enum class OnFailure { kKeepGoing, kAbort };
@@ -68,7 +68,9 @@ struct Campaign {
   Kind kind = Kind::kEnsemble;
   FailurePolicy failure_policy;
   std::vector<std::uint64_t> seeds;
-  std::vector<double> rates_mm_s;  // the ensemble's one rate, or the sweep's rates in order
+  // The ensemble's one rate, the sweep's rates in order, a validation's rates (empty until
+  // resolve_validation_rates() when the file names none), a calibration's simulation rate.
+  std::vector<double> rates_mm_s;
   // The base run object with defaults applied and input paths made absolute; for a rate sweep
   // it has no protocol rate yet.
   nlohmann::json run;
@@ -77,7 +79,14 @@ struct Campaign {
   // campaign written differently (key order, 1 vs 1.0, defaults left out) has the same hash.
   nlohmann::json document;
   std::string definition_sha256;
+  // The kind's own member with defaults applied ("validation" / "calibration"), else null.
+  nlohmann::json kind_settings;
 };
+
+// A validation campaign that names no rates: every monotonic rate of its recording set
+// (`set_rates`) except the calibration rate, in increasing order. Throws CampaignError when
+// none is left.
+void resolve_validation_rates(Campaign& campaign, const std::vector<double>& set_rates);
 
 // The campaign schema and the solver's run schema (schemas/ under TETRAGEL_SCHEMA_DIR), loaded
 // once.
@@ -106,8 +115,14 @@ struct ExpandOptions {
 };
 
 // All jobs of a campaign, rate by rate (in the campaign's order) and seed by seed within a rate.
-// Deterministic: the same campaign gives the same jobs in the same order.
+// Deterministic: the same campaign gives the same jobs in the same order. A calibration has no
+// jobs up front (its driver adds them stage by stage with expand_point).
 std::vector<JobSpec> expand(const Campaign& campaign, const ExpandOptions& options = {});
+
+// The jobs of one parameter point of a calibration: the campaign's run with `cohesion` merged
+// into overrides.cohesion, at the run's rate, one job per seed.
+std::vector<JobSpec> expand_point(const Campaign& campaign, const nlohmann::json& cohesion,
+                                  const ExpandOptions& options = {});
 
 // The identities, exposed for tests and for tools that check a stored job against its config.
 std::string job_id(const nlohmann::json& run_config, std::uint64_t seed,

@@ -252,11 +252,49 @@ LEFT JOIN attempts a ON a.id = j.last_attempt
 LEFT JOIN results r ON r.job_id = j.job_id;
 )sql";
 
+
+// Migration 3: calibration campaigns (issue 7). A calibration's points are written before their
+// jobs are submitted, so that a resumed calibration continues with the same points; the state
+// row holds what the stages decided (the ANOVA table, the parameters that went on, the
+// surrogate, the stopping check).
+constexpr std::string_view kCalibrationSql = R"sql(
+CREATE TABLE calibration_points (
+  campaign_id     INTEGER NOT NULL REFERENCES campaigns(id) ON DELETE CASCADE,
+  position        INTEGER NOT NULL CHECK (position >= 0),
+  stage           TEXT NOT NULL CHECK (stage IN ('factorial', 'initial', 'optimisation')),
+  iteration       INTEGER NOT NULL CHECK (iteration >= 0),
+  parameters_json TEXT NOT NULL,
+  param_set_id    TEXT NOT NULL,
+  status          TEXT NOT NULL DEFAULT 'pending'
+                  CHECK (status IN ('pending', 'evaluated', 'failed')),
+  objective       REAL,
+  n_done          INTEGER,
+  n_failed        INTEGER,
+  evaluated_at    TEXT,
+  PRIMARY KEY (campaign_id, position),
+  CHECK (status <> 'evaluated' OR objective IS NOT NULL)
+);
+CREATE INDEX calibration_points_by_iteration ON calibration_points (campaign_id, iteration);
+
+CREATE TABLE calibration_state (
+  campaign_id       INTEGER PRIMARY KEY REFERENCES campaigns(id) ON DELETE CASCADE,
+  definition_sha256 TEXT NOT NULL,
+  stage             TEXT NOT NULL
+                    CHECK (stage IN ('screening', 'optimisation', 'converged', 'max_iterations')),
+  active_json       TEXT,
+  anova_json        TEXT,
+  surrogate_json    TEXT,
+  convergence_json  TEXT,
+  updated_at        TEXT NOT NULL
+);
+)sql";
+
 constexpr std::array kMigrations = {
     Migration{1, "laboratory recordings: recording_sets, recordings, recording_samples",
               kRecordingsSql},
     Migration{2, "job store: campaigns, jobs, campaign_jobs, attempts, results, aggregates",
               kJobStoreSql},
+    Migration{3, "calibration campaigns: calibration_points, calibration_state", kCalibrationSql},
 };
 
 constexpr std::string_view kVersionTableSql = R"sql(

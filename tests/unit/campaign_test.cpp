@@ -49,17 +49,18 @@ const char* kEnsemble = R"({
           "protocol": {"kind": "monotonic", "rate_mm_s": 3}},
   "seeds": {"count": 4}})";
 
-TEST(ExampleCampaigns, QuickstartIsFourCoarseRealisationsAt3MmPerSecond) {
+TEST(ExampleCampaigns, QuickstartIsTwoCoarseTable3aRealisationsAt30MmPerSecond) {
   const Campaign c = load_campaign_file(kCampaignDir + "quickstart.json");
   EXPECT_EQ(c.name, "quickstart");
   EXPECT_EQ(c.kind, Kind::kEnsemble);
-  EXPECT_EQ(c.seeds, (std::vector<std::uint64_t>{1, 2, 3, 4}));
+  EXPECT_EQ(c.seeds, (std::vector<std::uint64_t>{1, 2}));
   const auto jobs = expand(c);
-  ASSERT_EQ(jobs.size(), 4u);
+  ASSERT_EQ(jobs.size(), 2u);
   for (const JobSpec& job : jobs) {
     EXPECT_EQ(job.run_config.at("preset"), "coarse");
     EXPECT_EQ(job.run_config.at("lambda"), 2);
-    EXPECT_EQ(job.rate_mm_s, 3.0);
+    EXPECT_EQ(job.run_config.at("overrides").at("cohesion").at("h11"), 233);
+    EXPECT_EQ(job.rate_mm_s, 30.0);
     EXPECT_EQ(job.protocol, "monotonic");
     EXPECT_EQ(job.campaign, "quickstart");
   }
@@ -108,9 +109,48 @@ TEST(ExampleCampaigns, EveryFileInCampaignsValidates) {
   for (const auto& entry : std::filesystem::directory_iterator(kCampaignDir)) {
     if (entry.path().extension() != ".json") continue;
     ++files;
-    EXPECT_NO_THROW(expand(load_campaign_file(entry.path()))) << entry.path();
+    EXPECT_NO_THROW({
+      Campaign c = load_campaign_file(entry.path());
+      // A validation takes its default rates from its recording set (in the database).
+      resolve_validation_rates(c, {0.1, 0.15, 0.3, 0.5, 1.0, 3.0});
+      expand(c);
+    }) << entry.path();
   }
   EXPECT_GE(files, 3);
+}
+
+TEST(Kinds, CalibrationGetsTable2BoundsAndAddsJobsPerPoint) {
+  const Campaign c = from_text(R"({"name": "c", "kind": "calibration", "seeds": {"count": 2},
+      "run": {"preset": "coarse", "lambda": 2,
+              "protocol": {"kind": "monotonic", "rate_mm_s": 3}},
+      "calibration": {"target": {"exponential": {"a_n": 0.023, "b": 6.551}}}})");
+  EXPECT_EQ(c.kind, Kind::kCalibration);
+  EXPECT_TRUE(expand(c).empty());  // its driver adds the jobs point by point
+  const Json& p = c.kind_settings.at("parameters");
+  EXPECT_EQ(p.size(), 7u);
+  EXPECT_EQ(p.at("h11"), Json::parse("[10, 1000]"));
+  EXPECT_EQ(p.at("s_max"), Json::parse("[2.00, 2.15]"));
+  EXPECT_EQ(c.kind_settings.at("batch_size"), 15);
+  EXPECT_EQ(c.kind_settings.at("screening"), "full_factorial");
+  const auto jobs = expand_point(c, Json{{"h11", 500}, {"s_max", 2.1}});
+  ASSERT_EQ(jobs.size(), 2u);
+  EXPECT_EQ(jobs[0].run_config.at("overrides").at("cohesion").at("h11"), 500);
+  EXPECT_EQ(jobs[0].param_set_id, jobs[1].param_set_id);
+  EXPECT_NE(jobs[0].param_set_id, expand_point(c, Json{{"h11", 501}})[0].param_set_id);
+}
+
+TEST(Kinds, ValidationRatesComeFromTheRecordingsLessTheCalibrationRate) {
+  Campaign c = from_text(R"({"name": "v", "kind": "validation", "seeds": {"count": 2},
+      "run": {"preset": "coarse", "lambda": 2, "protocol": {"kind": "monotonic"}},
+      "validation": {"recordings": "set", "calibration_rate_mm_s": 3.0}})");
+  EXPECT_THROW(expand(c), std::logic_error);  // not resolved yet
+  resolve_validation_rates(c, {3.0, 0.5, 0.1, 0.5});
+  EXPECT_EQ(c.rates_mm_s, (std::vector<double>{0.1, 0.5}));
+  EXPECT_EQ(expand(c).size(), 4u);
+  Campaign only = from_text(R"({"name": "v", "kind": "validation",
+      "run": {"preset": "coarse", "lambda": 2, "protocol": {"kind": "monotonic"}},
+      "validation": {"recordings": "set", "calibration_rate_mm_s": 3.0}})");
+  EXPECT_THROW(resolve_validation_rates(only, {3.0}), CampaignError);
 }
 
 TEST(Defaults, EnsembleGetsTwentySeedsFromOneAndTheDocumentedPolicy) {
@@ -347,12 +387,35 @@ TEST(Errors, KindSpecificMembersAreCheckedPerKind) {
       "run": {"preset": "coarse", "protocol": {"kind": "monotonic", "rate_mm_s": 3}}})");
   ASSERT_EQ(e.errors().size(), 1u);
   EXPECT_EQ(e.errors()[0].pointer, "/seeds/count");
-  // Kinds that are not implemented yet are not accepted.
-  e = error_of(R"({"name": "s", "kind": "calibration",
+  // Unknown kinds are not accepted.
+  e = error_of(R"({"name": "s", "kind": "optimisation",
       "run": {"preset": "coarse", "protocol": {"kind": "monotonic", "rate_mm_s": 3}}})");
   ASSERT_EQ(e.errors().size(), 1u);
   EXPECT_EQ(e.errors()[0].pointer, "/kind");
   EXPECT_EQ(e.errors()[0].rule, "enum");
+  // A calibration needs its settings, and a target that is one of the two forms.
+  e = error_of(R"({"name": "s", "kind": "calibration",
+      "run": {"preset": "coarse", "protocol": {"kind": "monotonic", "rate_mm_s": 3}}})");
+  ASSERT_EQ(e.errors().size(), 1u);
+  EXPECT_EQ(e.errors()[0].pointer, "");
+  EXPECT_EQ(e.errors()[0].rule, "required");
+  e = error_of(R"({"name": "s", "kind": "calibration",
+      "run": {"preset": "coarse", "protocol": {"kind": "monotonic", "rate_mm_s": 3}},
+      "calibration": {"target": {"recordings": "x"}}})");
+  ASSERT_GE(e.errors().size(), 1u);
+  EXPECT_EQ(e.errors()[0].pointer, "/calibration/target");
+  EXPECT_EQ(e.errors()[0].rule, "oneOf");
+  // Bounds must be ordered; a validation has no fixed rate.
+  e = error_of(R"({"name": "s", "kind": "calibration",
+      "run": {"preset": "coarse", "protocol": {"kind": "monotonic", "rate_mm_s": 3}},
+      "calibration": {"parameters": {"h11": [500, 100]},
+                      "target": {"exponential": {"a_n": 0.023, "b": 6.551}}}})");
+  ASSERT_EQ(e.errors().size(), 1u);
+  EXPECT_EQ(e.errors()[0].pointer, "/calibration/parameters/h11");
+  e = error_of(R"({"name": "s", "kind": "validation", "validation": {"recordings": "x"},
+      "run": {"preset": "coarse", "protocol": {"kind": "monotonic", "rate_mm_s": 3}}})");
+  ASSERT_EQ(e.errors().size(), 1u);
+  EXPECT_EQ(e.errors()[0].pointer, "/run/protocol/rate_mm_s");
   // Duplicate rates are one rate written twice (1 and 1.0 are equal).
   e = error_of(R"({"name": "s", "kind": "rate_sweep", "rates_mm_s": [1, 1.0],
       "run": {"preset": "coarse", "protocol": {"kind": "monotonic"}}})");

@@ -1,0 +1,455 @@
+#include "orchestrator/calibrate/driver.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include "orchestrator/calibrate/bayes_opt.h"
+#include "orchestrator/calibrate/objective.h"
+#include "orchestrator/stats/aggregate.h"
+#include "orchestrator/store/jobs.h"
+#include "solver/json/canonical.h"
+#include "solver/version.h"
+
+namespace tetragel::calibrate {
+
+namespace {
+
+using Json = nlohmann::json;
+
+constexpr const char* kNow = "strftime('%Y-%m-%dT%H:%M:%fZ', 'now')";
+
+struct Setup {
+  const campaign::Campaign& campaign;
+  std::int64_t campaign_id = 0;
+  std::vector<Parameter> parameters;
+  const Json& settings;
+  stats::StrainGrid grid;
+  Curve target;
+  recordings::StrainWindow window;
+  bool relative = false;
+  double rate_mm_s = 0.0;
+  std::string protocol;
+};
+
+std::vector<CalibrationPoint> load_points(store::Database& db, std::int64_t campaign_id) {
+  store::Statement q = db.prepare(
+      "SELECT position, stage, iteration, parameters_json, param_set_id, status, objective, "
+      "coalesce(n_done, 0), coalesce(n_failed, 0) FROM calibration_points "
+      "WHERE campaign_id = ?1 ORDER BY position");
+  q.bind(1, campaign_id);
+  std::vector<CalibrationPoint> points;
+  while (q.step()) {
+    CalibrationPoint p;
+    p.position = static_cast<std::size_t>(q.column_int64(0));
+    p.stage = q.column_text(1);
+    p.iteration = static_cast<int>(q.column_int64(2));
+    p.parameters = Json::parse(q.column_text(3));
+    p.param_set_id = q.column_text(4);
+    p.status = q.column_text(5);
+    p.objective = q.column_optional_double(6);
+    p.n_done = static_cast<std::size_t>(q.column_int64(7));
+    p.n_failed = static_cast<std::size_t>(q.column_int64(8));
+    points.push_back(std::move(p));
+  }
+  return points;
+}
+
+// The jobs of every point, in point order (the campaign's membership is rewritten to this list:
+// it only ever grows).
+std::vector<store::NewJob> jobs_of(const campaign::Campaign& campaign,
+                                   const std::vector<CalibrationPoint>& points) {
+  std::vector<store::NewJob> jobs;
+  for (const CalibrationPoint& p : points) {
+    for (const campaign::JobSpec& spec : campaign::expand_point(campaign, p.parameters)) {
+      jobs.push_back(store::new_job(spec, kSolverVersion));
+    }
+  }
+  return jobs;
+}
+
+void insert_points(store::Database& db, const Setup& setup, const std::string& stage, int iteration,
+                   const std::vector<Json>& parameter_sets, std::size_t first_position) {
+  store::Transaction transaction(db);
+  store::Statement insert = db.prepare(
+      "INSERT INTO calibration_points (campaign_id, position, stage, iteration, "
+      "parameters_json, param_set_id) VALUES (?1, ?2, ?3, ?4, ?5, ?6)");
+  std::size_t position = first_position;
+  for (const Json& values : parameter_sets) {
+    const auto jobs = campaign::expand_point(setup.campaign, values);
+    if (jobs.empty()) throw std::logic_error("a calibration point without jobs (no seeds)");
+    insert.reset();
+    insert.bind(1, setup.campaign_id).bind(2, static_cast<std::int64_t>(position++));
+    insert.bind(3, stage).bind(4, iteration).bind(5, json::canonical_dump(values));
+    insert.bind(6, jobs.front().param_set_id).run();
+  }
+  transaction.commit();
+}
+
+Json point_json(const std::vector<Parameter>& parameters, const Point& x) {
+  Json values = Json::object();
+  for (std::size_t i = 0; i < parameters.size(); ++i) values[parameters[i].name] = x[i];
+  return values;
+}
+
+Point point_of(const std::vector<Parameter>& parameters, const Json& values) {
+  Point x;
+  for (const Parameter& p : parameters) x.push_back(values.at(p.name).get<double>());
+  return x;
+}
+
+// Evaluates the pending points whose realisations have all ended (done or failed).
+void evaluate(store::Database& db, const Setup& setup, spdlog::logger& log) {
+  const auto reports = stats::aggregate_campaign(db, setup.campaign_id, setup.grid);
+  std::vector<CalibrationPoint> points = load_points(db, setup.campaign_id);
+  store::Transaction transaction(db);
+  store::Statement update = db.prepare(
+      std::string(
+          "UPDATE calibration_points SET status = ?3, objective = ?4, n_done = ?5, n_failed = ?6, "
+          "evaluated_at = ") +
+      kNow + " WHERE campaign_id = ?1 AND position = ?2");
+  for (const CalibrationPoint& p : points) {
+    if (p.status != "pending") continue;
+    const auto report = std::find_if(reports.begin(), reports.end(), [&](const auto& r) {
+      return r.key.param_set_id == p.param_set_id && r.key.protocol == setup.protocol &&
+             std::abs(r.key.rate_mm_s - setup.rate_mm_s) <= 1e-9;
+    });
+    if (report == reports.end() || report->n_pending > 0) continue;
+    std::optional<double> objective;
+    if (report->n_done > 0) {
+      const stats::GroupKey key{p.param_set_id, setup.rate_mm_s, setup.protocol};
+      if (const auto curve = simulated_mean_curve(db, setup.campaign_id, key, setup.grid)) {
+        const Comparison c = compare(*curve, setup.target, setup.grid, setup.window);
+        objective = setup.relative ? c.rmsle_relative : c.rmsle_log1p;
+      }
+    }
+    update.reset();
+    update.bind(1, setup.campaign_id).bind(2, static_cast<std::int64_t>(p.position));
+    update.bind(3, objective ? "evaluated" : "failed").bind(4, objective);
+    update.bind(5, static_cast<std::int64_t>(report->n_done));
+    update.bind(6, static_cast<std::int64_t>(report->n_failed)).run();
+    if (objective) {
+      log.info("calibration point {} ({}): objective {:.6g}", p.position,
+               json::canonical_dump(p.parameters), *objective);
+    } else {
+      log.warn("calibration point {} ({}): failed ({} of {} realisations done{})", p.position,
+               json::canonical_dump(p.parameters), report->n_done, report->n_jobs,
+               report->n_done > 0 ? ", curve does not reach the objective window" : "");
+    }
+  }
+  transaction.commit();
+}
+
+struct State {
+  bool exists = false;
+  std::string definition_sha256, stage;
+  Json active, anova, convergence;
+};
+
+State read_state(store::Database& db, std::int64_t campaign_id) {
+  store::Statement q = db.prepare(
+      "SELECT definition_sha256, stage, active_json, anova_json, convergence_json "
+      "FROM calibration_state WHERE campaign_id = ?1");
+  q.bind(1, campaign_id);
+  State s;
+  if (!q.step()) return s;
+  s.exists = true;
+  s.definition_sha256 = q.column_text(0);
+  s.stage = q.column_text(1);
+  if (auto t = q.column_optional_text(2)) s.active = Json::parse(*t);
+  if (auto t = q.column_optional_text(3)) s.anova = Json::parse(*t);
+  if (auto t = q.column_optional_text(4)) s.convergence = Json::parse(*t);
+  return s;
+}
+
+void write_state(store::Database& db, std::int64_t campaign_id, const std::string& definition,
+                 const State& s, const Json& surrogate = nullptr) {
+  store::Statement q = db.prepare(
+      std::string(
+          "INSERT INTO calibration_state (campaign_id, definition_sha256, stage, active_json, "
+          "anova_json, surrogate_json, convergence_json, updated_at) "
+          "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ") +
+      kNow +
+      ") "
+      "ON CONFLICT (campaign_id) DO UPDATE SET stage = excluded.stage, "
+      "active_json = excluded.active_json, anova_json = excluded.anova_json, "
+      "surrogate_json = coalesce(excluded.surrogate_json, calibration_state.surrogate_json), "
+      "convergence_json = excluded.convergence_json, updated_at = excluded.updated_at");
+  q.bind(1, campaign_id).bind(2, definition).bind(3, s.stage);
+  auto text = [](const Json& j) -> std::optional<std::string> {
+    if (j.is_null()) return std::nullopt;
+    return j.dump();
+  };
+  q.bind(4, text(s.active)).bind(5, text(s.anova)).bind(6, text(surrogate));
+  q.bind(7, text(s.convergence)).run();
+}
+
+// Space-filling start for screening "none": a seeded Latin hypercube with its points at the
+// centres of the strata (deterministic for the seed).
+std::vector<Point> latin_hypercube(const std::vector<Parameter>& parameters, std::size_t n,
+                                   std::uint64_t seed) {
+  std::vector<Point> points(n, Point(parameters.size()));
+  std::uint64_t state = seed * 0x9E3779B97F4A7C15ull + 1;
+  auto next = [&state] {  // splitmix64
+    std::uint64_t z = (state += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  };
+  for (std::size_t d = 0; d < parameters.size(); ++d) {
+    std::vector<std::size_t> strata(n);
+    for (std::size_t i = 0; i < n; ++i) strata[i] = i;
+    for (std::size_t i = n; i > 1; --i) std::swap(strata[i - 1], strata[next() % i]);
+    for (std::size_t i = 0; i < n; ++i) {
+      const double u = (static_cast<double>(strata[i]) + 0.5) / static_cast<double>(n);
+      points[i][d] = parameters[d].min + u * (parameters[d].max - parameters[d].min);
+    }
+  }
+  return points;
+}
+
+std::optional<double> best_of(const std::vector<CalibrationPoint>& points, int iteration,
+                              bool up_to) {
+  std::optional<double> best;
+  for (const CalibrationPoint& p : points) {
+    if (!p.objective) continue;
+    if (up_to ? p.iteration > iteration : p.iteration != iteration) continue;
+    if (!best || *p.objective < *best) best = p.objective;
+  }
+  return best;
+}
+
+StoppingOptions stopping_of(const Json& settings) {
+  StoppingOptions s;
+  s.min_iterations = settings.at("min_iterations").get<std::size_t>();
+  s.max_iterations = settings.at("max_iterations").get<std::size_t>();
+  s.tolerance = settings.at("tolerance").get<double>();
+  s.window = settings.at("lookback").get<std::size_t>();
+  return s;
+}
+
+ConvergenceCheck convergence_of(const std::vector<CalibrationPoint>& points, const Json& settings) {
+  int last = 0;
+  for (const CalibrationPoint& p : points) last = std::max(last, p.iteration);
+  std::vector<std::optional<double>> iteration_best;
+  for (int t = 1; t <= last; ++t) iteration_best.push_back(best_of(points, t, false));
+  return check_convergence(iteration_best, stopping_of(settings), best_of(points, 0, false));
+}
+
+Json convergence_json(const ConvergenceCheck& c) {
+  Json best = Json::array();
+  for (const auto& b : c.best_so_far) best.push_back(b ? Json(*b) : Json(nullptr));
+  return {{"iterations", c.iterations},
+          {"best_so_far", best},
+          {"delta", c.delta ? Json(*c.delta) : Json(nullptr)},
+          {"reason", c.reason == StopReason::kConverged       ? "converged"
+                     : c.reason == StopReason::kMaxIterations ? "max_iterations"
+                                                              : "continue"}};
+}
+
+}  // namespace
+
+std::vector<Parameter> calibrated_parameters(const campaign::Campaign& campaign) {
+  std::vector<Parameter> out;
+  for (const auto& [name, range] : campaign.kind_settings.at("parameters").items()) {
+    out.push_back({name, range.at(0).get<double>(), range.at(1).get<double>()});
+  }
+  return out;
+}
+
+store::SubmitReport submit_calibration(store::Database& db, const campaign::Campaign& campaign) {
+  store::JobStore store(db);
+  const auto existing = store.find_campaign(campaign.name);
+  std::vector<CalibrationPoint> known;
+  if (existing) known = load_points(db, existing->id);
+  return store.submit(store::campaign_record(campaign), jobs_of(campaign, known));
+}
+
+CalibrationSummary run_calibration(store::Database& db, const campaign::Campaign& campaign,
+                                   exec::Executor& executor, const exec::RunOptions& options,
+                                   spdlog::logger& log) {
+  if (campaign.kind != campaign::Kind::kCalibration) {
+    throw std::invalid_argument("campaign '" + campaign.name + "' is not a calibration");
+  }
+  const Json& settings = campaign.kind_settings;
+  store::JobStore store(db);
+  Setup setup{campaign,
+              0,
+              calibrated_parameters(campaign),
+              settings,
+              options.grid,
+              {},
+              {},
+              false,
+              campaign.rates_mm_s.front(),
+              campaign.run.at("protocol").at("kind").get<std::string>()};
+  setup.target = target_curve(db, settings.at("target"), setup.grid);
+  setup.window = {settings.at("objective").at("window").at(0).get<double>(),
+                  settings.at("objective").at("window").at(1).get<double>()};
+  setup.relative = settings.at("objective").at("form") == "relative";
+
+  const store::CampaignRecord record = store::campaign_record(campaign);
+  submit_calibration(db, campaign);  // the campaign row (and, on a resume, its jobs as they are)
+  setup.campaign_id = store.find_campaign(campaign.name)->id;
+  State state = read_state(db, setup.campaign_id);
+  if (state.exists && state.definition_sha256 != campaign.definition_sha256) {
+    throw std::invalid_argument(
+        "calibration campaign '" + campaign.name +
+        "' was started with another definition; its points and decisions belong to that one "
+        "(give the changed calibration a new name)");
+  }
+  if (!state.exists) {
+    state.exists = true;
+    state.stage = "screening";
+    write_state(db, setup.campaign_id, campaign.definition_sha256, state);
+  }
+
+  CalibrationSummary summary;
+  const bool factorial = settings.at("screening") == "full_factorial";
+  for (;;) {
+    std::vector<CalibrationPoint> points = load_points(db, setup.campaign_id);
+    if (points.empty()) {
+      std::vector<Json> start;
+      if (factorial) {
+        for (const Point& x : full_factorial(setup.parameters).natural) {
+          start.push_back(point_json(setup.parameters, x));
+        }
+      } else {
+        const std::size_t n = settings.contains("initial_points")
+                                  ? settings.at("initial_points").get<std::size_t>()
+                                  : 2 * setup.parameters.size() + 1;
+        for (const Point& x :
+             latin_hypercube(setup.parameters, n, settings.at("seed").get<std::uint64_t>())) {
+          start.push_back(point_json(setup.parameters, x));
+        }
+      }
+      insert_points(db, setup, factorial ? "factorial" : "initial", 0, start, 0);
+      log.info("calibration '{}': {} {} points", campaign.name, start.size(),
+               factorial ? "full-factorial" : "space-filling");
+      continue;
+    }
+    const bool pending = std::any_of(points.begin(), points.end(),
+                                     [](const auto& p) { return p.status == "pending"; });
+    if (pending) {
+      store.submit(record, jobs_of(campaign, points));
+      summary.last_run = exec::run_campaign(db, campaign.name, executor, options, log);
+      ++summary.batches;
+      evaluate(db, setup, log);
+      if (summary.last_run.signal != 0 || summary.last_run.aborted) {
+        summary.interrupted = true;
+        break;
+      }
+      points = load_points(db, setup.campaign_id);
+      if (std::any_of(points.begin(), points.end(),
+                      [](const auto& p) { return p.status == "pending"; })) {
+        // Realisations still running elsewhere (--no-wait) or not started: nothing to decide.
+        summary.interrupted = true;
+        break;
+      }
+    }
+    if (state.stage == "screening") {
+      std::vector<std::string> active;
+      if (factorial) {
+        const FactorialDesign design = full_factorial(setup.parameters);
+        std::vector<std::optional<double>> response;
+        for (const CalibrationPoint& p : points) response.push_back(p.objective);
+        try {
+          const AnovaTable table = anova_two_factor(design, response);
+          state.anova = table;
+          active = significant_parameters(table, settings.at("alpha").get<double>());
+          log.info("calibration '{}': ANOVA on {} of {} runs:\n{}", campaign.name,
+                   table.runs - table.missing, table.runs, format_table(table));
+        } catch (const std::exception& e) {
+          log.warn("calibration '{}': no ANOVA ({}); every parameter goes on", campaign.name,
+                   e.what());
+        }
+        if (active.empty()) {
+          log.warn(
+              "calibration '{}': no parameter significant at alpha = {}; every parameter "
+              "goes on",
+              campaign.name, settings.at("alpha").get<double>());
+        }
+      }
+      if (active.empty()) {
+        for (const Parameter& p : setup.parameters) active.push_back(p.name);
+      }
+      const Subspace sub = fix_at_mid_range(setup.parameters, active);
+      Json fixed = Json::object();
+      for (std::size_t i = 0; i < sub.all.size(); ++i) {
+        if (std::find(sub.active.begin(), sub.active.end(), i) == sub.active.end()) {
+          fixed[sub.all[i].name] = sub.full_values[i];
+        }
+      }
+      state.active = {{"active", active}, {"fixed", fixed}};
+      state.stage = "optimisation";
+      write_state(db, setup.campaign_id, campaign.definition_sha256, state);
+      continue;
+    }
+    if (state.stage != "optimisation") break;  // converged or max_iterations: done
+
+    const ConvergenceCheck check = convergence_of(points, settings);
+    state.convergence = convergence_json(check);
+    if (check.stop()) {
+      state.stage = check.reason == StopReason::kConverged ? "converged" : "max_iterations";
+      write_state(db, setup.campaign_id, campaign.definition_sha256, state);
+      log.info("calibration '{}': {} after {} iterations", campaign.name, state.stage,
+               check.iterations);
+      break;
+    }
+    // The next batch, in the subspace of the parameters that went on.
+    const std::vector<std::string> active =
+        state.active.at("active").get<std::vector<std::string>>();
+    const Subspace sub = fix_at_mid_range(setup.parameters, active);
+    const std::vector<Parameter> bounds = sub.active_parameters();
+    std::vector<Evaluation> history;
+    for (const CalibrationPoint& p : points) {
+      history.push_back({sub.project(point_of(setup.parameters, p.parameters)), p.objective});
+    }
+    BatchOptions batch;
+    batch.batch_size = settings.at("batch_size").get<std::size_t>();
+    const int iteration = static_cast<int>(check.iterations) + 1;
+    const std::uint64_t seed = settings.at("seed").get<std::uint64_t>() * 1000003ull +
+                               static_cast<std::uint64_t>(iteration);
+    const Proposal proposal = propose(history, bounds, batch, seed);
+    std::vector<Json> next;
+    for (const Point& x : proposal.points) {
+      next.push_back(point_json(setup.parameters, sub.embed(x)));
+    }
+    write_state(db, setup.campaign_id, campaign.definition_sha256, state,
+                proposal.model ? proposal.model->to_json() : Json(nullptr));
+    insert_points(db, setup, "optimisation", iteration, next, points.size());
+    log.info("calibration '{}': iteration {}: {} points proposed", campaign.name, iteration,
+             next.size());
+  }
+  summary.report = read_calibration(db, setup.campaign_id);
+  return summary;
+}
+
+CalibrationReport read_calibration(store::Database& db, std::int64_t campaign_id) {
+  CalibrationReport r;
+  const State state = read_state(db, campaign_id);
+  r.stage = state.exists ? state.stage : "screening";
+  r.points = load_points(db, campaign_id);
+  if (!state.anova.is_null()) r.anova = state.anova.get<AnovaTable>();
+  if (!state.active.is_null()) {
+    r.active = state.active.at("active").get<std::vector<std::string>>();
+    r.fixed = state.active.at("fixed");
+  }
+  for (std::size_t i = 0; i < r.points.size(); ++i) {
+    const auto& o = r.points[i].objective;
+    if (o && (!r.best || *o < *r.points[*r.best].objective)) r.best = i;
+  }
+  int last = 0;
+  for (const CalibrationPoint& p : r.points) last = std::max(last, p.iteration);
+  for (int t = 1; t <= last; ++t) {
+    r.iteration_best.push_back(best_of(r.points, t, false));
+    r.best_so_far.push_back(best_of(r.points, t, true));
+  }
+  if (!state.convergence.is_null() && !state.convergence.at("delta").is_null()) {
+    r.last_delta = state.convergence.at("delta").get<double>();
+  }
+  return r;
+}
+
+}  // namespace tetragel::calibrate

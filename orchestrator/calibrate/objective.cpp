@@ -1,0 +1,138 @@
+#include "orchestrator/calibrate/objective.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "orchestrator/recordings/analysis/analysis.h"
+#include "orchestrator/recordings/repository.h"
+
+namespace tetragel::calibrate {
+
+namespace {
+
+bool same_rate(double a, double b) { return std::abs(a - b) <= 1e-9 * std::max(1.0, std::abs(b)); }
+
+recordings::SetAnalysis analyse(store::Database& db, const std::string& set,
+                                const stats::StrainGrid& grid) {
+  recordings::RecordingSet recordings;
+  try {
+    recordings = recordings::load_recording_set(db, set);
+  } catch (const std::exception& e) {
+    throw std::invalid_argument("recording set '" + set + "': " + e.what());
+  }
+  recordings::AnalysisOptions options;
+  options.grid = recordings_grid(grid);
+  return recordings::analyse_set(recordings, options);
+}
+
+}  // namespace
+
+recordings::StrainGrid recordings_grid(const stats::StrainGrid& grid) {
+  recordings::StrainGrid g;
+  g.start = grid.start;
+  g.step = grid.step;
+  g.stop = grid.strain(grid.points - 1);
+  return g;
+}
+
+std::vector<double> recording_rates(store::Database& db, const std::string& set) {
+  const recordings::SetAnalysis analysis = analyse(db, set, stats::StrainGrid{});
+  std::vector<double> rates;
+  for (const recordings::RateGroup& g : analysis.groups) {
+    if (g.protocol == recordings::ProtocolKind::kMonotonic && !g.members.empty()) {
+      rates.push_back(g.rate_mm_s);
+    }
+  }
+  std::sort(rates.begin(), rates.end());
+  return rates;
+}
+
+std::optional<Curve> recording_mean_curve(store::Database& db, const std::string& set,
+                                          double rate_mm_s, const stats::StrainGrid& grid) {
+  const recordings::SetAnalysis analysis = analyse(db, set, grid);
+  for (const recordings::RateGroup& g : analysis.groups) {
+    if (g.protocol != recordings::ProtocolKind::kMonotonic || !same_rate(g.rate_mm_s, rate_mm_s))
+      continue;
+    if (g.members.empty()) return std::nullopt;
+    Curve c;
+    c.force_n.resize(grid.points);
+    for (std::size_t i = 0; i < grid.points && i < g.envelope.size(); ++i) {
+      // The mean where every replicate reaches the point: past the shortest replicate the mean
+      // of the survivors would be biased towards the stiffer beads.
+      if (g.envelope[i].n == g.members.size()) c.force_n[i] = g.envelope[i].mean;
+    }
+    return c;
+  }
+  return std::nullopt;
+}
+
+Curve target_curve(store::Database& db, const nlohmann::json& target,
+                   const stats::StrainGrid& grid) {
+  if (const auto e = target.find("exponential"); e != target.end()) {
+    const double a = e->at("a_n").get<double>(), b = e->at("b").get<double>();
+    Curve c;
+    for (std::size_t i = 0; i < grid.points; ++i)
+      c.force_n.push_back(a * std::exp(b * grid.strain(i)));
+    return c;
+  }
+  const std::string set = target.at("recordings").get<std::string>();
+  const double rate = target.at("rate_mm_s").get<double>();
+  if (auto c = recording_mean_curve(db, set, rate, grid)) return *c;
+  std::string rates;
+  for (const double r : recording_rates(db, set)) {
+    rates += (rates.empty() ? "" : ", ") + nlohmann::json(r).dump();
+  }
+  throw std::invalid_argument(
+      "recording set '" + set + "' has no analysed monotonic replicate at " +
+      nlohmann::json(rate).dump() +
+      " mm/s (its monotonic rates: " + (rates.empty() ? "none" : rates) + ")");
+}
+
+std::optional<Curve> simulated_mean_curve(store::Database& db, std::int64_t campaign_id,
+                                          const stats::GroupKey& key,
+                                          const stats::StrainGrid& grid) {
+  for (const stats::StoredGroup& g : stats::stored_groups(db, campaign_id)) {
+    if (g.key.param_set_id != key.param_set_id || g.key.protocol != key.protocol ||
+        !same_rate(g.key.rate_mm_s, key.rate_mm_s))
+      continue;
+    if (g.n_done == 0) return std::nullopt;
+    Curve c;
+    c.force_n.resize(grid.points);
+    for (const stats::EnvelopePoint& p : stats::stored_envelope(db, g.id)) {
+      const long i = std::lround((p.strain - grid.start) / grid.step);
+      if (i < 0 || static_cast<std::size_t>(i) >= grid.points) continue;
+      // As for recordings: only where every done realisation reaches the point.
+      if (p.force.n == g.n_done) c.force_n[static_cast<std::size_t>(i)] = p.force.mean;
+    }
+    return c;
+  }
+  return std::nullopt;
+}
+
+Comparison compare(const Curve& simulated, const Curve& target, const stats::StrainGrid& grid,
+                   const recordings::StrainWindow& window) {
+  Comparison out;
+  const recordings::StrainGrid g = recordings_grid(grid);
+  out.rmsle_log1p = recordings::rmsle(g, simulated.force_n, target.force_n,
+                                      recordings::RmsleForm::kLog1p, window);
+  out.rmsle_relative = recordings::rmsle(g, simulated.force_n, target.force_n,
+                                         recordings::RmsleForm::kRelative, window);
+  double worst = -1.0;
+  const std::size_t n = std::min({grid.points, simulated.force_n.size(), target.force_n.size()});
+  for (std::size_t i = 0; i < n; ++i) {
+    const double strain = grid.strain(i);
+    if (!window.contains(strain) || !simulated.force_n[i] || !target.force_n[i]) continue;
+    ++out.points;
+    if (*simulated.force_n[i] <= 0.0 || *target.force_n[i] <= 0.0) continue;
+    const double ratio = *simulated.force_n[i] / *target.force_n[i];
+    if (std::abs(std::log(ratio)) > worst) {
+      worst = std::abs(std::log(ratio));
+      out.worst_strain = strain;
+      out.worst_ratio = ratio;
+    }
+  }
+  return out;
+}
+
+}  // namespace tetragel::calibrate

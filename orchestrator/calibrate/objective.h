@@ -1,0 +1,52 @@
+#pragma once
+// What a calibration or validation compares: a simulated mean force-strain curve against a target
+// curve on the aggregation grid (0.000-0.600, step 0.005), by RMSLE over a strain window.
+//
+// Targets: the replicate-mean loading curve of a recording set at one rate (monotonic tests,
+// analysed by the recordings pipeline with its defaults), or an exponential fit F = a exp(b eps)
+// (the paper's Eq. 9 is a = 0.023 N, b = 6.551 at 3 mm/s).
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "orchestrator/recordings/analysis/strain_grid.h"
+#include "orchestrator/stats/aggregate.h"
+#include "orchestrator/store/database.h"
+
+namespace tetragel::calibrate {
+
+struct Curve {
+  std::vector<std::optional<double>> force_n;  // per point of the aggregation grid
+};
+
+// The aggregation grid as the recordings pipeline spells it.
+recordings::StrainGrid recordings_grid(const stats::StrainGrid& grid);
+
+// The target of a calibration (`target` of schemas/campaign.schema.json). Throws
+// std::invalid_argument when the recording set is unknown or has no monotonic replicate at the
+// rate (the message names both).
+Curve target_curve(store::Database& db, const nlohmann::json& target,
+                   const stats::StrainGrid& grid);
+// The replicate-mean monotonic curve of a recording set at a rate; nullopt without replicates.
+std::optional<Curve> recording_mean_curve(store::Database& db, const std::string& set,
+                                          double rate_mm_s, const stats::StrainGrid& grid);
+// The monotonic rates a recording set holds, increasing.
+std::vector<double> recording_rates(store::Database& db, const std::string& set);
+
+// The stored mean envelope of one aggregation group of a campaign (nullopt when the group has no
+// done realisation).
+std::optional<Curve> simulated_mean_curve(store::Database& db, std::int64_t campaign_id,
+                                          const stats::GroupKey& key,
+                                          const stats::StrainGrid& grid);
+
+struct Comparison {
+  std::optional<double> rmsle_log1p, rmsle_relative;
+  std::size_t points = 0;  // grid points of the window where both curves have a value
+  // Where in the window the simulation is furthest from the target, in log ratio.
+  std::optional<double> worst_strain, worst_ratio;  // ratio = F_sim / F_target there
+};
+Comparison compare(const Curve& simulated, const Curve& target, const stats::StrainGrid& grid,
+                   const recordings::StrainWindow& window);
+
+}  // namespace tetragel::calibrate

@@ -1,0 +1,292 @@
+// Calibration and validation campaigns end to end, with real solver processes and real SQLite
+// files: recordings are synthesised (tetragel synth) from a solver run of a small bead with
+// known h11 and s_max; a calibration over those two parameters runs its stages against them;
+// killing it (kill -9) in the middle of an optimisation batch and running it again must give
+// exactly the points and objectives of an uninterrupted run; a validation campaign against the
+// same recordings reports its RMSLE per rate.
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sqlite3.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
+
+namespace tetragel {
+namespace {
+
+namespace fs = std::filesystem;
+using Json = nlohmann::json;
+using namespace std::chrono_literals;
+
+const fs::path kBin = fs::path(TETRAGEL_BINARY_DIR) / "bin";
+
+struct Exit {
+  int code = -1;
+  std::string out, err;
+};
+
+std::string read_text(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+pid_t spawn(std::vector<std::string> argv, const fs::path& out, const fs::path& err) {
+  std::vector<char*> args;
+  for (auto& a : argv) args.push_back(a.data());
+  args.push_back(nullptr);
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::dup2(::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644), 1);
+    ::dup2(::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644), 2);
+    ::execv(args[0], args.data());
+    ::_exit(127);
+  }
+  return pid;
+}
+
+int wait_for(pid_t pid) {
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+// A count from a database another process is writing (read-only, WAL readers do not block it).
+std::int64_t count_in(const fs::path& db, const std::string& sql) {
+  sqlite3* handle = nullptr;
+  if (sqlite3_open_v2(db.c_str(), &handle, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) {
+    sqlite3_close(handle);
+    return -1;
+  }
+  sqlite3_busy_timeout(handle, 2000);
+  sqlite3_stmt* q = nullptr;
+  std::int64_t n = -1;
+  if (sqlite3_prepare_v2(handle, sql.c_str(), -1, &q, nullptr) == SQLITE_OK &&
+      sqlite3_step(q) == SQLITE_ROW) {
+    n = sqlite3_column_int64(q, 0);
+  }
+  sqlite3_finalize(q);
+  sqlite3_close(handle);
+  return n;
+}
+
+constexpr double kTrueH11 = 233.0, kTrueSmax = 2.10;
+
+class CalibrationCampaign : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = fs::temp_directory_path() / ("tetragel_calibration_" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    // The truth: one solver run with known parameters, turned into 3 recordings at 100 mm/s.
+    Json truth = Json::parse(R"({"preset": "small", "lambda": 2, "diameter_ratio": 0.6,
+      "protocol": {"kind": "monotonic", "rate_mm_s": 100, "max_strain": 0.5}})");
+    truth["overrides"]["cohesion"] = {{"h11", kTrueH11}, {"s_max", kTrueSmax}};
+    std::ofstream(dir_ / "truth.json") << truth.dump(2);
+    ASSERT_EQ(run({(kBin / "tetragel-solver").string(), "run", "--config",
+                   (dir_ / "truth.json").string(), "--seed", "1", "--out",
+                   (dir_ / "truth.h5").string(), "--quiet"})
+                  .code,
+              0);
+    const Exit csv = run({"/usr/bin/python3", "-c", R"PY(
+import json, sys
+import h5py
+with h5py.File(sys.argv[1], "r") as f:
+    strain, force = f["curve/strain"][:], f["curve/force"][:]
+    height = json.loads(f.attrs["derived"])["initial_height"] * 1e3
+with open(sys.argv[2], "w") as out:
+    out.write("compression (mm),force (N)\n")
+    for e, F in zip(strain, force):
+        out.write("%.9g,%.9g\n" % (e * height, F))
+print("%.9g" % height)
+)PY",
+                          (dir_ / "truth.h5").string(), (dir_ / "truth.csv").string()});
+    ASSERT_EQ(csv.code, 0) << csv.err;
+    const std::string height = csv.out.substr(0, csv.out.find('\n'));
+    const Exit synth = run({(kBin / "tetragel").string(), "synth", "--out",
+                            (dir_ / "recordings").string(), "--truth", "csv", "--truth-file",
+                            (dir_ / "truth.csv").string(), "--truth-diameter", height,
+                            "--diameter", height, "--diameter-sd", "0", "--rates", "100",
+                            "--replicates", "3", "--max-strain", "0.5", "--seed", "7",
+                            // 100 mm/s crosses the bead in ms: sample as fast as that needs;
+                            // the small bead's forces are mN at small strain: a 10x finer load
+                            // cell than the paper's (0.1 mN resolution, 0.2 mN offset).
+                            "--sample-rate", "50000", "--start-height", "1.4",
+                            "--force-resolution", "0.0001", "--force-offset-sd", "0.0002",
+                            "--force-noise", "0.00003"});
+    ASSERT_EQ(synth.code, 0) << synth.out << synth.err;
+  }
+  static void TearDownTestSuite() {
+    if (!::testing::UnitTest::GetInstance()->Failed()) fs::remove_all(dir_);
+  }
+
+  static Exit run(std::vector<std::string> argv) {
+    const fs::path out = dir_ / "out.txt", err = dir_ / "err.txt";
+    const int code = wait_for(spawn(std::move(argv), out, err));
+    return {code, read_text(out), read_text(err)};
+  }
+  // tetragel with a database of its own in dir_/<name>/ (results beside it).
+  static Exit tetragel(const std::string& name, std::vector<std::string> args) {
+    args.insert(args.begin(), (kBin / "tetragel").string());
+    args.insert(args.end(), {"--db", db(name).string()});
+    return run(args);
+  }
+  static fs::path db(const std::string& name) { return dir_ / name / "tetragel.db"; }
+  static void import_recordings(const std::string& name) {
+    fs::create_directories(dir_ / name);
+    const Exit e = tetragel(name, {"recordings", "import", (dir_ / "recordings").string(),
+                                   "--name", "truth"});
+    ASSERT_EQ(e.code, 0) << e.out << e.err;
+  }
+  static fs::path calibration_file() {
+    const fs::path path = dir_ / "calibration.json";
+    std::ofstream(path) << R"({
+  "name": "calib", "kind": "calibration",
+  "run": {"preset": "small", "lambda": 2, "diameter_ratio": 0.6,
+          "protocol": {"kind": "monotonic", "rate_mm_s": 100, "max_strain": 0.5}},
+  "seeds": {"count": 1},
+  "calibration": {
+    "parameters": {"h11": [100, 500], "s_max": [2.04, 2.16]},
+    "target": {"recordings": "truth", "rate_mm_s": 100},
+    "objective": {"form": "log1p", "window": [0.10, 0.50]},
+    "screening": "none", "initial_points": 4,
+    "batch_size": 3, "min_iterations": 2, "max_iterations": 2, "seed": 1
+  }
+})";
+    return path;
+  }
+
+  static fs::path dir_;
+};
+
+fs::path CalibrationCampaign::dir_;
+
+TEST_F(CalibrationCampaign, RunsItsStagesAndResumesToTheSameResult) {
+  import_recordings("a");
+  import_recordings("b");
+  const fs::path file = calibration_file();
+
+  // Uninterrupted.
+  Exit e = tetragel("a", {"run", file.string(), "--workers", "2", "--quiet"});
+  ASSERT_EQ(e.code, 0) << e.out << e.err;
+  e = tetragel("a", {"query", "calibration", "--campaign", "calib", "--format", "json"});
+  ASSERT_EQ(e.code, 0) << e.err;
+  const Json a = Json::parse(e.out);
+  EXPECT_TRUE(a.at("finished").get<bool>());
+  ASSERT_FALSE(a.at("best").is_null());
+  // Recovery of h11 and s_max is NOT asserted: at this bead size one realisation's curve is
+  // ragged (single contacts forming and breaking), and near-identical parameter sets differ by
+  // 0.02-0.04 in the log1p objective (0.3-0.5 relative) -- as much as the whole parameter box
+  // changes it -- while the truth's own parameters and seed give 0.008. Identification needs
+  // ensembles per point at a finer resolution (docs/calibration.md, "What a calibration can
+  // resolve"). What is asserted: the stages ran to the stopping rule, every point has its
+  // objective or its recorded failure, and an interrupted calibration ends exactly where an
+  // uninterrupted one does.
+  for (const Json& p : a.at("points")) {
+    EXPECT_NE(p.at("status"), "pending") << p.dump();
+    EXPECT_EQ(p.at("objective").is_null(), p.at("status") == "failed") << p.dump();
+    if (p.at("status") == "failed") {
+      EXPECT_EQ(p.at("done"), 0) << p.dump();
+    }
+  }
+  EXPECT_EQ(a.at("iterations").size(), 2u);
+  EXPECT_EQ(a.at("stage"), "max_iterations");
+  EXPECT_EQ(a.at("points").size(), 4u + 3u * a.at("iterations").size());
+
+  // Killed with kill -9 while an optimisation batch runs, then resumed.
+  const fs::path b_db = db("b");
+  const pid_t pid = spawn({(kBin / "tetragel").string(), "run", file.string(), "--workers", "2",
+                           "--quiet", "--db", b_db.string()},
+                          dir_ / "b.out", dir_ / "b.err");
+  bool killed_mid_batch = false;
+  for (int i = 0; i < 3000; ++i) {
+    std::this_thread::sleep_for(100ms);
+    if (count_in(b_db,
+                 "SELECT count(*) FROM calibration_points WHERE iteration = 1") > 0 &&
+        count_in(b_db, "SELECT count(*) FROM jobs WHERE state = 'running'") > 0) {
+      ::kill(pid, SIGKILL);
+      killed_mid_batch = true;
+      break;
+    }
+    int status = 0;
+    if (::waitpid(pid, &status, WNOHANG) == pid) break;  // ended before: the test would be void
+  }
+  ASSERT_TRUE(killed_mid_batch) << read_text(dir_ / "b.err");
+  EXPECT_EQ(wait_for(pid), 128 + SIGKILL);
+  e = tetragel("b", {"run", "--campaign", "calib", "--workers", "2", "--quiet"});
+  ASSERT_EQ(e.code, 0) << e.out << e.err;
+  e = tetragel("b", {"query", "calibration", "--campaign", "calib", "--format", "json"});
+  ASSERT_EQ(e.code, 0) << e.err;
+  const Json b = Json::parse(e.out);
+  ASSERT_EQ(b.at("points").size(), a.at("points").size());
+  for (std::size_t i = 0; i < a.at("points").size(); ++i) {
+    const Json& pa = a.at("points").at(i);
+    const Json& pb = b.at("points").at(i);
+    EXPECT_EQ(pa.at("parameters"), pb.at("parameters")) << i;
+    EXPECT_EQ(pa.at("objective"), pb.at("objective")) << i;
+    EXPECT_EQ(pa.at("status"), pb.at("status")) << i;
+  }
+  EXPECT_EQ(a.at("best"), b.at("best"));
+  EXPECT_EQ(a.at("stage"), b.at("stage"));
+  // Every realisation ran to a result once (the killed attempts were lost, not done): one done
+  // job per point that did not fail.
+  std::int64_t evaluated = 0;
+  for (const Json& p : b.at("points")) evaluated += p.at("status") == "evaluated";
+  EXPECT_EQ(count_in(b_db, "SELECT count(*) FROM jobs WHERE state = 'done'"), evaluated);
+  EXPECT_EQ(count_in(b_db, "SELECT count(*) FROM attempts WHERE outcome = 'succeeded'"), evaluated);
+
+  e = tetragel("a", {"query", "calibration", "--campaign", "calib"});
+  EXPECT_EQ(e.code, 0) << e.err;
+  EXPECT_NE(e.out.find("best: objective"), std::string::npos) << e.out;
+  e = tetragel("a", {"plot", "--campaign", "calib", "--kind", "calibration"});
+  ASSERT_EQ(e.code, 0) << e.out << e.err;
+  EXPECT_EQ(read_text(dir_ / "a" / "calib" / "calibration.png").substr(0, 4), "\x89PNG");
+}
+
+TEST_F(CalibrationCampaign, ValidationReportsRmslePerRateOfItsRecordingSet) {
+  import_recordings("v");
+  const fs::path file = dir_ / "validation.json";
+  // The truth's own parameters and seed: the simulated mean is the truth curve, so the RMSLE
+  // measures only what the instrument simulator and the analysis add (noise, quantisation, the
+  // contact point the analysis finds: for this small bead's ragged first contacts the Hertz onset
+  // lands ~0.01 strain after the simulation's first force, which is 10-25 % of force on the steep
+  // part near 0.45).
+  std::ofstream(file) << R"({
+  "name": "valid", "kind": "validation",
+  "run": {"preset": "small", "lambda": 2, "diameter_ratio": 0.6,
+          "overrides": {"cohesion": {"h11": 233, "s_max": 2.10}},
+          "protocol": {"kind": "monotonic", "max_strain": 0.5}},
+  "seeds": {"count": 1},
+  "validation": {"recordings": "truth"}
+})";
+  Exit e = tetragel("v", {"run", file.string(), "--quiet"});
+  ASSERT_EQ(e.code, 0) << e.out << e.err;
+  e = tetragel("v", {"query", "validation", "--campaign", "valid", "--format", "json"});
+  ASSERT_EQ(e.code, 0) << e.err;
+  const Json rows = Json::parse(e.out).at("rows");
+  ASSERT_EQ(rows.size(), 1u);
+  EXPECT_DOUBLE_EQ(rows.at(0).at("rate_mm_s").get<double>(), 100.0);
+  EXPECT_LT(rows.at(0).at("rmsle_relative").get<double>(), 0.15) << rows.dump();
+  EXPECT_LT(rows.at(0).at("rmsle_log1p").get<double>(), 0.015) << rows.dump();
+
+  // A validation against a set that is not there: exit 2, nothing submitted.
+  std::string text = read_text(file);
+  const std::string from = "\"recordings\": \"truth\"";
+  text.replace(text.find(from), from.size(), "\"recordings\": \"nope\"");
+  std::ofstream(dir_ / "bad.json") << text;
+  e = tetragel("v", {"submit", (dir_ / "bad.json").string()});
+  EXPECT_EQ(e.code, 2) << e.out << e.err;
+  EXPECT_NE(e.err.find("/validation/recordings"), std::string::npos) << e.err;
+}
+
+}  // namespace
+}  // namespace tetragel
