@@ -158,4 +158,68 @@ inline double cohesion_energy(const CohesionParams& p, double distance, double r
   return p.strength * (stretch * stretch - full * full);
 }
 
+// ---- bond viscoelasticity slot: a Maxwell element beside the cohesion (docs/mechanisms.md) -----
+// A spring k_m in series with a dashpot eta = k_m tau, attached to a bonded pair (centre distance
+// within the cohesion cut-off). Its state is the spring's elongation e (> 0 in tension); the
+// dashpot takes up the rest of the change of the bond length r. With r changing at the rate
+// rdot = vn over the step (the pair loop's half-step velocities are exactly that rate):
+//   de/dt = rdot - e / tau   =>   e(t + dt) = a e(t) + rdot tau (1 - a),   a = exp(-dt / tau),
+// exact for a constant rate, stable for any dt / tau. Force on i along n: F = -k_m e.
+struct MaxwellParams {
+  double stiffness;        // k_m [N/m]
+  double relaxation_time;  // tau [s]
+};
+
+// The two factors of the exact update over one time step, fixed by tau and dt.
+struct MaxwellStep {
+  double decay;  // a = exp(-dt / tau)
+  double gain;   // tau (1 - a) [s]
+};
+
+inline MaxwellStep maxwell_step(const MaxwellParams& p, double dt) {
+  const double a = std::exp(-dt / p.relaxation_time);
+  return {a, p.relaxation_time * (1.0 - a)};
+}
+
+inline double maxwell_elongation(const MaxwellStep& s, double elongation, double rdot) {
+  return s.decay * elongation + s.gain * rdot;
+}
+
+inline double maxwell_force(double stiffness, double elongation) { return -stiffness * elongation; }
+
+// Spring energy of the element (the dashpot stores none).
+inline double maxwell_energy(double stiffness, double elongation) {
+  return 0.5 * stiffness * elongation * elongation;
+}
+
+// ---- drainage slot: Darcy interphase drag between fluid and network spheres --------------------
+// Darcy's law for the fluid a sphere of volume V_f stands for gives the force on it
+//   F_f = -(mu / k) V_f (v_f - v_s),   v_s = sum_j w_fj v_j / W_f,  W_f = sum_j w_fj,
+// the local network velocity averaged over the network spheres j within the drag range with the
+// smooth weight w (docs/mechanisms.md derives it). Written pairwise, F_fj = -c_f w_fj (v_f - v_j)
+// with c_f = (mu / k) V_f / W_f, and applied equal and opposite: momentum is conserved and the
+// power c_f w_fj |v_f - v_j|^2 is always dissipated.
+struct DrainageParams {
+  double permeability;  // k [m^2]
+  double viscosity;     // mu [Pa s]
+  double range_factor;  // drag range r_c = range_factor (r_f + r_j) [-]
+};
+
+// w(r) = (1 - (r / r_c)^2)^2 for r < r_c, else 0: one at the centre, zero with zero slope at r_c.
+// Takes r^2 and 1 / r_c^2 (no square root, no division).
+inline double drainage_weight(double r2, double inv_range2) {
+  const double q = 1.0 - r2 * inv_range2;
+  return q > 0.0 ? q * q : 0.0;
+}
+
+// Coefficient c_f of a fluid sphere of volume V_f whose weight sum is W_f (0: no drag).
+inline double drainage_coefficient(const DrainageParams& p, double fluid_volume, double weight_sum) {
+  return weight_sum > 0.0 ? p.viscosity / p.permeability * fluid_volume / weight_sum : 0.0;
+}
+
+// Force on i of the pair (i, j): -c w (v_i - v_j), c the coefficient of the pair's fluid sphere.
+inline Vec3 drainage_force(double coefficient, double weight, const Vec3& relative_velocity) {
+  return relative_velocity * (-coefficient * weight);
+}
+
 }  // namespace tetragel::contact

@@ -12,6 +12,8 @@ namespace tetragel::contact {
 enum class NormalKind { kHertz };
 enum class TangentialKind { kNone, kHistory };
 enum class CohesionKind { kNone, kTruncatedHarmonic };
+enum class BondViscosityKind { kNone, kMaxwell };
+enum class DrainageKind { kNone, kDarcy };
 
 template <typename Kind>
 struct LawEntry {
@@ -36,6 +38,16 @@ inline constexpr std::array kCohesionLaws = {
     LawEntry<CohesionKind>{"truncated_harmonic", CohesionKind::kTruncatedHarmonic,
                            "truncated harmonic attraction, normalised centre distance (paper Eq. 6-7)"}};
 
+// The mechanisms of docs/mechanisms.md, off by default.
+inline constexpr std::array kBondViscosityLaws = {
+    LawEntry<BondViscosityKind>{"none", BondViscosityKind::kNone, "elastic bonds"},
+    LawEntry<BondViscosityKind>{"maxwell", BondViscosityKind::kMaxwell,
+                                "Maxwell element (spring in series with a dashpot) beside the cohesion"}};
+inline constexpr std::array kDrainageLaws = {
+    LawEntry<DrainageKind>{"none", DrainageKind::kNone, "no interphase drag"},
+    LawEntry<DrainageKind>{"darcy", DrainageKind::kDarcy,
+                           "Darcy interphase drag between fluid and network spheres (permeability, viscosity)"}};
+
 template <typename Kind, std::size_t N>
 std::optional<Kind> find_law(const std::array<LawEntry<Kind>, N>& table, std::string_view keyword) {
   for (const auto& e : table)
@@ -48,6 +60,8 @@ struct ModelSelection {
   TangentialKind tangential = TangentialKind::kHistory;
   RollingKind rolling = RollingKind::kNone;
   CohesionKind cohesion = CohesionKind::kNone;
+  BondViscosityKind bond_viscosity = BondViscosityKind::kNone;  // needs cohesion
+  DrainageKind drainage = DrainageKind::kNone;
 };
 
 }  // namespace tetragel::contact

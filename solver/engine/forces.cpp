@@ -19,6 +19,11 @@
 // does not write sphere j; the update is queued and applied after a barrier by the thread owning
 // j, in thread order. The result is therefore the same from run to run for a given number of
 // threads (a different thread count changes only the order of summation, i.e. round-off).
+//
+// Mechanisms (docs/mechanisms.md) are two more template flags, so that with them off the loop is
+// the same code as without them: kMaxwell (a Maxwell element on bonded pairs; its state lives in
+// ContactHistory::bond) and kDrainage (the Darcy drag between fluid and network spheres, whose
+// per-fluid-sphere coefficients a pass before the pair loop computes).
 #include <algorithm>
 #include <cmath>
 
@@ -31,7 +36,9 @@
 namespace tetragel {
 namespace {
 
+using contact::BondViscosityKind;
 using contact::CohesionKind;
+using contact::DrainageKind;
 using contact::RollingKind;
 using contact::TangentialKind;
 
@@ -48,6 +55,8 @@ struct alignas(64) ContactBlock {
   // History, already reset for contacts that re-form (ContactHistory::touch); updated in place.
   double sx[kBlock], sy[kBlock], sz[kBlock];
   double mx[kBlock], my[kBlock], mz[kBlock];
+  double bond[kBlock];   // Maxwell spring elongation (kMaxwell)
+  double dcoef[kBlock];  // drag coefficient of the pair's fluid sphere, c_i + c_j (kDrainage)
   // Results: force on i (j gets the opposite), torques on i and on j.
   double fx[kBlock], fy[kBlock], fz[kBlock];
   double tix[kBlock], tiy[kBlock], tiz[kBlock];
@@ -67,9 +76,10 @@ contact::HertzParams hertz_of(const PairLoopScratch::PairFields& t, std::uint32_
 }
 
 // Compacts the entries of spheres [i0, i1) within interaction range into `kept`.
-template <CohesionKind kCohesion>
+template <CohesionKind kCohesion, bool kDrainage>
 std::size_t find_interacting(const System& s, std::size_t i0, std::size_t i1,
                              std::uint32_t* kept) {
+  const double drag_reach = s.drainage.params.range_factor;
   const SphereArrays& sp = s.spheres;
   const NeighborList& nl = s.neighbors;
   const Vec3* x = sp.position.data();
@@ -94,6 +104,7 @@ std::size_t find_interacting(const System& s, std::size_t i0, std::size_t i1,
       const double rsum = ri + rad[j];
       double reach = rsum;
       if constexpr (kCohesion != CohesionKind::kNone) reach *= row[species[j]].reach_factor;
+      if constexpr (kDrainage) reach = std::max(reach, row[species[j]].drainage ? rsum * drag_reach : 0.0);
       kept[m] = k;
       m += norm2(xi - x[j]) < reach * reach;
     }
@@ -105,9 +116,9 @@ std::size_t find_interacting(const System& s, std::size_t i0, std::size_t i1,
 // (kept[nb, nb + ahead)) are prefetched meanwhile, one per gathered contact: their history lines
 // (a sparse subset of a large table) and the data of partner j (which is far from i in memory for
 // a few percent of the contacts) are what the pair loop otherwise waits for.
-template <TangentialKind kTangential, RollingKind kRolling>
-void gather(const System& s, const std::uint32_t* kept, std::size_t nb, std::size_t ahead,
-            std::uint64_t epoch, ContactBlock& b) {
+template <TangentialKind kTangential, RollingKind kRolling, bool kMaxwell, bool kDrainage>
+void gather(const System& s, const double* drag_coefficient, const std::uint32_t* kept,
+            std::size_t nb, std::size_t ahead, std::uint64_t epoch, ContactBlock& b) {
   constexpr bool kSpin = kTangential != TangentialKind::kNone || kRolling != RollingKind::kNone;
   const SphereArrays& sp = s.spheres;
   const NeighborList& nl = s.neighbors;
@@ -169,10 +180,13 @@ void gather(const System& s, const std::uint32_t* kept, std::size_t nb, std::siz
     b.mx[c] = h.rolling.x;
     b.my[c] = h.rolling.y;
     b.mz[c] = h.rolling.z;
+    if constexpr (kMaxwell) b.bond[c] = h.bond;
+    if constexpr (kDrainage) b.dcoef[c] = drag_coefficient[i] + drag_coefficient[j];
   }
 }
 
-template <TangentialKind kTangential, RollingKind kRolling, CohesionKind kCohesion>
+template <TangentialKind kTangential, RollingKind kRolling, CohesionKind kCohesion, bool kMaxwell,
+          bool kDrainage>
 void compute(const PairLoopScratch::PairFields& t, double dt, std::size_t nb,
              ContactBlock& __restrict b) {
   // Vectorised by the compiler (no `omp simd`: GCC 12 then keeps the Vec3 temporaries of the laws
@@ -188,9 +202,12 @@ void compute(const PairLoopScratch::PairFields& t, double dt, std::size_t nb,
     const Vec3 nrm = d * (1.0 / r);
     const double dn = rsum - r;
     // Without cohesion every kept pair overlaps (up to round-off at touching, where the laws
-    // give zero). With cohesion the laws are evaluated at zero overlap for the pairs that only
-    // attract, and their contact results are discarded.
-    const bool touching = kCohesion == CohesionKind::kNone || dn > 0.0;
+    // give zero). With cohesion (or drag) the laws are evaluated at zero overlap for the pairs
+    // that only attract (or drag), and their contact results are discarded.
+    const bool touching = (kCohesion == CohesionKind::kNone && !kDrainage) || dn > 0.0;
+    // Spring histories of a kept pair that does not touch: left as they were (and not written
+    // back, see scatter), or, with a bond law, written back as zero (ContactHistory).
+    constexpr bool kApart = kCohesion != CohesionKind::kNone || kDrainage;
     const double overlap = touching ? dn : 0.0;
     const double mi = b.mi[c];
     const double mj = b.mj[c];
@@ -218,7 +235,8 @@ void compute(const PairLoopScratch::PairFields& t, double dt, std::size_t nb,
       f = pick(touching, ft, Vec3{});
       ti = pick(touching, tor * (-cri), Vec3{});
       tj = pick(touching, tor * (-crj), Vec3{});
-      if constexpr (kCohesion != CohesionKind::kNone) shear = pick(touching, shear, shear0);
+      if constexpr (kMaxwell) shear = pick(touching, shear, Vec3{});
+      else if constexpr (kApart) shear = pick(touching, shear, shear0);
       b.sx[c] = shear.x;
       b.sy[c] = shear.y;
       b.sz[c] = shear.z;
@@ -234,7 +252,8 @@ void compute(const PairLoopScratch::PairFields& t, double dt, std::size_t nb,
       const Vec3 mr = contact::rolling_torque<kRolling>({t.rolling_friction[p], t.rolling_damping[p]}, in, spring);
       ti += pick(touching, mr, Vec3{});
       tj -= pick(touching, mr, Vec3{});
-      if constexpr (kCohesion != CohesionKind::kNone) spring = pick(touching, spring, spring0);
+      if constexpr (kMaxwell) spring = pick(touching, spring, Vec3{});
+      else if constexpr (kApart) spring = pick(touching, spring, spring0);
       b.mx[c] = spring.x;
       b.my[c] = spring.y;
       b.mz[c] = spring.z;
@@ -243,7 +262,23 @@ void compute(const PairLoopScratch::PairFields& t, double dt, std::size_t nb,
       // A pair without cohesion has strength 0 in the table, for which the law gives 0.
       fn += contact::cohesion_force({t.strength[p], t.s_eq[p], t.s_max[p]}, r, 0.5 * rsum);
     }
+    if constexpr (kMaxwell) {
+      // On every bonded pair (within the cohesion cut-off, in tension or compression); a pair
+      // beyond it has no bond and its element restarts unstressed when it bonds again. A pair
+      // without a Maxwell element has stiffness 0 in the table.
+      const bool bonded = r <= t.s_max[p] * 0.5 * rsum;
+      const double e = contact::maxwell_elongation({t.maxwell_decay[p], t.maxwell_gain[p]}, b.bond[c], vn);
+      const double kept_e = bonded ? e : 0.0;
+      fn += contact::maxwell_force(t.maxwell_stiffness[p], kept_e);
+      b.bond[c] = kept_e;
+    }
     f += nrm * fn;
+    if constexpr (kDrainage) {
+      // Weight 0 for a pair that is not fluid-network (drainage_on 0).
+      const double inv_range2 = t.drainage_inv_factor2[p] / (rsum * rsum);
+      const double w = t.drainage_on[p] * contact::drainage_weight(r * r, inv_range2);
+      f += contact::drainage_force(b.dcoef[c], w, vrel);
+    }
     b.fx[c] = f.x;
     b.fy[c] = f.y;
     b.fz[c] = f.z;
@@ -258,6 +293,7 @@ void compute(const PairLoopScratch::PairFields& t, double dt, std::size_t nb,
 }
 
 // Writes the block's results. Sphere j beyond `i_end` belongs to another thread: queued.
+template <bool kMaxwell>
 void scatter(System& s, const ContactBlock& b, std::size_t nb, std::uint64_t epoch,
              std::uint32_t i_end, std::vector<PairLoopScratch::Deferred>& deferred) {
   Vec3* force = s.spheres.force.data();
@@ -276,31 +312,36 @@ void scatter(System& s, const ContactBlock& b, std::size_t nb, std::uint64_t epo
     } else {
       deferred.push_back({j, -f, tj});
     }
-    if (b.touching[c]) {
+    if (kMaxwell || b.touching[c]) {
       ContactHistory& h = hist[b.entry[c]];
       h.shear = {b.sx[c], b.sy[c], b.sz[c]};
       h.rolling = {b.mx[c], b.my[c], b.mz[c]};
+      if constexpr (kMaxwell) h.bond = b.bond[c];
       h.epoch = epoch;
     }
   }
 }
 
-template <TangentialKind kT, RollingKind kR, CohesionKind kC>
-void pair_range(System& s, const PairLoopScratch::PairFields& fields, std::size_t i0,
+template <TangentialKind kT, RollingKind kR, CohesionKind kC, bool kM, bool kD>
+void pair_range(System& s, const PairLoopScratch& scratch, std::size_t i0,
                 std::size_t i1, std::uint32_t* kept, std::uint64_t epoch,
                 std::vector<PairLoopScratch::Deferred>& deferred) {
-  const std::size_t m = find_interacting<kC>(s, i0, i1, kept);
+  const PairLoopScratch::PairFields& fields = scratch.fields;
+  const double* drag = scratch.drainage_coefficient.data();
+  const std::size_t m = find_interacting<kC, kD>(s, i0, i1, kept);
   ContactBlock block;
   for (std::size_t c0 = 0; c0 < m; c0 += kBlock) {
     const std::size_t nb = std::min(kBlock, m - c0);
     const std::size_t ahead = std::min(kBlock, m - c0 - nb);
-    gather<kT, kR>(s, kept + c0, nb, ahead, epoch, block);
-    compute<kT, kR, kC>(fields, s.dt, nb, block);
-    scatter(s, block, nb, epoch, static_cast<std::uint32_t>(i1), deferred);
+    gather<kT, kR, kM, kD>(s, drag, kept + c0, nb, ahead, epoch, block);
+    compute<kT, kR, kC, kM, kD>(fields, s.dt, nb, block);
+    scatter<kM>(s, block, nb, epoch, static_cast<std::uint32_t>(i1), deferred);
   }
 }
 
-void fill_fields(const std::vector<PairConstants>& pairs, PairLoopScratch::PairFields& t) {
+template <bool kMaxwell, bool kDrainage>
+void fill_fields(const System& s, PairLoopScratch::PairFields& t) {
+  const std::vector<PairConstants>& pairs = s.pair;
   for (auto* v : {&t.youngs, &t.shear, &t.damping, &t.friction, &t.rolling_friction,
                   &t.rolling_damping, &t.strength, &t.s_eq, &t.s_max})
     v->resize(pairs.size());
@@ -315,6 +356,54 @@ void fill_fields(const std::vector<PairConstants>& pairs, PairLoopScratch::PairF
     t.strength[p] = pc.cohesive ? pc.cohesion.strength : 0.0;
     t.s_eq[p] = pc.cohesion.s_eq;
     t.s_max[p] = pc.cohesion.s_max;
+  }
+  if constexpr (kMaxwell) {
+    for (auto* v : {&t.maxwell_stiffness, &t.maxwell_decay, &t.maxwell_gain}) v->resize(pairs.size());
+    for (std::size_t p = 0; p < pairs.size(); ++p) {
+      const contact::MaxwellStep step = contact::maxwell_step(pairs[p].maxwell, s.dt);
+      t.maxwell_stiffness[p] = pairs[p].maxwell.stiffness;
+      t.maxwell_decay[p] = step.decay;
+      t.maxwell_gain[p] = step.gain;
+    }
+  }
+  if constexpr (kDrainage) {
+    const double f = s.drainage.params.range_factor;
+    for (auto* v : {&t.drainage_on, &t.drainage_inv_factor2}) v->resize(pairs.size());
+    for (std::size_t p = 0; p < pairs.size(); ++p) {
+      t.drainage_on[p] = pairs[p].drainage ? 1.0 : 0.0;
+      t.drainage_inv_factor2[p] = pairs[p].drainage ? 1.0 / (f * f) : 0.0;
+    }
+  }
+}
+
+// The coefficient c_f = (mu / k) V_f / W_f of every fluid sphere (laws.h), from the weight sum
+// W_f over its network partners within the drag range; 0 for all other spheres.
+void drainage_coefficients(const System& s, PairLoopScratch& scratch) {
+  const SphereArrays& sp = s.spheres;
+  const NeighborList& nl = s.neighbors;
+  const std::size_t n = sp.size();
+  const std::size_t ns = s.n_species;
+  std::vector<double>& wsum = scratch.drainage_weight_sum;
+  std::vector<double>& coef = scratch.drainage_coefficient;
+  wsum.assign(n, 0.0);
+  coef.assign(n, 0.0);
+  const SpeciesIndex fluid = s.drainage.fluid;
+  const double f = s.drainage.params.range_factor;
+  const double inv_f2 = 1.0 / (f * f);
+  for (std::size_t i = 0; i < n; ++i) {
+    const PairConstants* row = s.pair.data() + sp.species[i] * ns;
+    for (std::uint32_t k = nl.offsets_[i]; k < nl.offsets_[i + 1]; ++k) {
+      const std::uint32_t j = nl.neighbors_[k];
+      if (!row[sp.species[j]].drainage) continue;
+      const double rsum = sp.radius[i] + sp.radius[j];
+      const double w = contact::drainage_weight(norm2(sp.position[i] - sp.position[j]), inv_f2 / (rsum * rsum));
+      wsum[sp.species[i] == fluid ? i : j] += w;
+    }
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    if (sp.species[i] != fluid) continue;
+    const double r = sp.radius[i];
+    coef[i] = contact::drainage_coefficient(s.drainage.params, 4.0 / 3.0 * M_PI * r * r * r, wsum[i]);
   }
 }
 
@@ -336,21 +425,22 @@ void partition(const System& s, int threads, PairLoopScratch& scratch) {
   scratch.deferred.resize(t_count);
 }
 
-template <TangentialKind kT, RollingKind kR, CohesionKind kC>
+template <TangentialKind kT, RollingKind kR, CohesionKind kC, bool kM, bool kD>
 void pair_loop(System& s, PairLoopScratch& scratch, std::uint64_t epoch) {
   const int threads = std::max(1, s.threads);
   if (scratch.bounds_threads != threads || scratch.bounds_build != s.neighbors.builds())
     partition(s, threads, scratch);
   scratch.interacting.resize(s.neighbors.entries());
-  fill_fields(s.pair, scratch.fields);
+  fill_fields<kM, kD>(s, scratch.fields);
+  if constexpr (kD) drainage_coefficients(s, scratch);
   const std::uint32_t* offsets = s.neighbors.offsets_.data();
   auto run = [&](std::size_t t) {
     const std::size_t i0 = scratch.bounds[t];
     const std::size_t i1 = scratch.bounds[t + 1];
     scratch.deferred[t].clear();
     // Each range compacts into its own slice of the scratch, starting at its first entry.
-    pair_range<kT, kR, kC>(s, scratch.fields, i0, i1, scratch.interacting.data() + offsets[i0], epoch,
-                           scratch.deferred[t]);
+    pair_range<kT, kR, kC, kM, kD>(s, scratch, i0, i1, scratch.interacting.data() + offsets[i0],
+                                   epoch, scratch.deferred[t]);
   };
   if (threads == 1) {
     run(0);
@@ -418,12 +508,24 @@ void wall_loop(System& s, std::uint64_t epoch) {
   }
 }
 
+template <TangentialKind kT, RollingKind kR, CohesionKind kC, bool kM>
+void dispatch_drainage(System& s, PairLoopScratch& scratch, std::uint64_t epoch) {
+  if (s.models.drainage == DrainageKind::kDarcy)
+    pair_loop<kT, kR, kC, kM, true>(s, scratch, epoch);
+  else
+    pair_loop<kT, kR, kC, kM, false>(s, scratch, epoch);
+}
+
 template <TangentialKind kT, RollingKind kR>
 void dispatch_cohesion(System& s, PairLoopScratch& scratch, std::uint64_t epoch) {
-  if (s.models.cohesion == CohesionKind::kTruncatedHarmonic)
-    pair_loop<kT, kR, CohesionKind::kTruncatedHarmonic>(s, scratch, epoch);
+  constexpr CohesionKind kTH = CohesionKind::kTruncatedHarmonic;
+  // A Maxwell element lives on cohesive bonds only (System::enable_maxwell enforces it).
+  if (s.models.cohesion == kTH && s.models.bond_viscosity == BondViscosityKind::kMaxwell)
+    dispatch_drainage<kT, kR, kTH, true>(s, scratch, epoch);
+  else if (s.models.cohesion == kTH)
+    dispatch_drainage<kT, kR, kTH, false>(s, scratch, epoch);
   else
-    pair_loop<kT, kR, CohesionKind::kNone>(s, scratch, epoch);
+    dispatch_drainage<kT, kR, CohesionKind::kNone, false>(s, scratch, epoch);
   wall_loop<kT, kR>(s, epoch);
 }
 

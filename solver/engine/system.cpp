@@ -13,8 +13,11 @@ namespace tetragel {
 namespace {
 std::vector<double> reach_factors(const System& s) {
   std::vector<double> f(s.pair.size());
-  for (std::size_t k = 0; k < f.size(); ++k)
+  const bool drainage = s.models.drainage == contact::DrainageKind::kDarcy;
+  for (std::size_t k = 0; k < f.size(); ++k) {
     f[k] = s.models.cohesion == contact::CohesionKind::kNone ? 1.0 : s.pair[k].reach_factor;
+    if (drainage && s.pair[k].drainage) f[k] = std::max(f[k], s.drainage.params.range_factor);
+  }
   return f;
 }
 
@@ -130,9 +133,74 @@ void System::rebuild_neighbors() {
   }
 }
 
+void System::enable_maxwell(SpeciesIndex a, SpeciesIndex b, const contact::MaxwellParams& p) {
+  if (models.cohesion == contact::CohesionKind::kNone)
+    throw std::invalid_argument("a Maxwell bond element needs a cohesion law (it lives on bonded pairs)");
+  if (a >= n_species || b >= n_species) throw std::invalid_argument("Maxwell element: unknown species");
+  PairConstants& ab = pair[a * n_species + b];
+  if (!ab.cohesive)
+    throw std::invalid_argument("a Maxwell bond element needs a cohesive pair (h > 0): " +
+                                species_names[a] + "-" + species_names[b]);
+  if (!(p.stiffness >= 0.0) || !(p.relaxation_time > 0.0))
+    throw std::invalid_argument("Maxwell element: stiffness >= 0 and relaxation time > 0 required");
+  ab.maxwell = p;
+  pair[b * n_species + a].maxwell = p;
+  models.bond_viscosity = contact::BondViscosityKind::kMaxwell;
+}
+
+void System::enable_drainage(const DrainageSettings& d) {
+  if (d.fluid >= n_species || d.network >= n_species || d.fluid == d.network)
+    throw std::invalid_argument("drainage: the fluid and network species must be two different species");
+  if (!(d.params.permeability > 0.0) || !(d.params.viscosity > 0.0) || !(d.params.range_factor >= 1.0))
+    throw std::invalid_argument("drainage: permeability > 0, viscosity > 0 and range factor >= 1 required");
+  for (PairConstants& pc : pair) pc.drainage = false;
+  pair[d.fluid * n_species + d.network].drainage = true;
+  pair[d.network * n_species + d.fluid].drainage = true;
+  drainage = d;
+  models.drainage = contact::DrainageKind::kDarcy;
+}
+
+double System::drag_step_number() const {
+  if (models.drainage != contact::DrainageKind::kDarcy) return 0.0;
+  const SphereArrays& sp = spheres;
+  const std::vector<double>& c = pair_scratch_.drainage_coefficient;
+  if (c.size() != sp.size()) return 0.0;  // before the first force evaluation
+  std::vector<double> total(sp.size(), 0.0);
+  const double inv_f2 = 1.0 / (drainage.params.range_factor * drainage.params.range_factor);
+  for (std::size_t i = 0; i < sp.size(); ++i) {
+    for (std::uint32_t k = neighbors.offsets_[i]; k < neighbors.offsets_[i + 1]; ++k) {
+      const std::uint32_t j = neighbors.neighbors_[k];
+      if (!pair[sp.species[i] * n_species + sp.species[j]].drainage) continue;
+      const double rsum = sp.radius[i] + sp.radius[j];
+      const double g = (c[i] + c[j]) *
+                       contact::drainage_weight(norm2(sp.position[i] - sp.position[j]), inv_f2 / (rsum * rsum));
+      total[i] += g;
+      total[j] += g;
+    }
+  }
+  double worst = 0.0;
+  for (std::size_t i = 0; i < n_free; ++i) worst = std::max(worst, dt * total[i] / sp.mass[i]);
+  for (std::size_t b = 0; b < tetrapods.size(); ++b) {
+    double g = 0.0;
+    for (std::size_t k = 0; k < 4; ++k) g += total[n_free + 4 * b + k];
+    worst = std::max(worst, dt * g / tetrapods.mass);
+  }
+  return worst;
+}
+
 std::size_t System::contact_count() const {
   std::size_t n = 0;
-  for (const ContactHistory& h : neighbors.history_) n += h.current(epoch_);
+  if (models.bond_viscosity == contact::BondViscosityKind::kNone) {
+    for (const ContactHistory& h : neighbors.history_) n += h.current(epoch_);
+    return n;
+  }
+  // With a bond law the histories of bonded pairs apart are current too: count the overlaps.
+  for (std::size_t i = 0; i < spheres.size(); ++i)
+    for (std::uint32_t k = neighbors.offsets_[i]; k < neighbors.offsets_[i + 1]; ++k) {
+      const std::uint32_t j = neighbors.neighbors_[k];
+      n += neighbors.history_[k].current(epoch_) &&
+           norm(spheres.position[i] - spheres.position[j]) < spheres.radius[i] + spheres.radius[j];
+    }
   return n;
 }
 
@@ -249,6 +317,7 @@ Energies System::energies() const {
     e.kinetic_rotational += 0.5 * norm2(t.angular_momentum[b]) / t.inertia;
   }
   const bool cohesion = models.cohesion != contact::CohesionKind::kNone;
+  const bool maxwell = models.bond_viscosity == contact::BondViscosityKind::kMaxwell;
   auto springs = [&](const ContactHistory& h, double kt, double reff) {
     double u = 0.0;
     if (models.tangential == contact::TangentialKind::kHistory) u += 0.5 * kt * norm2(h.shear);
@@ -270,6 +339,8 @@ Energies System::energies() const {
         if (neighbors.history_[k].current(epoch_)) e.spring += springs(neighbors.history_[k], kt, reff);
       }
       if (cohesion && pc.cohesive) e.cohesion += contact::cohesion_energy(pc.cohesion, r, 0.5 * rsum);
+      if (maxwell && neighbors.history_[k].current(epoch_))
+        e.spring += contact::maxwell_energy(pc.maxwell.stiffness, neighbors.history_[k].bond);
     }
   }
   for (const Wall& w : walls) {
@@ -326,6 +397,11 @@ void System::check_health() const {
              std::to_string(dn / sp.radius[i]) + " of its radius");
     }
   }
+  const double drag = drag_step_number();
+  if (drag > limits.max_drag_step)
+    fail("the drainage drag is too strong for the time step: dt x drag coefficient / mass = " +
+         std::to_string(drag) + " (limit " + std::to_string(limits.max_drag_step) +
+         "); raise the permeability, or run with a time scale (docs/mechanisms.md)");
 }
 
 }  // namespace tetragel

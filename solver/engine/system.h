@@ -23,6 +23,16 @@ struct PairConstants {
   contact::CohesionParams cohesion{};
   bool cohesive = false;
   double reach_factor = 1.0;  // interaction range / (r_i + r_j): max(1, s_max / 2) when cohesive
+  // Mechanisms (docs/mechanisms.md), used only when switched on in ModelSelection.
+  contact::MaxwellParams maxwell{0.0, 1.0};  // stiffness 0: no Maxwell element on this pair
+  bool drainage = false;                     // a fluid-network pair of the Darcy drag
+};
+
+// The Darcy drag between the spheres of a fluid species and those of a network species.
+struct DrainageSettings {
+  contact::DrainageParams params{1.0, 1.0, 2.0};
+  SpeciesIndex fluid = 0;
+  SpeciesIndex network = 0;
 };
 
 // What a neighbour-list entry's contact needs that depends only on its two spheres, computed
@@ -66,6 +76,10 @@ struct PairLoopScratch {
   struct PairFields {
     std::vector<double> youngs, shear, damping, friction, rolling_friction, rolling_damping;
     std::vector<double> strength, s_eq, s_max;  // strength 0 for a pair without cohesion
+    // Mechanisms: Maxwell stiffness (0: none) and its exact-update factors for the current dt;
+    // drag flag (1 for a fluid-network pair, else 0) and 1 / range factor^2.
+    std::vector<double> maxwell_stiffness, maxwell_decay, maxwell_gain;
+    std::vector<double> drainage_on, drainage_inv_factor2;
   };
   PairFields fields;
   std::vector<std::uint32_t> interacting;  // kept list entries; each range in its own slice
@@ -73,12 +87,17 @@ struct PairLoopScratch {
   std::size_t bounds_build = 0;            // NeighborList::builds() the bounds were made for
   int bounds_threads = 0;                  // thread count the bounds were made for (0: none yet)
   std::vector<std::vector<Deferred>> deferred;  // per thread
+  // Drainage: weight sum W and coefficient c of every fluid sphere (0 for other spheres).
+  std::vector<double> drainage_weight_sum, drainage_coefficient;
 };
 
 // Limits that stop a run instead of letting it produce garbage.
 struct SafetyLimits {
   double max_overlap_fraction = 0.5;      // overlap / smaller radius
   double max_step_fraction = 0.05;        // |v| dt / smallest radius
+  // Drainage drag is explicit: every body needs dt * (sum of its drag coefficients) / mass below
+  // this (forward Euler on the half-step velocities is monotone below 1, unstable above 2).
+  double max_drag_step = 0.5;
 };
 
 class System {
@@ -95,6 +114,7 @@ class System {
   contact::ModelSelection models;
   BodyForces body_forces;
   SafetyLimits limits;
+  DrainageSettings drainage;  // used when models.drainage is kDarcy
 
   // Forces a protocol adds on top of the contact laws (e.g. the precompaction shell), applied
   // after every force evaluation to spheres' force arrays. Empty by default.
@@ -118,6 +138,17 @@ class System {
   std::vector<std::uint32_t> free_row_of_input;
   std::vector<std::uint32_t> tetrapod_row_of_input;
   void step();
+  // Switch a mechanism on (docs/mechanisms.md). Before initialise(), or followed by
+  // refresh_neighbors() when the system runs already (the drag range may widen the list).
+  // Maxwell elements on the pair (a, b), which must be cohesive; needs models.cohesion.
+  void enable_maxwell(SpeciesIndex a, SpeciesIndex b, const contact::MaxwellParams& p);
+  // Darcy drag between the fluid species' spheres and the network species' spheres.
+  void enable_drainage(const DrainageSettings& d);
+  // Rebuilds the neighbour list now (histories carried), e.g. after a mechanism widened a range.
+  void refresh_neighbors() { rebuild_neighbors(); }
+  // Largest dt * (drag coefficient sum) / mass over the bodies (0 without drainage); the drag is
+  // stable while it stays below limits.max_drag_step (check_health() enforces it).
+  double drag_step_number() const;
   // Computes forces for the current state (initialise() and step() call it).
   void compute_forces();
   Energies energies() const;

@@ -127,6 +127,43 @@ Scene build_scene(const Json& in, const std::string& source) {
              "no entry for species pair [" + sys.species_names[a] + ", " + sys.species_names[b] +
                  "]: every pair of species needs its contact parameters");
 
+  // Mechanisms (docs/mechanisms.md): off unless the model slot names them.
+  const auto bond_viscosity =
+      pick(contact::kBondViscosityLaws, "bond_viscosity", contact::BondViscosityKind::kNone);
+  for (std::size_t k = 0; k < pairs.size(); ++k) {
+    if (!pairs[k].contains("maxwell")) continue;
+    const std::string ptr = "/pairs/" + std::to_string(k) + "/maxwell";
+    if (bond_viscosity != contact::BondViscosityKind::kMaxwell)
+      fail(source, ptr, "models", "Maxwell parameters are given but models.bond_viscosity is not \"maxwell\"");
+    const Json& m = pairs[k].at("maxwell");
+    try {
+      sys.enable_maxwell(species_index.at(pairs[k].at("species")[0]), species_index.at(pairs[k].at("species")[1]),
+                         {m.at("stiffness"), m.at("relaxation_time")});
+    } catch (const std::invalid_argument& e) {
+      fail(source, ptr, "maxwell", e.what());
+    }
+  }
+  if (bond_viscosity == contact::BondViscosityKind::kMaxwell &&
+      sys.models.bond_viscosity != contact::BondViscosityKind::kMaxwell)
+    fail(source, "/models/bond_viscosity", "maxwell", "no pair gives \"maxwell\" parameters");
+  const auto drainage = pick(contact::kDrainageLaws, "drainage", contact::DrainageKind::kNone);
+  if (in.contains("drainage") != (drainage == contact::DrainageKind::kDarcy))
+    fail(source, "/drainage", "models",
+         "the \"drainage\" block and models.drainage = \"darcy\" go together");
+  if (drainage == contact::DrainageKind::kDarcy) {
+    const Json& d = in.at("drainage");
+    DrainageSettings ds;
+    ds.fluid = lookup(d.at("fluid_species"), "/drainage/fluid_species");
+    ds.network = lookup(d.at("network_species"), "/drainage/network_species");
+    ds.params = {d.at("permeability"), d.at("viscosity"), d.value("range_factor", 2.0)};
+    try {
+      sys.enable_drainage(ds);
+    } catch (const std::invalid_argument& e) {
+      fail(source, "/drainage", "drainage", e.what());
+    }
+    scene.resolved["drainage"]["range_factor"] = ds.params.range_factor;
+  }
+
   // Walls.
   if (in.contains("walls")) {
     if (!in.contains("wall_material"))
@@ -256,6 +293,7 @@ Scene build_scene(const Json& in, const std::string& source) {
     const Json& l = in.at("limits");
     sys.limits.max_overlap_fraction = l.value("max_overlap_fraction", sys.limits.max_overlap_fraction);
     sys.limits.max_step_fraction = l.value("max_step_fraction", sys.limits.max_step_fraction);
+    sys.limits.max_drag_step = l.value("max_drag_step", sys.limits.max_drag_step);
   }
 
   scene.resolved["time"]["dt"] = sys.dt;

@@ -12,10 +12,13 @@ namespace tetragel {
 // `epoch` is the force evaluation that last saw the pair in contact, so a contact that
 // re-forms starts from zero without any pass resetting the entries of pairs that are apart.
 // 64 bytes, aligned: one cache line, so a contact's history costs one line transfer.
+// With a bond law (Maxwell) the pair loop writes the history of every bonded pair, touching or
+// not, with the shear and rolling springs zeroed while apart, so `epoch` then means "bonded at the
+// last evaluation" and the springs still restart from zero when a contact re-forms.
 struct alignas(64) ContactHistory {
   Vec3 shear;                // tangential spring elongation [m]
   Vec3 rolling;              // rolling spring torque [N m]
-  double bond = 0.0;         // slot for bond-level state of later laws (e.g. a Maxwell element)
+  double bond = 0.0;         // bond-level state: the Maxwell element's spring elongation [m]
   std::uint64_t epoch = 0;   // last force evaluation in contact (0: never)
 
   // Called by a contact at evaluation `now`: forgets state from an earlier, broken contact.
@@ -23,11 +26,13 @@ struct alignas(64) ContactHistory {
     if (epoch + 1 != now) {
       shear = {};
       rolling = {};
+      bond = 0.0;
     }
     epoch = now;
   }
   bool current(std::uint64_t now) const { return epoch == now; }
 };
+static_assert(sizeof(ContactHistory) == 64, "one cache line per contact");
 
 struct NeighborSettings {
   double skin = 0.0;  // [m]

@@ -188,6 +188,22 @@ RunSpec parse_run(const Json& in, const std::string& source) {
   q.pre_compression_rate = pr.value("pre_compression_mm_s", 0.0) * 1e-3;
   q.approach_gap = pr.value("approach_gap_m", 0.0);
   q.sample_strain = pr.value("sample_strain", q.sample_strain);
+  const Json mech = in.value("mechanisms", Json::object());
+  MechanismSpec& m = s.mechanisms;
+  if (mech.contains("drainage")) {
+    const Json& d = mech.at("drainage");
+    m.drainage = true;
+    m.permeability = d.at("permeability_m2");
+    m.viscosity = d.value("viscosity_pa_s", m.viscosity);
+    m.drag_range_factor = d.value("range_factor", m.drag_range_factor);
+  }
+  if (mech.contains("maxwell")) {
+    const Json& x = mech.at("maxwell");
+    m.maxwell = true;
+    m.maxwell_stiffness_ratio = x.at("stiffness_ratio");
+    m.maxwell_relaxation_time = x.at("relaxation_time_s");
+  }
+  m.time_scale = in.value("time_scale", 1.0);
   const Json out = in.value("output", Json::object());
   s.strain_grid_step = out.value("strain_grid_step", s.strain_grid_step);
   if (out.contains("snapshot_strains")) s.snapshot_strains = out.at("snapshot_strains").get<std::vector<double>>();
@@ -213,6 +229,15 @@ RunSpec parse_run(const Json& in, const std::string& source) {
       {"output", {{"strain_grid_step", s.strain_grid_step}, {"snapshot_strains", s.snapshot_strains}}}};
   if (q.pre_compression_rate > 0) s.resolved["protocol"]["pre_compression_mm_s"] = q.pre_compression_rate * 1e3;
   if (!s.packing_file.empty()) s.resolved["packing_file"] = s.packing_file;
+  // Only when given: a run without mechanisms keeps the identity (hash) it had before them.
+  if (m.drainage)
+    s.resolved["mechanisms"]["drainage"] = {{"permeability_m2", m.permeability},
+                                            {"viscosity_pa_s", m.viscosity},
+                                            {"range_factor", m.drag_range_factor}};
+  if (m.maxwell)
+    s.resolved["mechanisms"]["maxwell"] = {{"stiffness_ratio", m.maxwell_stiffness_ratio},
+                                           {"relaxation_time_s", m.maxwell_relaxation_time}};
+  if (in.contains("time_scale")) s.resolved["time_scale"] = m.time_scale;
   return s;
 }
 
@@ -381,10 +406,38 @@ ForceShares force_shares(const System& s) {
   return out;
 }
 
-ProtocolResult run_protocol(System& sys, const RunSpec& spec,
+void enable_mechanisms(System& sys, const RunSpec& spec) {
+  const MechanismSpec& m = spec.mechanisms;
+  const double alpha = m.time_scale;
+  if (m.maxwell) {
+    // k_m relative to the elastic bond stiffness 2 h11 (with h11 at this resolution, lambda h11).
+    const double k = m.maxwell_stiffness_ratio * 2.0 * spec.params.h11 * spec.lambda;
+    sys.enable_maxwell(kTetrapod, kTetrapod, {k, m.maxwell_relaxation_time / alpha});
+  }
+  if (m.drainage) {
+    // The drainage time ~ L^2 (mu / k) / M: dividing it by alpha multiplies k by alpha.
+    DrainageSettings d;
+    d.fluid = kWater;
+    d.network = kTetrapod;
+    d.params = {m.permeability * alpha, m.viscosity, m.drag_range_factor};
+    sys.enable_drainage(d);
+  }
+  if (m.maxwell || m.drainage) sys.refresh_neighbors();
+}
+
+ProtocolResult run_protocol(System& sys, const RunSpec& spec_in,
                             const std::function<void(const std::string&, double)>& progress) {
+  // Rate-time similarity: the protocol runs alpha times faster (speeds x alpha, hold / alpha).
+  RunSpec spec = spec_in;
+  const double alpha = spec.mechanisms.time_scale;
+  spec.protocol.rate *= alpha;
+  spec.protocol.pre_compression_rate *= alpha;
+  spec.protocol.hold_time /= alpha;
+  enable_mechanisms(sys, spec);
   const ProtocolSpec& q = spec.protocol;
   ProtocolResult res;
+  res.time_scale = alpha;
+  res.wall_speed = q.rate;
   SphereArrays& sp = sys.spheres;
   double zmin = 1e300, zmax = -1e300;
   for (std::size_t i = 0; i < sp.size(); ++i) {
@@ -535,6 +588,16 @@ ProtocolResult run_protocol(System& sys, const RunSpec& spec,
   };
   res.tar30 = ratio_at(0.30);
   res.poisson_apparent = ratio_at(0.075);
+  // Inertial number at the peak force, with the water spheres (most of the bead) as the grains.
+  double f_max = 0.0;
+  for (double f : res.force) f_max = std::max(f_max, f);
+  if (sys.n_free > 0 && f_max > 0.0 && res.initial_height > 0.0 && res.initial_width > 0.0) {
+    const double r = sp.radius[0];
+    const double rho = sp.mass[0] / (4.0 / 3.0 * M_PI * r * r * r);
+    const double pressure = f_max / (0.25 * M_PI * res.initial_width * res.initial_width);
+    res.inertial_number = q.rate / res.initial_height * 2.0 * r * std::sqrt(rho / pressure);
+  }
+  res.drag_step_number = sys.drag_step_number();
   return res;
 }
 
@@ -591,6 +654,8 @@ void write_result(const std::string& path, const RunSpec& spec, std::uint64_t se
     if (spec.params.youngs_modulus != 1.0e8)
       levers.push_back({{"lever", "youngs_modulus"}, {"value", spec.params.youngs_modulus}});
     if (spec.preset == "small") levers.push_back({{"lever", "small_bead"}, {"diameter_ratio", spec.diameter_ratio}});
+    if (spec.mechanisms.time_scale != 1.0)
+      levers.push_back({{"lever", "time_scale"}, {"alpha", spec.mechanisms.time_scale}});
     f.write_attribute("/", "levers", levers.dump());
     Json prep_json = {{"precompaction_steps", prep.precompaction_steps},
                       {"shell_final_radius", prep.shell_final_radius},
@@ -631,6 +696,10 @@ void write_result(const std::string& path, const RunSpec& spec, std::uint64_t se
                         {"tetrapod_tetrapod", s.shares.tetrapod_tetrapod},
                         {"tetrapod_water", s.shares.tetrapod_water}, {"water_water", s.shares.water_water}});
     derived["contact_force_shares"] = shares;
+    derived["time_scale"] = r.time_scale;
+    derived["wall_speed_simulated_m_s"] = r.wall_speed;
+    derived["inertial_number"] = r.inertial_number;
+    if (spec.mechanisms.drainage) derived["drag_step_number"] = r.drag_step_number;
     f.write_attribute("/", "derived", derived.dump());
     f.create_group("/snapshots");
     for (std::size_t k = 0; k < r.snapshots.size(); ++k) {

@@ -45,6 +45,21 @@ struct ProtocolSpec {
   double sample_strain = 0.001;
 };
 
+// Mechanisms of docs/mechanisms.md (off by default), switched on for the protocol only: the
+// packing is prepared without them, so the same seed gives the same prepared bead either way.
+struct MechanismSpec {
+  bool drainage = false;
+  double permeability = 0.0;          // k [m^2]
+  double viscosity = 1.0e-3;          // mu [Pa s] (water at 20 C)
+  double drag_range_factor = 2.0;     // drag range / (r_water + r_tetrapod)
+  bool maxwell = false;
+  double maxwell_stiffness_ratio = 0.0;  // k_m / (2 h11), at any lambda
+  double maxwell_relaxation_time = 0.0;  // tau [s]
+  // Rate-time similarity: the walls move alpha times faster and every time constant of the
+  // mechanisms is divided by alpha (tau / alpha; permeability x alpha), holds last 1 / alpha.
+  double time_scale = 1.0;
+};
+
 struct RunSpec {
   std::string preset = "coarse";
   double lambda = 2.0;
@@ -58,6 +73,7 @@ struct RunSpec {
   double equilibration_force_ratio = 0.02;
   double equilibration_max_time = 0.01;          // [s]
   ProtocolSpec protocol;
+  MechanismSpec mechanisms;
   double strain_grid_step = 0.005;
   std::vector<double> snapshot_strains{0.1, 0.3, 0.5};
   nlohmann::json resolved;  // RUN.json with every default filled in
@@ -70,6 +86,10 @@ bead::PackingRecipe recipe_for(const RunSpec& spec);
 // The System of a packing: tetrapods (species 0 "tetrapod") and water (species 1 "water"),
 // Hertz-Mindlin with rolling resistance and cohesion, two walls parked far from the bead.
 System build_system(const bead::Packing& packing, const RunSpec& spec);
+
+// Switches the mechanisms of spec.mechanisms on in a prepared system (run_protocol calls it), with
+// the time constants divided by the time scale.
+void enable_mechanisms(System& system, const RunSpec& spec);
 
 struct PreparationReport {
   std::uint64_t precompaction_steps = 0;
@@ -111,6 +131,13 @@ struct ProtocolResult {
   std::vector<Snapshot> snapshots;
   std::uint64_t steps = 0;
   std::string ended_early;  // empty, or why the protocol stopped before its end (e.g. wall pass-through)
+  // Rate-time similarity: series times are simulated times; real time = time_scale x time.
+  double time_scale = 1.0;
+  double wall_speed = 0.0;          // simulated loading speed [m/s]
+  // I = (v / H0) d_water sqrt(rho_water / P) at the peak force, P = F_max / (pi W0^2 / 4):
+  // quasi-static while well below 1e-3.
+  double inertial_number = 0.0;
+  double drag_step_number = 0.0;    // System::drag_step_number() at the end (0 without drainage)
 };
 
 ProtocolResult run_protocol(System& system, const RunSpec& spec,

@@ -1,0 +1,201 @@
+// The signatures of the mechanisms of docs/mechanisms.md on small test beads (lambda = 2, not a
+// paper preset), each against the same prepared bead with the mechanism off:
+//  - Maxwell bonds: a load-unload cycle encloses a larger hysteresis area, loading is stiffer.
+//  - Maxwell bonds: on hold the force relaxes with a time between tau and 3 tau (two sizes).
+//  - Rate-time similarity: the scaled protocol (speed x alpha, hold and tau / alpha).
+//  - Off by default: no mechanism and alpha = 1 is the plain run, bit for bit.
+// No drainage signature test: the drag alone gives none on these beads (docs/mechanisms.md).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <memory>
+#include <vector>
+
+#include "solver/protocol/bead_run.h"
+
+namespace tetragel::bead_run {
+namespace {
+
+using Json = nlohmann::json;
+
+Json run_json(double diameter_ratio, const char* kind, double rate_mm_s, double hold_s) {
+  return {{"preset", "small"},
+          {"lambda", 2.0},
+          {"diameter_ratio", diameter_ratio},
+          {"protocol", {{"kind", kind}, {"rate_mm_s", rate_mm_s}, {"target_strain", 0.3},
+                        {"hold_time_s", hold_s > 0 ? hold_s : 0.1}, {"sample_strain", 0.002}}},
+          {"output", {{"snapshot_strains", Json::array()}}}};
+}
+
+// One prepared bead per diameter ratio, shared by the tests (preparation is most of the cost).
+struct Prepared {
+  std::unique_ptr<System> system;
+  PreparationReport report;
+};
+
+const Prepared& prepared(double ratio) {
+  static std::map<double, Prepared> beads;
+  auto it = beads.find(ratio);
+  if (it != beads.end()) return it->second;
+  const RunSpec spec = parse_run(run_json(ratio, "monotonic", 30.0, 0.0), "test");
+  const bead::Packing packing = bead::generate_packing(recipe_for(spec), 7);
+  Prepared p;
+  p.system = std::make_unique<System>(build_system(packing, spec));
+  p.report = prepare(*p.system, packing, spec, nullptr);
+  return beads.emplace(ratio, std::move(p)).first->second;
+}
+
+ProtocolResult run(double ratio, Json config) {
+  System sys = *prepared(ratio).system;
+  return run_protocol(sys, parse_run(config, "test"), nullptr);
+}
+
+// Area enclosed by the load-unload loop in the force-displacement plane [J]: the loading branch's
+// work minus the unloading branch's (phases 1 and 2), trapezoidal.
+double hysteresis_area(const ProtocolResult& r) {
+  double area = 0.0;
+  for (std::size_t k = 1; k < r.time.size(); ++k) {
+    if (r.phase[k] != r.phase[k - 1] || (r.phase[k] != 1 && r.phase[k] != 2)) continue;
+    const double du = -(r.top_z[k] - r.top_z[k - 1]);  // compression > 0
+    area += 0.5 * (r.force[k] + r.force[k - 1]) * du;
+  }
+  return area;
+}
+
+// Relaxation on hold, F(t) = F_inf + A exp(-t / T), fitted by least squares: T scanned on a
+// fine logarithmic grid, (F_inf, A) linear for each T. Returns T [s of series time] and the
+// relaxed fraction A / F_inf.
+struct Relaxation {
+  double time = 0, fraction = 0;
+};
+Relaxation relaxation(const ProtocolResult& r) {
+  std::vector<double> t, f;
+  for (std::size_t k = 0; k < r.phase.size(); ++k)
+    if (r.phase[k] == 3) {
+      if (t.empty()) t.push_back(0.0);
+      else t.push_back(r.time[k] - r.time[k - t.size()]);
+      f.push_back(r.force[k]);
+    }
+  EXPECT_GT(t.size(), 20u) << "no hold";
+  if (t.size() <= 20) return {};
+  Relaxation best;
+  double best_residual = 1e300;
+  for (double T = 1e-2 * t.back(); T < 10.0 * t.back(); T *= 1.01) {
+    double sx = 0, sy = 0, sxx = 0, sxy = 0, syy = 0;
+    const double n = static_cast<double>(t.size());
+    for (std::size_t k = 0; k < t.size(); ++k) {
+      const double x = std::exp(-t[k] / T);
+      sx += x, sy += f[k], sxx += x * x, sxy += x * f[k], syy += f[k] * f[k];
+    }
+    const double a = (n * sxy - sx * sy) / (n * sxx - sx * sx);
+    const double c = (sy - a * sx) / n;
+    const double residual = syy - 2 * a * sxy - 2 * c * sy + a * a * sxx + 2 * a * c * sx + c * c * n;
+    if (residual < best_residual) {
+      best_residual = residual;
+      best = {T, a / c};
+    }
+  }
+  return best;
+}
+
+TEST(MechanismSignature, MaxwellBondsWidenTheLoadUnloadHysteresis) {
+  // The small bead is already plastic (residual strain ~0.27 after a cycle to 0.30): its loop is
+  // mostly rearrangement. Maxwell bonds (k_m = 10 x 2 h11, tau = 5 ms ~ the loading time) add
+  // their viscous work; measured +17 % (seed 7). A weak element (ratio 1) moved the area by
+  // -1.4 %, the scale of trajectory noise between two runs, hence the 8 % margin.
+  const double ratio = 0.6;
+  const Json base = run_json(ratio, "cyclic", 30.0, 0.0);
+  const ProtocolResult off = run(ratio, base);
+  Json on = base;
+  on["mechanisms"]["maxwell"] = {{"stiffness_ratio", 10.0}, {"relaxation_time_s", 0.005}};
+  const ProtocolResult mx = run(ratio, on);
+  ASSERT_TRUE(off.ended_early.empty() && mx.ended_early.empty());
+  const double a_off = hysteresis_area(off), a_on = hysteresis_area(mx);
+  std::printf("hysteresis area off %.4g J, on %.4g J (x %.3f); F(0.3) %.4g vs %.4g N\n", a_off, a_on,
+              a_on / a_off, off.grid_force.back(), mx.grid_force.back());
+  EXPECT_GT(a_on, 1.08 * a_off);
+  // Rate stiffening: the loading branch is stiffer with the element on.
+  EXPECT_GT(mx.grid_force.back(), 1.1 * off.grid_force.back());
+}
+
+TEST(MechanismSignature, MaxwellBondsRelaxOnHoldWithTheirOwnTime) {
+  // Hold at eps = 0.30 for 8 ms with k_m = 2 x 2 h11, tau = 1 ms, two diameters (0.55 and 0.7 of
+  // the paper's). The baseline bead's force is flat on hold (0.3 % over the hold, measured); with
+  // the elements on it relaxes, and the fitted time lies between tau and 3 tau for both sizes:
+  // not below tau (no faster process is added), above it by the elastic springs in parallel,
+  // which take load as the spheres move. Measured (seed 7): 1.28 ms (fraction 0.38) and 2.31 ms
+  // (fraction 0.043). Size independence is NOT shown by these two numbers: the relaxed fraction
+  // of a 25- to 50-tetrapod bead depends on how many tetrapod-tetrapod bonds sit in its load path,
+  // and the fit of a 4 % relaxation is noisy (docs/mechanisms.md).
+  const double tau = 1e-3;
+  const double ratios[2] = {0.55, 0.7};
+  for (int k = 0; k < 2; ++k) {
+    Json on = run_json(ratios[k], "relaxation", 30.0, 0.008);
+    on["mechanisms"]["maxwell"] = {{"stiffness_ratio", 2.0}, {"relaxation_time_s", tau}};
+    const ProtocolResult r = run(ratios[k], on);
+    ASSERT_TRUE(r.ended_early.empty()) << r.ended_early;
+    const Relaxation x = relaxation(r);
+    std::printf("diameter ratio %.2f: relaxation time %.4g s (tau %.3g), relaxed fraction %.3f\n",
+                ratios[k], x.time, tau, x.fraction);
+    EXPECT_GT(x.fraction, 0.02);
+    EXPECT_GT(x.time, tau);
+    EXPECT_LT(x.time, 3.0 * tau);
+  }
+}
+
+TEST(MechanismSignature, TimeScaleRunsTheScaledProtocol) {
+  // Rate-time similarity: 15 mm/s with tau = 2 ms, and alpha = 2 (the walls at 30 mm/s, tau / 2,
+  // hold / 2). Checked: the simulated speed and hold, the inertial number (< 1e-3, quasi-static),
+  // and in real time (alpha x series time) a relaxation time between tau and 3 tau in both runs.
+  // Measured (seed 7): 5.1 ms (fraction 0.032) at the real speed, 2.8 ms (fraction 0.39) scaled:
+  // the agreement within the scatter that issue 8 asks for is NOT shown on this small bead (see
+  // the previous test for why its relaxation is so variable).
+  const double ratio = 0.55, tau = 0.002;
+  Json real = run_json(ratio, "relaxation", 15.0, 0.012);
+  real["mechanisms"]["maxwell"] = {{"stiffness_ratio", 2.0}, {"relaxation_time_s", tau}};
+  Json fast = real;
+  fast["time_scale"] = 2.0;
+  const ProtocolResult a = run(ratio, real);
+  const ProtocolResult b = run(ratio, fast);
+  ASSERT_TRUE(a.ended_early.empty() && b.ended_early.empty());
+  EXPECT_EQ(b.time_scale, 2.0);
+  EXPECT_DOUBLE_EQ(b.wall_speed, 2.0 * a.wall_speed);
+  auto hold = [](const ProtocolResult& r) {
+    double t0 = -1, t1 = 0;
+    for (std::size_t k = 0; k < r.phase.size(); ++k)
+      if (r.phase[k] == 3) {
+        if (t0 < 0) t0 = r.time[k];
+        t1 = r.time[k];
+      }
+    return t1 - t0;
+  };
+  EXPECT_NEAR(hold(b), 0.5 * hold(a), 0.05 * hold(a));
+  EXPECT_LT(a.inertial_number, 1e-3);
+  EXPECT_LT(b.inertial_number, 1e-3);
+  EXPECT_GT(b.inertial_number, a.inertial_number);  // twice the strain rate
+  const Relaxation ra = relaxation(a), rb = relaxation(b);
+  std::printf("real: t_r %.4g s, fraction %.3f, I %.3g; alpha 2: t_r %.4g s real, fraction %.3f, I %.3g\n",
+              ra.time, ra.fraction, a.inertial_number, 2.0 * rb.time, rb.fraction, b.inertial_number);
+  for (const double t_real : {ra.time, 2.0 * rb.time}) {
+    EXPECT_GT(t_real, tau);
+    EXPECT_LT(t_real, 3.0 * tau);
+  }
+}
+
+TEST(MechanismSignature, MechanismsOffLeaveTheRunUnchanged) {
+  // Off by default means bit for bit: a run with an explicit time scale of 1 and no mechanism
+  // gives the same forces as the plain run.
+  const double ratio = 0.55;
+  Json plain = run_json(ratio, "monotonic", 30.0, 0.0);
+  plain["protocol"]["max_strain"] = 0.1;
+  Json explicit_one = plain;
+  explicit_one["time_scale"] = 1.0;
+  const ProtocolResult a = run(ratio, plain), b = run(ratio, explicit_one);
+  ASSERT_EQ(a.force.size(), b.force.size());
+  for (std::size_t k = 0; k < a.force.size(); ++k) ASSERT_EQ(a.force[k], b.force[k]) << k;
+}
+
+}  // namespace
+}  // namespace tetragel::bead_run
