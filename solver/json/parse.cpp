@@ -182,6 +182,20 @@ Document parse_document(std::string_view text, const std::string& source) {
     const std::size_t offset = e.byte > 0 ? e.byte - 1 : 0;
     throw std::runtime_error(where(source, position_of(text, offset)) + ": " +
                              strip_nlohmann_prefix(e.what()));
+  } catch (const nlohmann::json::out_of_range& e) {
+    // A number too large for a double ("number overflow parsing '1e999'"): nlohmann gives no
+    // position, but parsing is left to right, so the literal's first occurrence is where it
+    // stopped.
+    const std::string what = e.what();
+    std::size_t offset = 0;
+    const std::size_t open = what.find('\'');
+    const std::size_t close = open == std::string::npos ? open : what.find('\'', open + 1);
+    if (close != std::string::npos) {
+      const std::size_t at = text.find(what.substr(open + 1, close - open - 1));
+      if (at != std::string_view::npos) offset = at;
+    }
+    throw std::runtime_error(where(source, position_of(text, offset)) + ": " +
+                             strip_nlohmann_prefix(what) + " (beyond the range of a double)");
   }
   PositionScanner(text, source, doc.positions).scan();
   return doc;

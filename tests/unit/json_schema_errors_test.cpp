@@ -225,6 +225,14 @@ TEST(ParseFile, DuplicateKeysAreRejectedWithBothPositions) {
                          "line 1, column 10)");
 }
 
+TEST(ParseFile, NumbersBeyondADoubleNamePathLineAndColumn) {
+  const TempFile file("tetragel_parse_overflow.json", "{\"a\": 1,\n \"b\": 1e999}");
+  const std::string message = error_of_parsing(file.path());
+  // 1e999 starts at line 2, column 7.
+  EXPECT_EQ(message.rfind(file.path() + ":2:7: ", 0), 0u) << message;
+  EXPECT_NE(message.find("1e999"), std::string::npos) << message;
+}
+
 TEST(ParseFile, MissingFileIsNamed) {
   const std::string message = error_of_parsing("/nonexistent/campaign.json");
   EXPECT_EQ(message.rfind("/nonexistent/campaign.json: cannot open", 0), 0u) << message;
