@@ -27,6 +27,7 @@ constexpr CommandGroup kCommandGroups[] = {
     {"query", tetragel::app::add_query_commands},
     {"plot", tetragel::app::add_plot_command},
     {"repair", tetragel::app::add_repair_command},
+    {"diagnose", tetragel::app::add_diagnose_command},
 };
 
 std::string join_arguments(int argc, char** argv) {

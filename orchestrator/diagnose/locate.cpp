@@ -1,0 +1,334 @@
+#include "orchestrator/diagnose/locate.h"
+
+#include <algorithm>
+#include <boost/math/distributions/chi_squared.hpp>
+#include <boost/math/distributions/normal.hpp>
+#include <boost/math/distributions/students_t.hpp>
+#include <cmath>
+#include <map>
+#include <tuple>
+
+namespace tetragel::diagnose {
+
+std::string to_string(StrainExtent extent) {
+  switch (extent) {
+    case StrainExtent::kNone: return "none";
+    case StrainExtent::kThroughout: return "throughout";
+    case StrainExtent::kSmallStrain: return "small strain only";
+    case StrainExtent::kLargeStrain: return "large strain only";
+    case StrainExtent::kVaries: return "varies with strain";
+  }
+  return "none";
+}
+
+std::string to_string(Pattern pattern) {
+  switch (pattern) {
+    case Pattern::kNone: return "none";
+    case Pattern::kUniformFactor: return "uniform factor";
+    case Pattern::kGrowsAsRateFalls: return "grows as rate falls";
+    case Pattern::kGrowsAsRateRises: return "grows as rate rises";
+    case Pattern::kChangesSignWithRate: return "changes sign with rate";
+    case Pattern::kSmallStrainOnly: return "only at small strain";
+    case Pattern::kLargeStrainOnly: return "only at large strain";
+    case Pattern::kVariesWithStrain: return "varies with strain";
+    case Pattern::kSomeRatesOnly: return "at some rates only";
+  }
+  return "none";
+}
+
+namespace {
+
+double normal_quantile(double p) { return boost::math::quantile(boost::math::normal(), p); }
+
+double t_quantile(double df, double p) {
+  // Beyond ~1e6 degrees of freedom Student's t is the normal to many digits.
+  if (df > 1e6) return normal_quantile(p);
+  return boost::math::quantile(boost::math::students_t(df), p);
+}
+
+std::optional<double> variance_of_log_mean(const PointStats& p) {
+  if (p.n < 2 || !p.cv) return std::nullopt;
+  return *p.cv * *p.cv / static_cast<double>(p.n);
+}
+
+// The residuals of one group at the compared points, or notes on why there are none.
+GroupResult residuals(const GroupInput& in, const LocateOptions& o) {
+  GroupResult g;
+  g.param_set_id = in.param_set_id;
+  g.protocol = in.protocol;
+  g.phase = in.phase;
+  g.rate_mm_s = in.rate_mm_s;
+  const std::size_t n = std::min(in.simulated.size(), in.recorded.size());
+  std::size_t without_scatter = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double strain = o.grid_start + o.grid_step * static_cast<double>(i);
+    if (strain < o.window_lo - 1e-9 || strain > o.window_hi + 1e-9) continue;
+    const auto& s = in.simulated[i];
+    const auto& r = in.recorded[i];
+    if (!s || !r || s->mean_n <= 0.0 || r->mean_n <= 0.0) continue;
+    g.n_sim = std::max(g.n_sim, s->n);
+    g.n_rec = std::max(g.n_rec, r->n);
+    const auto vs = variance_of_log_mean(*s), vr = variance_of_log_mean(*r);
+    if (!vs && !vr) {
+      ++without_scatter;
+      continue;
+    }
+    if (!vs) g.recordings_scatter_only = true;
+    const double a = vs.value_or(0.0), b = vr.value_or(0.0);
+    // Welch-Satterthwaite degrees of freedom of the combined variance.
+    double denominator = 0.0;
+    if (vs) denominator += a * a / static_cast<double>(s->n - 1);
+    if (vr) denominator += b * b / static_cast<double>(r->n - 1);
+    PointResidual p;
+    p.strain = strain;
+    p.log_ratio = std::log(s->mean_n) - std::log(r->mean_n);
+    p.se = std::sqrt(a + b);
+    p.df = denominator > 0.0 ? (a + b) * (a + b) / denominator : 1e9;
+    p.z = p.se > 0.0 ? p.log_ratio / p.se : 0.0;
+    if (p.se > 0.0) g.points.push_back(p);
+  }
+  if (g.recordings_scatter_only) {
+    g.notes.push_back(g.n_sim <= 1
+                          ? "the simulation has one realisation: its scatter is unknown, z uses "
+                            "the recordings' scatter only (the combined scatter is larger)"
+                          : "the simulation's scatter is missing at some points: z uses the "
+                            "recordings' scatter only there");
+  }
+  if (without_scatter > 0) {
+    g.notes.push_back(std::to_string(without_scatter) +
+                      " grid points have no scatter on either side (a single curve each) and "
+                      "are not compared");
+  }
+  if (g.points.empty()) g.notes.push_back("no grid point of the window could be compared");
+  return g;
+}
+
+void find_windows(GroupResult& g, double alpha, std::size_t blocks, const LocateOptions& o) {
+  if (g.points.empty()) return;
+  const double p = 1.0 - alpha / (2.0 * static_cast<double>(blocks));
+  std::vector<double> crit(g.points.size());
+  double sum_r = 0.0, sum_se = 0.0;
+  for (std::size_t i = 0; i < g.points.size(); ++i) {
+    crit[i] = t_quantile(g.points[i].df, p);
+    sum_r += g.points[i].log_ratio;
+    sum_se += g.points[i].se;
+    g.max_abs_z = std::max(g.max_abs_z, std::abs(g.points[i].z));
+  }
+  g.z_crit = *std::max_element(crit.begin(), crit.end());
+  const double count = static_cast<double>(g.points.size());
+  g.mean_log_ratio = sum_r / count;
+  g.mean_se = sum_se / count;
+
+  // Runs of consecutive grid points, each beyond its critical value, with one sign.
+  std::vector<bool> in_window(g.points.size(), false);
+  std::size_t start = 0;
+  auto close_run = [&](std::size_t end) {  // [start, end)
+    if (end - start < o.min_run) return;
+    Window w;
+    w.lo = g.points[start].strain;
+    w.hi = g.points[end - 1].strain;
+    w.points = end - start;
+    for (std::size_t k = start; k < end; ++k) {
+      w.mean_log_ratio += g.points[k].log_ratio;
+      w.max_abs_z = std::max(w.max_abs_z, std::abs(g.points[k].z));
+      in_window[k] = true;
+    }
+    w.mean_log_ratio /= static_cast<double>(w.points);
+    g.windows.push_back(w);
+  };
+  auto significant = [&](std::size_t k) { return std::abs(g.points[k].z) > crit[k]; };
+  bool open = false;
+  for (std::size_t k = 0; k < g.points.size(); ++k) {
+    const bool continues =
+        open && significant(k) && (g.points[k].z > 0) == (g.points[k - 1].z > 0) &&
+        std::abs(g.points[k].strain - g.points[k - 1].strain - o.grid_step) < 1e-6;
+    if (continues) continue;
+    if (open) close_run(k);
+    open = significant(k);
+    start = k;
+  }
+  if (open) close_run(g.points.size());
+  if (g.windows.empty()) return;
+
+  // Is the mismatch at small strain the same as at large strain? Conservative se per part (the
+  // mean pointwise se), so "throughout" is the default unless the parts clearly differ.
+  double ys = 0.0, ses = 0.0, yl = 0.0, sel = 0.0;
+  std::size_t ns = 0, nl = 0;
+  bool sig_small = false, sig_large = false;
+  for (std::size_t k = 0; k < g.points.size(); ++k) {
+    const bool small = g.points[k].strain <= o.small_strain_limit + 1e-9;
+    (small ? ys : yl) += g.points[k].log_ratio;
+    (small ? ses : sel) += g.points[k].se;
+    ++(small ? ns : nl);
+    if (in_window[k]) (small ? sig_small : sig_large) = true;
+  }
+  g.extent = StrainExtent::kThroughout;
+  if (ns == 0 || nl == 0) return;
+  ys /= static_cast<double>(ns);
+  ses /= static_cast<double>(ns);
+  yl /= static_cast<double>(nl);
+  sel /= static_cast<double>(nl);
+  g.strain_difference_z = (ys - yl) / std::sqrt(ses * ses + sel * sel);
+  if (std::abs(*g.strain_difference_z) <= normal_quantile(1.0 - alpha / 2.0)) return;
+  g.extent = sig_small && sig_large ? StrainExtent::kVaries
+             : sig_small            ? StrainExtent::kSmallStrain
+                                    : StrainExtent::kLargeStrain;
+}
+
+void across_rates(FamilyResult& f, const std::vector<GroupResult>& groups, double alpha,
+                  std::size_t families) {
+  f.z_crit_across = normal_quantile(1.0 - alpha / (4.0 * static_cast<double>(families)));
+  std::vector<double> x, y, w;
+  for (const std::size_t i : f.groups) {
+    const GroupResult& g = groups[i];
+    if (!g.mean_log_ratio || !g.mean_se || *g.mean_se <= 0.0 || g.rate_mm_s <= 0.0) continue;
+    x.push_back(std::log(g.rate_mm_s));
+    y.push_back(*g.mean_log_ratio);
+    w.push_back(1.0 / (*g.mean_se * *g.mean_se));
+  }
+  const std::size_t k = y.size();
+  if (k >= 2) {
+    double sw = 0.0, swy = 0.0, swx = 0.0;
+    for (std::size_t i = 0; i < k; ++i) {
+      sw += w[i];
+      swy += w[i] * y[i];
+      swx += w[i] * x[i];
+    }
+    const double ybar = swy / sw, xbar = swx / sw;
+    f.pooled_log_ratio = ybar;
+    f.pooled_z = ybar * std::sqrt(sw);
+    f.pooled_significant = std::abs(*f.pooled_z) > f.z_crit_across;
+    double q = 0.0, sxx = 0.0, sxy = 0.0;
+    for (std::size_t i = 0; i < k; ++i) {
+      q += w[i] * (y[i] - ybar) * (y[i] - ybar);
+      sxx += w[i] * (x[i] - xbar) * (x[i] - xbar);
+      sxy += w[i] * (x[i] - xbar) * (y[i] - ybar);
+    }
+    f.heterogeneity_p = boost::math::cdf(
+        boost::math::complement(boost::math::chi_squared(static_cast<double>(k - 1)), q));
+    if (sxx > 0.0) {
+      const double slope = sxy / sxx;
+      // Over-dispersion: with three or more rates the residual scatter about the line may exceed
+      // what the standard errors say; the slope's se is then inflated by it.
+      double phi = 1.0;
+      if (k >= 3) {
+        double chi2 = 0.0;
+        for (std::size_t i = 0; i < k; ++i) {
+          const double e = y[i] - (ybar + slope * (x[i] - xbar));
+          chi2 += w[i] * e * e;
+        }
+        phi = std::max(1.0, chi2 / static_cast<double>(k - 2));
+      }
+      f.slope = slope;
+      f.slope_se = std::sqrt(phi / sxx);
+      f.slope_z = slope / *f.slope_se;
+      f.slope_significant = std::abs(*f.slope_z) > f.z_crit_across;
+    }
+  }
+
+  std::vector<const GroupResult*> located;
+  for (const std::size_t i : f.groups) {
+    if (!groups[i].windows.empty()) located.push_back(&groups[i]);
+  }
+  if (located.empty() && !f.pooled_significant && !f.slope_significant) {
+    f.pattern = Pattern::kNone;
+    return;
+  }
+  if (f.slope_significant) {
+    // Signs that count: per-rate means beyond twice their se (a rate that matches is neutral).
+    bool positive = false, negative = false;
+    for (std::size_t i = 0; i < k; ++i) {
+      const double se = 1.0 / std::sqrt(w[i]);
+      positive = positive || y[i] > 2.0 * se;
+      negative = negative || y[i] < -2.0 * se;
+    }
+    if (positive && negative) {
+      f.pattern = Pattern::kChangesSignWithRate;
+    } else {
+      const bool below = negative || (!positive && *f.pooled_log_ratio < 0.0);
+      // |y| grows as ln(rate) falls when the slope has the opposite sign to y.
+      f.pattern = (*f.slope > 0) == below ? Pattern::kGrowsAsRateFalls
+                                          : Pattern::kGrowsAsRateRises;
+    }
+    return;
+  }
+  auto all_extent = [&](StrainExtent e) {
+    return !located.empty() && std::all_of(located.begin(), located.end(),
+                                           [e](const GroupResult* g) { return g->extent == e; });
+  };
+  if (all_extent(StrainExtent::kSmallStrain)) {
+    f.pattern = Pattern::kSmallStrainOnly;
+  } else if (all_extent(StrainExtent::kLargeStrain)) {
+    f.pattern = Pattern::kLargeStrainOnly;
+  } else if (std::any_of(located.begin(), located.end(), [](const GroupResult* g) {
+               return g->extent != StrainExtent::kThroughout;
+             })) {
+    f.pattern = Pattern::kVariesWithStrain;
+  } else {
+    bool one_sign = true;
+    for (const GroupResult* g : located) {
+      for (const Window& w : g->windows) {
+        one_sign = one_sign && (w.mean_log_ratio > 0) == (located.front()->windows.front().mean_log_ratio > 0);
+      }
+    }
+    const bool homogeneous = !f.heterogeneity_p || *f.heterogeneity_p >= alpha;
+    const bool every_rate = located.size() == k || k <= 1 || f.pooled_significant;
+    f.pattern = one_sign && homogeneous && every_rate ? Pattern::kUniformFactor
+                                                      : Pattern::kSomeRatesOnly;
+  }
+}
+
+}  // namespace
+
+LocateResult locate(const std::vector<GroupInput>& inputs, const LocateOptions& options) {
+  LocateResult out;
+  out.options = options;
+  for (const GroupInput& in : inputs) out.groups.push_back(residuals(in, options));
+  for (const GroupResult& g : out.groups) {
+    if (!g.points.empty()) out.blocks += std::max<std::size_t>(1, g.points.size() / options.min_run);
+  }
+  for (GroupResult& g : out.groups) find_windows(g, options.alpha, std::max<std::size_t>(1, out.blocks), options);
+
+  std::map<std::tuple<std::string, std::string, std::string>, std::size_t> family_of;
+  for (std::size_t i = 0; i < out.groups.size(); ++i) {
+    const GroupResult& g = out.groups[i];
+    const auto key = std::make_tuple(g.param_set_id, g.protocol, g.phase);
+    auto [it, fresh] = family_of.emplace(key, out.families.size());
+    if (fresh) {
+      FamilyResult f;
+      f.param_set_id = g.param_set_id;
+      f.protocol = g.protocol;
+      f.phase = g.phase;
+      out.families.push_back(f);
+    }
+    out.families[it->second].groups.push_back(i);
+  }
+  for (FamilyResult& f : out.families) {
+    std::sort(f.groups.begin(), f.groups.end(), [&](std::size_t a, std::size_t b) {
+      return out.groups[a].rate_mm_s < out.groups[b].rate_mm_s;
+    });
+    across_rates(f, out.groups, options.alpha, out.families.size());
+    double lo = options.window_hi, hi = options.window_lo;
+    for (const std::size_t i : f.groups) {
+      const GroupResult& g = out.groups[i];
+      if (!g.points.empty()) {
+        lo = std::min(lo, g.points.front().strain);
+        hi = std::max(hi, g.points.back().strain);
+      }
+      for (const Window& w : g.windows) {
+        out.located.push_back({g.rate_mm_s, g.param_set_id, g.protocol, g.phase, w.lo, w.hi,
+                               f.pattern, std::exp(w.mean_log_ratio), w.max_abs_z});
+      }
+    }
+    if (f.pooled_significant || f.slope_significant) {
+      double z = 0.0;
+      if (f.pooled_significant) z = std::abs(*f.pooled_z);
+      if (f.slope_significant) z = std::max(z, std::abs(*f.slope_z));
+      out.located.push_back({std::nullopt, f.param_set_id, f.protocol, f.phase, lo, hi,
+                             f.pattern, std::exp(*f.pooled_log_ratio), z});
+    }
+  }
+  return out;
+}
+
+}  // namespace tetragel::diagnose

@@ -1,0 +1,136 @@
+#pragma once
+// `tetragel diagnose`, step 1 (Locate): where do the simulated ensembles and the recordings
+// differ by more than their scatter, and with what pattern? Pure statistics on curves already
+// on the aggregation grid; locate_inputs.h gathers them from the database. docs/diagnose.md
+// states the rules and why.
+//
+// Per group (parameter set x protocol x phase x rate), at each grid point of the comparison
+// window where both means are positive:
+//   r = ln F_sim - ln F_rec,  se^2 = cv_sim^2 / n_sim + cv_rec^2 / n_rec,  z = r / se
+// (the CV approximates the scatter of ln F; with n_sim = 1 the simulation's term is left out and
+// the group says so). A strain window is significant when |z| > z_crit at each of at least
+// `min_run` consecutive points with one sign; z_crit is Student's t (Welch degrees of freedom)
+// at 1 - alpha / (2 m), with m the number of disjoint min_run-blocks summed over all groups
+// (Bonferroni over the blocks: neighbouring grid points are nearly one test, since replicate
+// scatter is mostly a per-bead factor).
+// Across the rates of a family (parameter set x protocol x phase): the pooled mean log ratio
+// and its regression on ln(rate), each tested at alpha / (2 x 2 x families), and the
+// heterogeneity of the per-rate means (chi-square at alpha).
+#include <cstddef>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace tetragel::diagnose {
+
+// One side's statistics of the force at one grid point: n curves, their mean [N], CV.
+struct PointStats {
+  std::size_t n = 0;
+  double mean_n = 0.0;
+  std::optional<double> cv;  // needs n >= 2
+};
+
+struct GroupInput {
+  std::string param_set_id;
+  std::string protocol;  // monotonic, cyclic, relaxation
+  std::string phase = "loading";
+  double rate_mm_s = 0.0;
+  // Per grid point; nullopt where a side has no value (beyond its shortest curve).
+  std::vector<std::optional<PointStats>> simulated, recorded;
+};
+
+struct LocateOptions {
+  double grid_start = 0.0, grid_step = 0.005;  // the aggregation grid
+  double window_lo = 0.02, window_hi = 0.60;   // strains compared
+  std::size_t min_run = 10;                    // consecutive significant points (0.05 strain)
+  double alpha = 0.05;                         // family-wise error rate
+  // Strain dividing "small" from "large" strain for the strain pattern.
+  double small_strain_limit = 0.25;
+};
+
+struct PointResidual {
+  double strain = 0.0;
+  double log_ratio = 0.0;  // ln F_sim - ln F_rec
+  double se = 0.0;
+  double z = 0.0;
+  double df = 0.0;
+};
+
+struct Window {
+  double lo = 0.0, hi = 0.0;  // strains of the first and last point
+  std::size_t points = 0;
+  double mean_log_ratio = 0.0;
+  double max_abs_z = 0.0;
+};
+
+// Where along the strain axis a group's mismatch lies.
+enum class StrainExtent { kNone, kThroughout, kSmallStrain, kLargeStrain, kVaries };
+std::string to_string(StrainExtent extent);
+
+struct GroupResult {
+  std::string param_set_id, protocol, phase;
+  double rate_mm_s = 0.0;
+  std::size_t n_sim = 0, n_rec = 0;  // curves (the largest n over the compared points)
+  bool recordings_scatter_only = false;  // n_sim = 1: the z uses the recordings' scatter alone
+  std::vector<PointResidual> points;     // the compared points
+  std::optional<double> z_crit;          // nullopt when no point has a scatter
+  std::vector<Window> windows;           // significant windows
+  // Over all compared points: the mean log ratio and its standard error (the mean of the
+  // pointwise se: the residuals along one curve are treated as fully correlated).
+  std::optional<double> mean_log_ratio, mean_se;
+  double max_abs_z = 0.0;
+  StrainExtent extent = StrainExtent::kNone;
+  // The small- against the large-strain mean log ratio (z of the difference), when both parts
+  // have points.
+  std::optional<double> strain_difference_z;
+  std::vector<std::string> notes;
+};
+
+enum class Pattern {
+  kNone,
+  kUniformFactor,      // the same ratio at every strain and every rate
+  kGrowsAsRateFalls,   // |mean log ratio| larger at lower rates (significant slope)
+  kGrowsAsRateRises,
+  kChangesSignWithRate,
+  kSmallStrainOnly,
+  kLargeStrainOnly,
+  kVariesWithStrain,
+  kSomeRatesOnly,      // located at some rates, no trend, not uniform
+};
+std::string to_string(Pattern pattern);
+
+struct FamilyResult {
+  std::string param_set_id, protocol, phase;
+  std::vector<std::size_t> groups;  // indices into LocateResult::groups, by rate
+  // Weighted over the rates with a mean_se (weights 1/se^2).
+  std::optional<double> pooled_log_ratio, pooled_z;
+  // Regression of the per-rate mean log ratio on ln(rate) (two or more rates).
+  std::optional<double> slope, slope_se, slope_z;
+  bool pooled_significant = false, slope_significant = false;
+  // Chi-square heterogeneity of the per-rate means and its p-value (two or more rates).
+  std::optional<double> heterogeneity_p;
+  double z_crit_across = 0.0;
+  Pattern pattern = Pattern::kNone;
+};
+
+struct Located {
+  std::optional<double> rate_mm_s;  // nullopt: a finding across rates (pooled or trend)
+  std::string param_set_id, protocol, phase;
+  double window_lo = 0.0, window_hi = 0.0;
+  Pattern pattern = Pattern::kNone;
+  double mean_ratio = 1.0;  // F_sim / F_rec, exp(mean log ratio over the window)
+  double max_abs_z = 0.0;
+};
+
+struct LocateResult {
+  LocateOptions options;
+  std::vector<GroupResult> groups;
+  std::vector<FamilyResult> families;
+  std::vector<Located> located;
+  std::size_t blocks = 0;  // m of the Bonferroni rule
+  bool significant() const { return !located.empty(); }
+};
+
+LocateResult locate(const std::vector<GroupInput>& inputs, const LocateOptions& options = {});
+
+}  // namespace tetragel::diagnose

@@ -1,0 +1,34 @@
+#pragma once
+// The inputs of Locate (locate.h) from the results database: every aggregation group of a
+// campaign that has a matching protocol and rate in a recording set, as two envelopes on the
+// aggregation grid (the simulation's stored envelope, the recordings' replicate envelope), each
+// only where every curve of its side reaches the point (past the shortest curve the mean of the
+// survivors is biased towards the stiffer beads).
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "orchestrator/diagnose/locate.h"
+#include "orchestrator/stats/statistics.h"
+#include "orchestrator/store/database.h"
+
+namespace tetragel::diagnose {
+
+// A phase present on one side only, or on both but not compared (with the reason).
+struct PhaseNote {
+  std::string protocol, phase;
+  double rate_mm_s = 0.0;
+  std::string note;
+};
+
+struct LocateInputs {
+  std::vector<GroupInput> groups;
+  std::vector<PhaseNote> not_compared;
+};
+
+// Brings the campaign's aggregates up to date first (as query validation does). Throws
+// std::invalid_argument when the recording set is unknown.
+LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
+                           const std::string& recording_set, const stats::StrainGrid& grid = {});
+
+}  // namespace tetragel::diagnose
