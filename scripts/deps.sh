@@ -10,6 +10,7 @@ TETRAGEL_PACKAGES=(
   libboost-math-dev libnlopt-dev libopenmpi-dev openmpi-bin
   json-schema-test-suite liggghts
   python3-numpy python3-matplotlib python3-h5py
+  clang libclang-rt-14-dev
 )
 
 tetragel_install_deps() {

@@ -26,3 +26,5 @@ tetragel_add_tests(integration ${TETRAGEL_TEST_LIBS})
 
 # Peer checks against LIGGGHTS 3.8.0 (label verification): run real liggghts and tetragel-solver.
 add_subdirectory(peer)
+# Fuzzing the recording parsers: the replay always, libFuzzer when clang can (fuzz/CMakeLists.txt).
+add_subdirectory(fuzz)

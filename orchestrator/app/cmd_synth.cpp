@@ -6,6 +6,7 @@
 #include "orchestrator/app/cli.h"
 #include "orchestrator/app/table.h"
 #include "orchestrator/recordings/issues.h"
+#include "orchestrator/recordings/synth/solver_truth.h"
 #include "orchestrator/recordings/synth/synthesizer.h"
 
 namespace tetragel::app {
@@ -21,6 +22,13 @@ struct SynthArgs {
   std::string truth = "paper";
   std::string truth_file;
   double truth_diameter_mm = 2.22;
+  // --truth campaign: the group of realisations and how the replicates use them.
+  std::string campaign;
+  std::optional<double> truth_rate_mm_s;
+  std::string param_set;
+  std::string realisations = "cycle";
+  // Whether the user set these (solver truths otherwise take them from the results).
+  bool rates_given = false, diameter_given = false, diameter_sd_given = false;
   std::optional<double> ystar_kpa;
   std::optional<double> a_n;
   std::optional<double> b;
@@ -73,7 +81,54 @@ RateLaw rate_law_from(const SynthArgs& a, bool default_constant) {
   return law;
 }
 
-std::unique_ptr<Truth> truth_from(const SynthArgs& a) {
+// A truth made of solver results, and the defaults it brings: its rate, its beads' diameters.
+std::unique_ptr<Truth> solver_truth_from(SynthArgs& a, const Context& context) {
+  std::vector<SolverCurve> curves;
+  nlohmann::json source;
+  if (a.truth == "solver") {
+    if (a.truth_file.empty()) throw UsageError("--truth solver needs --truth-file R.h5");
+    curves.push_back(read_solver_curve(a.truth_file));
+    source = {{"kind", "result file"}, {"file", curves[0].file}, {"sha256", curves[0].sha256}};
+  } else {
+    if (a.campaign.empty()) throw UsageError("--truth campaign needs --campaign NAME");
+    CampaignRealisations group =
+        load_campaign_realisations({context.database, a.campaign, a.truth_rate_mm_s, a.param_set});
+    source = {{"kind", "campaign"},
+              {"database", context.database},
+              {"campaign", a.campaign},
+              {"param_set_id", group.param_set_id},
+              {"rate_mm_s", group.rate_mm_s},
+              {"protocol", group.protocol},
+              {"jobs_in_group", group.jobs_in_group},
+              {"done_realisations_used", group.curves.size()}};
+    curves = std::move(group.curves);
+  }
+  double mean_height = 0.0;
+  for (const SolverCurve& c : curves) mean_height += c.initial_height_mm;
+  mean_height /= static_cast<double>(curves.size());
+  const RealisationUse use =
+      a.realisations == "mean" ? RealisationUse::kMean : RealisationUse::kCycle;
+  auto truth = make_solver_truth(std::move(curves), use, rate_law_from(a, true), source);
+
+  SynthOptions& o = a.options;
+  if (!a.rates_given) o.rates_mm_s = {*truth->native_rate_mm_s()};
+  if (!a.diameter_given && !a.diameter_sd_given) {
+    o.diameters_from_truth = true;
+  } else if (!a.diameter_given) {
+    o.diameter_mean_mm = mean_height;
+  }
+  if (a.description.empty()) {
+    a.description = a.truth == "solver"
+                        ? "from the tetragel-solver result " + source["file"].get<std::string>() +
+                              " (SHA-256 " + source["sha256"].get<std::string>() + ")"
+                        : "from the done realisations of campaign '" + a.campaign + "' (database " +
+                              context.database + ")";
+  }
+  return truth;
+}
+
+std::unique_ptr<Truth> truth_from(SynthArgs& a, const Context& context) {
+  if (a.truth == "solver" || a.truth == "campaign") return solver_truth_from(a, context);
   if (a.truth == "paper") {
     PaperLawParams p;
     if (a.ystar_kpa) p.reduced_modulus_pa = *a.ystar_kpa * 1e3;
@@ -112,6 +167,8 @@ int run_synth(SynthArgs& a, const Context& context) {
   }
   o.cv_targets = parse_cv(a.cv);
   o.command = context.command_line;
+  // Solver truths set their defaults (rate, diameters, description) here.
+  const auto truth = truth_from(a, context);
   o.description = a.description;
   if (o.description.empty() && a.truth == "paper") {
     o.description =
@@ -120,7 +177,6 @@ int run_synth(SynthArgs& a, const Context& context) {
         "with a plateau above 0.5 mm/s" +
         std::string(a.cv == "paper" ? "; replicate CV of Table 4's experiment" : "") + ")";
   }
-  const auto truth = truth_from(a);
   const SynthSummary summary = write_synthetic_set(*truth, o, a.out);
 
   Table table{{{"recordings"},
@@ -158,12 +214,29 @@ void add_synth_command(CLI::App& app, Context& context) {
   synth
       ->add_option("--truth", args->truth,
                    "paper: Hertz + Eq. 9 reconstructed from the paper's fits (default); hertz; "
-                   "exponential; csv (a tabulated curve, --truth-file)")
-      ->check(CLI::IsMember({"paper", "hertz", "exponential", "csv"}));
+                   "exponential; csv (a tabulated curve, --truth-file); solver (a "
+                   "tetragel-solver bead result, --truth-file R.h5); campaign (the done "
+                   "realisations of a campaign's group, --campaign)")
+      ->check(CLI::IsMember({"paper", "hertz", "exponential", "csv", "solver", "campaign"}));
   synth
       ->add_option("--truth-file", args->truth_file,
-                   "CSV with compression (mm) and force (N) columns, for --truth csv")
+                   "--truth csv: CSV with compression (mm) and force (N) columns; --truth "
+                   "solver: a bead result file (HDF5)")
       ->check(CLI::ExistingFile);
+  synth->add_option("--campaign", args->campaign,
+                    "--truth campaign: the campaign whose done realisations are the truth (the "
+                    "database is --db)");
+  synth->add_option("--truth-rate", args->truth_rate_mm_s,
+                    "--truth campaign: the group's rate [mm/s], when the campaign has several");
+  synth->add_option("--param-set", args->param_set,
+                    "--truth campaign: a prefix of the group's param-set id, when the campaign "
+                    "has several");
+  synth
+      ->add_option("--realisations", args->realisations,
+                   "--truth campaign: cycle (replicate k takes realisation k mod n, at its "
+                   "initial height: the ensemble's own scatter) or mean (the mean curve)")
+      ->check(CLI::IsMember({"cycle", "mean"}))
+      ->capture_default_str();
   synth
       ->add_option("--truth-diameter", args->truth_diameter_mm,
                    "Bead diameter of the --truth-file curve [mm]")
@@ -182,9 +255,11 @@ void add_synth_command(CLI::App& app, Context& context) {
   synth->add_option("--rate-law-v50", args->rate_law_v50, "Hill half rate [mm/s] (default 0.130)");
   synth->add_option("--rate-law-vref", args->rate_law_vref,
                     "Reference rate where the law's values hold [mm/s] (default 3.00)");
-  synth->add_option("--rates", o.rates_mm_s, "Test rates [mm/s]")
-      ->delimiter(',')
-      ->capture_default_str();
+  CLI::Option* rates =
+      synth
+          ->add_option("--rates", o.rates_mm_s, "Test rates [mm/s] (solver truths: the run's rate)")
+          ->delimiter(',')
+          ->capture_default_str();
   synth->add_option("--replicates", o.replicates, "Recordings per rate")->capture_default_str();
   synth->add_option("--seed", o.seed, "Random seed (same seed, same files)")->capture_default_str();
   synth->add_option("--protocol", args->protocol, "monotonic, cyclic or relaxation")
@@ -198,10 +273,16 @@ void add_synth_command(CLI::App& app, Context& context) {
       ->check(CLI::PositiveNumber);
   synth->add_option("--max-strain", o.max_strain, "Monotonic tests stop at this strain")
       ->capture_default_str();
-  synth->add_option("--diameter", o.diameter_mean_mm, "Mean bead diameter [mm]")
-      ->capture_default_str();
-  synth->add_option("--diameter-sd", o.diameter_sd_mm, "Bead diameter standard deviation [mm]")
-      ->capture_default_str();
+  CLI::Option* diameter =
+      synth
+          ->add_option("--diameter", o.diameter_mean_mm,
+                       "Mean bead diameter [mm] (solver truths: without --diameter and "
+                       "--diameter-sd each replicate is the result's own bead, its initial "
+                       "height)")
+          ->capture_default_str();
+  CLI::Option* diameter_sd =
+      synth->add_option("--diameter-sd", o.diameter_sd_mm, "Bead diameter standard deviation [mm]")
+          ->capture_default_str();
   synth
       ->add_option("--cv", args->cv,
                    "Replicate force scatter: none, CV (same at every strain), STRAIN:CV,... "
@@ -256,7 +337,11 @@ void add_synth_command(CLI::App& app, Context& context) {
                   "stated mean, sd and CV exactly (a reconstruction rather than one random "
                   "sample)");
   add_format_option(*synth, args->format);
-  synth->callback([args, &context] {
+  add_database_option(*synth, context);
+  synth->callback([args, &context, rates, diameter, diameter_sd] {
+    args->rates_given = rates->count() > 0;
+    args->diameter_given = diameter->count() > 0;
+    args->diameter_sd_given = diameter_sd->count() > 0;
     context.action = [args, &context] { return run_synth(*args, context); };
   });
 }

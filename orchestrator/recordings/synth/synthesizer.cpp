@@ -59,8 +59,18 @@ SynthSummary write_synthetic_set(const Truth& truth, const SynthOptions& o, cons
   check(o.max_strain > 0.0 && o.max_strain < 1.0, "--max-strain must lie in (0, 1)", issues);
   check(o.diameter_mean_mm > 0.0 && o.diameter_sd_mm >= 0.0,
         "the diameter mean must be positive and its sd non-negative", issues);
-  check(o.diameter_mean_mm + 4.0 * o.diameter_sd_mm < o.instrument.start_height_mm,
-        "the start height must clear the largest beads (mean + 4 sd)", issues);
+  if (o.diameters_from_truth) {
+    for (int k = 1; k <= std::max(1, o.replicates); ++k) {
+      const std::optional<double> d = truth.replicate_diameter_mm(k);
+      check(d.has_value(), "this truth has no bead diameter of its own: give --diameter", issues);
+      if (!d) break;
+      check(*d < o.instrument.start_height_mm,
+            "the start height must clear the truth's bead (" + std::to_string(*d) + " mm)", issues);
+    }
+  } else {
+    check(o.diameter_mean_mm + 4.0 * o.diameter_sd_mm < o.instrument.start_height_mm,
+          "the start height must clear the largest beads (mean + 4 sd)", issues);
+  }
   if (o.protocol.kind != ProtocolKind::kMonotonic) {
     check(o.protocol.target_strain.has_value(), "cyclic and relaxation tests need --target-strain",
           issues);
@@ -70,7 +80,9 @@ SynthSummary write_synthetic_set(const Truth& truth, const SynthOptions& o, cons
   }
   StiffnessScatter scatter;
   if (!o.cv_targets.empty()) {
-    const double size_cv = o.diameter_sd_mm / o.diameter_mean_mm;
+    // Bead-size scatter already in the force scatter: none when the beads are the truth's own
+    // (whatever scatter their realisations have is the truth's, not the stated CV's).
+    const double size_cv = o.diameters_from_truth ? 0.0 : o.diameter_sd_mm / o.diameter_mean_mm;
     try {
       scatter = scatter_from_cv(o.cv_targets, 4.0 * std::log1p(size_cv * size_cv));
     } catch (const std::invalid_argument& error) {
@@ -123,13 +135,15 @@ SynthSummary write_synthetic_set(const Truth& truth, const SynthOptions& o, cons
                         static_cast<std::uint32_t>(o.seed >> 32), static_cast<std::uint32_t>(r),
                         static_cast<std::uint32_t>(k)};
       std::mt19937_64 rng(seq);
-      const double d = beads[static_cast<std::size_t>(k - 1)].diameter_mm;
-      if (!(d > 0.5 * o.diameter_mean_mm && d < o.instrument.start_height_mm)) {
+      const double d = o.diameters_from_truth ? truth.replicate_diameter_mm(k).value()
+                                              : beads[static_cast<std::size_t>(k - 1)].diameter_mm;
+      if (!o.diameters_from_truth &&
+          !(d > 0.5 * o.diameter_mean_mm && d < o.instrument.start_height_mm)) {
         throw InvalidInput("a drawn bead diameter (" + std::to_string(d) +
                            " mm) does not fit under the start height; lower --diameter-sd");
       }
       const StiffnessDraw draw = beads[static_cast<std::size_t>(k - 1)].stiffness;
-      const BeadLaw law = truth.bead(d, rate);
+      const BeadLaw law = truth.replicate_bead(k, d, rate);
       if (o.protocol.target_strain && *o.protocol.target_strain * d > law.max_compression_mm) {
         throw InvalidInput("--target-strain " + std::to_string(*o.protocol.target_strain) +
                            " lies beyond the truth's range");
@@ -187,10 +201,14 @@ SynthSummary write_synthetic_set(const Truth& truth, const SynthOptions& o, cons
                   {"seed", o.seed},
                   {"truth", truth.describe()},
                   {"instrument", im.to_json()},
-                  {"diameter",
-                   {{"distribution", "normal"},
-                    {"mean_mm", o.diameter_mean_mm},
-                    {"sd_mm", o.diameter_sd_mm}}},
+                  {"diameter", o.diameters_from_truth
+                                   ? json{{"distribution", "truth"},
+                                          {"description",
+                                           "each replicate at the diameter of the bead behind "
+                                           "its truth (see truth)"}}
+                                   : json{{"distribution", "normal"},
+                                          {"mean_mm", o.diameter_mean_mm},
+                                          {"sd_mm", o.diameter_sd_mm}}},
                   {"stiffness_scatter", scatter.to_json()},
                   {"cv_targets", o.cv_targets},
                   {"max_strain", o.max_strain},

@@ -25,6 +25,9 @@ struct SynthOptions {
   // the mean and the analysed particle count, not the spread).
   double diameter_mean_mm = 2.22;
   double diameter_sd_mm = 0.04;
+  // Use the diameter of the bead behind each replicate's truth (Truth::replicate_diameter_mm:
+  // a solver result's initial height) instead of drawing one; the truth must have them.
+  bool diameters_from_truth = false;
   // (strain, CV) targets of the replicate force scatter; empty: no stiffness scatter.
   std::vector<std::pair<double, double>> cv_targets;
   InstrumentModel instrument;

@@ -1,13 +1,13 @@
 #pragma once
 // The "truth" the instrument simulator samples: a force-compression law for one bead of
-// diameter d at one test rate. Sources today: analytic laws (the paper's reconstructed law, a
-// Hertz sphere, the bare exponential) and a tabulated curve from a CSV file. A reader for
-// solver result files (HDF5) or a campaign's realisations is to be added behind the same
-// interface once that layout exists.
+// diameter d at one test rate. Sources: analytic laws (the paper's reconstructed law, a Hertz
+// sphere, the bare exponential), a tabulated curve from a CSV file, and solver results — one
+// bead result file or a campaign's realisations (solver_truth.h).
 #include <filesystem>
 #include <functional>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 
 namespace tetragel::recordings {
@@ -23,6 +23,18 @@ class Truth {
  public:
   virtual ~Truth() = default;
   virtual BeadLaw bead(double diameter_mm, double rate_mm_s) const = 0;
+  // The law of replicate k (1-based) at a rate. A truth made of several realisations gives the
+  // replicates different ones; a single law serves every replicate.
+  virtual BeadLaw replicate_bead(int /*replicate*/, double diameter_mm, double rate_mm_s) const {
+    return bead(diameter_mm, rate_mm_s);
+  }
+  // The diameter of the bead behind replicate k's law, for truths that come from one bead (a
+  // solver result: its initial height); nullopt for laws that hold at any diameter.
+  virtual std::optional<double> replicate_diameter_mm(int /*replicate*/) const {
+    return std::nullopt;
+  }
+  // The test rate the truth was made at, for truths that come from one (solver results).
+  virtual std::optional<double> native_rate_mm_s() const { return std::nullopt; }
   // Everything needed to rebuild the law (written into synthetic manifests).
   virtual nlohmann::json describe() const = 0;
 };

@@ -1,0 +1,266 @@
+#include "orchestrator/recordings/synth/solver_truth.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <sstream>
+#include <tuple>
+
+#include "orchestrator/recordings/analysis/signal.h"
+#include "orchestrator/recordings/issues.h"
+#include "orchestrator/stats/result_reader.h"
+#include "orchestrator/store/migrations.h"
+#include "solver/json/sha256.h"
+
+namespace tetragel::recordings {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+[[noreturn]] void fail(const std::string& file, const std::string& message) {
+  throw InvalidInput({{file, std::nullopt, std::nullopt, message}});
+}
+
+// The law of one curve: compression H [mm] of a bead of diameter d, by similarity with the
+// result's bead of initial height d0 (same strain H/d, force times (d/d0)^2).
+BeadLaw curve_law(const std::shared_ptr<const SolverCurve>& curve, double d, double scale) {
+  const double size = (d / curve->initial_height_mm) * (d / curve->initial_height_mm);
+  return {[curve, d, factor = scale * size](double h) {
+            if (h <= 0.0) return 0.0;
+            const auto f = interpolate(curve->strain, curve->force_n, h / d);
+            // Solver forces can dip below zero (a dynamic bead bouncing off the wall); the
+            // instrument's load cell sees the bead pressing, never pulling.
+            return f ? factor * std::max(0.0, *f) : 0.0;
+          },
+          curve->strain.back() * d};
+}
+
+class SolverTruth final : public Truth {
+ public:
+  SolverTruth(std::vector<SolverCurve> curves, RealisationUse use, RateLaw rate, json source)
+      : use_(use), rate_(rate), source_(std::move(source)) {
+    for (SolverCurve& c : curves) {
+      curves_.push_back(std::make_shared<const SolverCurve>(std::move(c)));
+    }
+    mean_ = std::make_shared<const SolverCurve>(mean_curve());
+  }
+
+  BeadLaw bead(double d, double rate) const override {
+    return curve_law(mean_, d, rate_.factor(rate) / rate_.factor(mean_->rate_mm_s));
+  }
+
+  BeadLaw replicate_bead(int replicate, double d, double rate) const override {
+    return curve_law(curve_of(replicate), d, rate_.factor(rate) / rate_.factor(mean_->rate_mm_s));
+  }
+
+  std::optional<double> replicate_diameter_mm(int replicate) const override {
+    return curve_of(replicate)->initial_height_mm;
+  }
+
+  std::optional<double> native_rate_mm_s() const override { return mean_->rate_mm_s; }
+
+  json describe() const override {
+    json realisations = json::array();
+    for (const auto& c : curves_) {
+      json r{{"file", c->file},
+             {"sha256", c->sha256},
+             {"solver_version", c->solver_version},
+             {"initial_height_mm", c->initial_height_mm},
+             {"max_strain", c->strain.back()},
+             {"points", c->strain.size()}};
+      if (c->seed) r["seed"] = *c->seed;
+      if (!c->job_id.empty()) r["job_id"] = c->job_id;
+      realisations.push_back(std::move(r));
+    }
+    return {{"law", "solver"},
+            {"description",
+             "loading curve(s) of tetragel-solver bead results (/curve/strain, /curve/force); "
+             "compression = strain x initial height; other diameters by similarity (same "
+             "strain, force times (d/d0)^2)"},
+            {"source", source_},
+            {"rate_mm_s", mean_->rate_mm_s},
+            {"protocol", mean_->protocol},
+            {"replicates",
+             use_ == RealisationUse::kCycle
+                 ? "cycle: replicate k takes realisation (k - 1) mod n, at its initial height"
+                 : "mean: every replicate takes the mean curve at the mean initial height"},
+            {"mean_initial_height_mm", mean_->initial_height_mm},
+            {"realisations", realisations},
+            {"rate_law", rate_.to_json()}};
+  }
+
+ private:
+  std::shared_ptr<const SolverCurve> curve_of(int replicate) const {
+    if (use_ == RealisationUse::kMean) return mean_;
+    const auto n = static_cast<int>(curves_.size());
+    return curves_[static_cast<std::size_t>(((replicate - 1) % n + n) % n)];
+  }
+
+  SolverCurve mean_curve() const {
+    SolverCurve mean;
+    mean.rate_mm_s = curves_.front()->rate_mm_s;
+    mean.protocol = curves_.front()->protocol;
+    double end = curves_.front()->strain.back();
+    double height = 0.0;
+    for (const auto& c : curves_) {
+      end = std::min(end, c->strain.back());
+      height += c->initial_height_mm;
+    }
+    mean.initial_height_mm = height / static_cast<double>(curves_.size());
+    for (double strain : curves_.front()->strain) {
+      if (strain > end) break;
+      double sum = 0.0;
+      for (const auto& c : curves_) sum += interpolate(c->strain, c->force_n, strain).value();
+      mean.strain.push_back(strain);
+      mean.force_n.push_back(sum / static_cast<double>(curves_.size()));
+    }
+    return mean;
+  }
+
+  std::vector<std::shared_ptr<const SolverCurve>> curves_;
+  std::shared_ptr<const SolverCurve> mean_;
+  RealisationUse use_;
+  RateLaw rate_;
+  json source_;
+};
+
+std::string format_rate(double rate) {
+  std::ostringstream out;
+  out << rate;
+  return out.str();
+}
+
+}  // namespace
+
+SolverCurve read_solver_curve(const fs::path& path) {
+  // Recorded absolute: the manifest should name the file wherever it is read from.
+  const std::string name = fs::absolute(path).lexically_normal().string();
+  stats::ResultFile result;
+  try {
+    result = stats::read_result_file(path);
+  } catch (const stats::ResultFileError& error) {
+    fail(name, error.what());
+  }
+  if (result.kind != "bead") fail(name, "a " + result.kind + " result, not a bead result");
+
+  SolverCurve c;
+  c.file = name;
+  c.sha256 = ::tetragel::json::sha256_file_hex(name);
+  c.seed = result.seed;
+  c.solver_version = result.solver_version;
+  const json& protocol = result.config.value("protocol", json::object());
+  if (!protocol.is_object() || !protocol.contains("rate_mm_s") ||
+      !protocol["rate_mm_s"].is_number() || !(protocol["rate_mm_s"].get<double>() > 0.0)) {
+    fail(name, "the config attribute has no positive protocol.rate_mm_s");
+  }
+  c.rate_mm_s = protocol["rate_mm_s"].get<double>();
+  c.protocol = protocol.value("kind", std::string("monotonic"));
+  if (!result.derived.is_object() || !result.derived.contains("initial_height") ||
+      !result.derived["initial_height"].is_number()) {
+    fail(name, "the derived attribute has no numeric initial_height");
+  }
+  c.initial_height_mm = result.derived["initial_height"].get<double>() * 1e3;
+  if (!(c.initial_height_mm > 0.0) || !std::isfinite(c.initial_height_mm)) {
+    fail(name, "initial_height must be positive and finite");
+  }
+
+  // The curve up to its last finite force: beyond the strain a run reached it holds NaN.
+  for (std::size_t i = 0; i < result.curve_strain.size(); ++i) {
+    if (!std::isfinite(result.curve_force[i])) break;
+    const double strain = result.curve_strain[i];
+    if (!std::isfinite(strain) || strain < 0.0 || (i > 0 && !(strain > c.strain.back()))) {
+      fail(name, "/curve/strain must be finite, >= 0 and strictly increasing (point " +
+                     std::to_string(i) + ")");
+    }
+    c.strain.push_back(strain);
+    c.force_n.push_back(result.curve_force[i]);
+  }
+  if (c.strain.size() < 2) fail(name, "/curve holds fewer than two points with a finite force");
+  return c;
+}
+
+CampaignRealisations load_campaign_realisations(const CampaignSelection& s) {
+  const std::string db_name = s.database.string();
+  if (!fs::exists(s.database)) fail(db_name, "no results database here (give --db)");
+  store::DatabaseOptions options;
+  options.create = false;
+  store::Database db = store::open_results_database(s.database, options);
+
+  store::Statement found = db.prepare("SELECT id FROM campaigns WHERE name = ?");
+  found.bind(1, s.campaign);
+  if (!found.step()) fail(db_name, "no campaign named '" + s.campaign + "'");
+  const std::int64_t campaign_id = found.column_int64(0);
+
+  // Every bead job of the campaign, by group, in campaign order; the result columns are NULL
+  // for jobs that are not done.
+  store::Statement rows = db.prepare(
+      "SELECT j.job_id, j.param_set_id, j.rate_mm_s, j.protocol, j.state, r.path, r.sha256 "
+      "FROM campaign_jobs cj JOIN jobs j ON j.job_id = cj.job_id "
+      "LEFT JOIN results r ON r.job_id = j.job_id "
+      "WHERE cj.campaign_id = ? AND j.kind = 'bead' ORDER BY cj.position");
+  rows.bind(1, campaign_id);
+  struct Row {
+    std::string job_id, path, sha256;
+    bool done = false;
+  };
+  using Key = std::tuple<std::string, double, std::string>;
+  std::map<Key, std::vector<Row>> groups;
+  while (rows.step()) {
+    const Key key{rows.column_text(1), rows.column_double(2), rows.column_text(3)};
+    groups[key].push_back({rows.column_text(0), rows.column_optional_text(5).value_or(""),
+                           rows.column_optional_text(6).value_or(""),
+                           rows.column_text(4) == "done"});
+  }
+  if (groups.empty()) fail(db_name, "campaign '" + s.campaign + "' has no bead realisations");
+
+  std::vector<const std::pair<const Key, std::vector<Row>>*> chosen;
+  std::string listing;
+  for (const auto& group : groups) {
+    const auto& [param_set, rate, protocol] = group.first;
+    listing += "\n  param set " + param_set.substr(0, 12) + ", " + format_rate(rate) + " mm/s, " +
+               protocol + " (" + std::to_string(group.second.size()) + " jobs)";
+    const bool rate_ok =
+        !s.rate_mm_s || std::abs(rate - *s.rate_mm_s) <= 1e-9 * std::abs(*s.rate_mm_s);
+    if (rate_ok && param_set.rfind(s.param_set_prefix, 0) == 0) chosen.push_back(&group);
+  }
+  if (chosen.size() != 1) {
+    fail(db_name,
+         "campaign '" + s.campaign + "': " +
+             (chosen.empty() ? std::string("no group matches")
+                             : std::to_string(chosen.size()) + " groups match") +
+             " the selection (choose one with --truth-rate and/or --param-set):" + listing);
+  }
+
+  CampaignRealisations out;
+  std::tie(out.param_set_id, out.rate_mm_s, out.protocol) = chosen.front()->first;
+  out.jobs_in_group = chosen.front()->second.size();
+  for (const Row& row : chosen.front()->second) {
+    if (!row.done) continue;
+    SolverCurve c = read_solver_curve(row.path);
+    if (c.sha256 != row.sha256) {
+      fail(row.path, "the file's SHA-256 is not the one recorded for job " + row.job_id +
+                         " (changed since it was recorded; `tetragel repair` re-queues it)");
+    }
+    c.job_id = row.job_id;
+    out.curves.push_back(std::move(c));
+  }
+  if (out.curves.empty()) {
+    fail(db_name, "campaign '" + s.campaign + "': the group has no done realisations yet");
+  }
+  return out;
+}
+
+std::unique_ptr<Truth> make_solver_truth(std::vector<SolverCurve> curves, RealisationUse use,
+                                         const RateLaw& rate, json source) {
+  if (curves.empty()) throw InvalidInput("a solver truth needs at least one result");
+  for (const SolverCurve& c : curves) {
+    if (std::abs(c.rate_mm_s - curves.front().rate_mm_s) > 1e-9 * curves.front().rate_mm_s) {
+      fail(c.file, "ran at " + format_rate(c.rate_mm_s) + " mm/s, " + curves.front().file + " at " +
+                       format_rate(curves.front().rate_mm_s) + " mm/s: one truth is one rate");
+    }
+  }
+  return std::make_unique<SolverTruth>(std::move(curves), use, rate, std::move(source));
+}
+
+}  // namespace tetragel::recordings
