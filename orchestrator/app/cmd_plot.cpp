@@ -62,6 +62,17 @@ int run_program(const std::vector<std::string>& argv) {
   return 128 + (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
 }
 
+// Runs the plot script (argv[0] the interpreter, argv[1] the script) and names the figure.
+int draw(const std::vector<std::string>& argv, const fs::path& out) {
+  const int code = run_program(argv);
+  if (code != 0) {
+    std::cerr << "error: " << argv[0] << ' ' << argv[1] << " exited with status " << code << '\n';
+    return kExitFailure;
+  }
+  std::cout << out.string() << '\n';
+  return kExitOk;
+}
+
 int run_plot(const PlotArgs& args, const Context& context) {
   store::Database db = open_existing_database(context);
   store::JobStore store(db);
@@ -86,15 +97,8 @@ int run_plot(const PlotArgs& args, const Context& context) {
       std::ofstream(partial) << doc.dump() << '\n';
       fs::rename(partial, data);
     }
-    const int code =
-        run_program({args.python, script.string(), "--data", data.string(), "--out", out.string()});
-    if (code != 0) {
-      std::cerr << "error: " << args.python << ' ' << script.string() << " exited with status "
-                << code << '\n';
-      return kExitFailure;
-    }
-    std::cout << out.string() << '\n';
-    return kExitOk;
+    return draw({args.python, script.string(), "--data", data.string(), "--out", out.string()},
+                out);
   }
   std::vector<std::string> argv = {
       args.python,  script.string(), "--db",   fs::absolute(context.database).string(),
@@ -108,14 +112,7 @@ int run_plot(const PlotArgs& args, const Context& context) {
   char strain[32];
   std::snprintf(strain, sizeof strain, "%.17g", args.strain);
   argv.insert(argv.end(), {"--strain", strain});
-  const int code = run_program(argv);
-  if (code != 0) {
-    std::cerr << "error: " << args.python << ' ' << script.string() << " exited with status "
-              << code << '\n';
-    return kExitFailure;
-  }
-  std::cout << out.string() << '\n';
-  return kExitOk;
+  return draw(argv, out);
 }
 
 }  // namespace

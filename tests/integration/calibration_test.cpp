@@ -19,6 +19,8 @@
 #include <sstream>
 #include <thread>
 
+#include "tests/support/process.h"
+
 namespace tetragel {
 namespace {
 
@@ -28,37 +30,10 @@ using namespace std::chrono_literals;
 
 const fs::path kBin = fs::path(TETRAGEL_BINARY_DIR) / "bin";
 
-struct Exit {
-  int code = -1;
-  std::string out, err;
-};
-
-std::string read_text(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-pid_t spawn(std::vector<std::string> argv, const fs::path& out, const fs::path& err) {
-  std::vector<char*> args;
-  for (auto& a : argv) args.push_back(a.data());
-  args.push_back(nullptr);
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    ::dup2(::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644), 1);
-    ::dup2(::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644), 2);
-    ::execv(args[0], args.data());
-    ::_exit(127);
-  }
-  return pid;
-}
-
-int wait_for(pid_t pid) {
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
+using test::Exit;
+using test::read_text;
+using test::spawn;
+using test::wait_for;
 
 // A count from a database another process is writing (read-only, WAL readers do not block it).
 std::int64_t count_in(const fs::path& db, const std::string& sql) {
@@ -129,11 +104,7 @@ print("%.9g" % height)
     if (!::testing::UnitTest::GetInstance()->Failed()) fs::remove_all(dir_);
   }
 
-  static Exit run(std::vector<std::string> argv) {
-    const fs::path out = dir_ / "out.txt", err = dir_ / "err.txt";
-    const int code = wait_for(spawn(std::move(argv), out, err));
-    return {code, read_text(out), read_text(err)};
-  }
+  static Exit run(std::vector<std::string> argv) { return test::run_in(dir_, std::move(argv)); }
   // tetragel with a database of its own in dir_/<name>/ (results beside it).
   static Exit tetragel(const std::string& name, std::vector<std::string> args) {
     args.insert(args.begin(), (kBin / "tetragel").string());

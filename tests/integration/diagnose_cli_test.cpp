@@ -13,6 +13,8 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "tests/support/process.h"
+
 namespace tetragel {
 namespace {
 
@@ -21,17 +23,8 @@ using Json = nlohmann::json;
 
 const fs::path kBin = fs::path(TETRAGEL_BINARY_DIR) / "bin";
 
-struct Exit {
-  int code = -1;
-  std::string out, err;
-};
-
-std::string read_text(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using test::Exit;
+using test::read_text;
 
 class DiagnoseCli : public ::testing::Test {
  protected:
@@ -88,23 +81,7 @@ print("%.9g" % height)
     if (!::testing::UnitTest::GetInstance()->Failed()) fs::remove_all(dir_);
   }
 
-  static Exit run(std::vector<std::string> argv) {
-    const fs::path out = dir_ / "out.txt", err = dir_ / "err.txt";
-    std::vector<char*> args;
-    for (auto& a : argv) args.push_back(a.data());
-    args.push_back(nullptr);
-    const pid_t pid = ::fork();
-    if (pid == 0) {
-      ::dup2(::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644), 1);
-      ::dup2(::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644), 2);
-      ::execv(args[0], args.data());
-      ::_exit(127);
-    }
-    int status = 0;
-    ::waitpid(pid, &status, 0);
-    return {WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status), read_text(out),
-            read_text(err)};
-  }
+  static Exit run(std::vector<std::string> argv) { return test::run_in(dir_, std::move(argv)); }
   static Exit tetragel(std::vector<std::string> args) {
     args.insert(args.begin(), (kBin / "tetragel").string());
     args.insert(args.end(), {"--db", (dir_ / "tetragel.db").string()});

@@ -16,6 +16,7 @@
 #include <sstream>
 
 #include "solver/json/sha256.h"
+#include "tests/support/process.h"
 
 namespace tetragel {
 namespace {
@@ -25,17 +26,8 @@ using Json = nlohmann::json;
 
 const fs::path kBin = fs::path(TETRAGEL_BINARY_DIR) / "bin";
 
-struct Exit {
-  int code = -1;
-  std::string out, err;
-};
-
-std::string read_text(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using test::Exit;
+using test::read_text;
 
 class CampaignCli : public ::testing::Test {
  protected:
@@ -53,23 +45,7 @@ class CampaignCli : public ::testing::Test {
     if (!HasFailure()) fs::remove_all(dir_);
   }
 
-  Exit run(std::vector<std::string> argv) {
-    std::vector<char*> args;
-    for (auto& a : argv) args.push_back(a.data());
-    args.push_back(nullptr);
-    const fs::path out = dir_ / "out.txt", err = dir_ / "err.txt";
-    const pid_t pid = ::fork();
-    if (pid == 0) {
-      ::dup2(::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644), 1);
-      ::dup2(::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644), 2);
-      ::execv(args[0], args.data());
-      ::_exit(127);
-    }
-    int status = 0;
-    ::waitpid(pid, &status, 0);
-    return {WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status), read_text(out),
-            read_text(err)};
-  }
+  Exit run(std::vector<std::string> argv) { return test::run_in(dir_, std::move(argv)); }
   Exit tetragel(std::vector<std::string> args) {
     args.insert(args.begin(), (kBin / "tetragel").string());
     args.push_back("--db");

@@ -34,6 +34,8 @@
 #include <string>
 #include <vector>
 
+#include "tests/support/process.h"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -57,17 +59,8 @@ const std::vector<std::string> kInstrument = {
 const std::vector<std::string> kAnalysis = {"--contact", "trigger",  "--trigger",
                                             "0.0001",    "--window", "3"};
 
-struct Exit {
-  int code = -1;
-  std::string out, err;
-};
-
-std::string read_text(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using tetragel::test::Exit;
+using tetragel::test::read_text;
 
 struct Curve {
   std::vector<double> strain, force;
@@ -99,23 +92,7 @@ class SynthSolverTest : public ::testing::Test {
     if (!HasFailure()) fs::remove_all(dir_);
   }
 
-  Exit run(std::vector<std::string> argv) {
-    std::vector<char*> args;
-    for (auto& a : argv) args.push_back(a.data());
-    args.push_back(nullptr);
-    const fs::path out = dir_ / "out.txt", err = dir_ / "err.txt";
-    const pid_t pid = ::fork();
-    if (pid == 0) {
-      ::dup2(::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644), 1);
-      ::dup2(::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644), 2);
-      ::execv(args[0], args.data());
-      ::_exit(127);
-    }
-    int status = 0;
-    ::waitpid(pid, &status, 0);
-    return {WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status), read_text(out),
-            read_text(err)};
-  }
+  Exit run(std::vector<std::string> argv) { return tetragel::test::run_in(dir_, std::move(argv)); }
   Exit tetragel(std::vector<std::string> args, const std::vector<std::string>& more = {}) {
     args.insert(args.begin(), (kBin / "tetragel").string());
     args.insert(args.end(), more.begin(), more.end());
