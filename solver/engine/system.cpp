@@ -318,11 +318,14 @@ Energies System::energies() const {
   }
   const bool cohesion = models.cohesion != contact::CohesionKind::kNone;
   const bool maxwell = models.bond_viscosity == contact::BondViscosityKind::kMaxwell;
-  auto springs = [&](const ContactHistory& h, double kt, double reff) {
+  // The rolling spring stores its torque M: U = |M|^2 / (2 kr), kr as in contact::rolling_torque.
+  auto springs = [&](const ContactHistory& h, double kn, double kt, double reff, double mu_r) {
     double u = 0.0;
     if (models.tangential == contact::TangentialKind::kHistory) u += 0.5 * kt * norm2(h.shear);
-    if (models.rolling == contact::RollingKind::kEpsd2 && kt > 0.0)
-      u += 0.5 * norm2(h.rolling) / (kt * reff * reff);
+    double kr = 0.0;
+    if (models.rolling == contact::RollingKind::kEpsd2) kr = kt * reff * reff;
+    if (models.rolling == contact::RollingKind::kEpsd) kr = 2.25 * kn * mu_r * mu_r * reff * reff;
+    if (kr > 0.0) u += 0.5 * norm2(h.rolling) / kr;
     return u;
   };
   for (std::size_t i = 0; i < sp.size(); ++i) {
@@ -335,8 +338,11 @@ Energies System::energies() const {
       if (dn > 0.0) {
         const double reff = sp.radius[i] * sp.radius[j] / rsum;
         e.elastic += contact::hertz_energy(pc.hertz, dn, reff);
+        const double kn = 4.0 / 3.0 * pc.hertz.effective_youngs * std::sqrt(reff * dn);
         const double kt = 8.0 * pc.hertz.effective_shear * std::sqrt(reff * dn);
-        if (neighbors.history_[k].current(epoch_)) e.spring += springs(neighbors.history_[k], kt, reff);
+        if (neighbors.history_[k].current(epoch_)) {
+          e.spring += springs(neighbors.history_[k], kn, kt, reff, pc.rolling.rolling_friction);
+        }
       }
       if (cohesion && pc.cohesive) e.cohesion += contact::cohesion_energy(pc.cohesion, r, 0.5 * rsum);
       if (maxwell && neighbors.history_[k].current(epoch_))
@@ -349,8 +355,11 @@ Energies System::energies() const {
       if (dn <= 0.0) continue;
       const PairConstants& pc = wall_pair[sp.species[i]];
       e.elastic += contact::hertz_energy(pc.hertz, dn, sp.radius[i]);
+      const double kn = 4.0 / 3.0 * pc.hertz.effective_youngs * std::sqrt(sp.radius[i] * dn);
       const double kt = 8.0 * pc.hertz.effective_shear * std::sqrt(sp.radius[i] * dn);
-      if (w.history[i].current(epoch_)) e.spring += springs(w.history[i], kt, sp.radius[i]);
+      if (w.history[i].current(epoch_)) {
+        e.spring += springs(w.history[i], kn, kt, sp.radius[i], pc.rolling.rolling_friction);
+      }
     }
   }
   for (std::size_t i = 0; i < sp.size(); ++i) {

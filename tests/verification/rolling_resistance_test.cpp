@@ -80,6 +80,36 @@ TEST(RollingResistance, PairTorqueSaturatesAtMuRReffFn) {
   EXPECT_LT(norm(sys.spheres.force[ia] - n * fn), 1e-12 * fn);
 }
 
+// The energy the rolling spring stores, |M|^2 / (2 kr), is in energies().spring for both laws:
+// kr = kt R*^2 (epsd2) and kr = 2.25 kn mu_r^2 R*^2 (epsd). Wound up below the limit without
+// moving (as above), the stored energy is the closed form of the torque reached.
+TEST(RollingResistance, RollingSpringEnergyIsCountedForEpsdAndEpsd2) {
+  for (const char* law : {"epsd2", "epsd"}) {
+    const double ri = 1.0e-3, rj = 1.8e-3, dn = 1e-5;
+    const Vec3 n = Vec3{0, 0.6, 0.8};
+    Json s = rolling_scene(0.5);
+    s["models"]["rolling"] = law;
+    s["pairs"][0]["rolling_damping"] = 0.0;
+    const double cri = ri - 0.5 * dn, crj = rj - 0.5 * dn;
+    const Vec3 wi{10.0, 0, 0};
+    const Vec3 wj = wi * (-cri / crj);
+    s["spheres"].push_back(sphere("s", ri, n * (ri + rj - dn), {}, wi));
+    s["spheres"].push_back(sphere("s", rj, {0, 0, 0}, {}, wj));
+    System sys = build_system(s);
+    const std::size_t ia = free_row(sys, 0);
+    for (int k = 0; k < 5; ++k) sys.compute_forces();  // 6 evaluations: far below the limit
+    const double reff = ri * rj / (ri + rj);
+    const double kt = 8.0 * sys.pair[0].hertz.effective_shear * std::sqrt(reff * dn);
+    const double kn = 4.0 / 3.0 * sys.pair[0].hertz.effective_youngs * std::sqrt(reff * dn);
+    const double kr = std::string(law) == "epsd2" ? kt * reff * reff
+                                                   : 2.25 * kn * kMuR * kMuR * reff * reff;
+    const double m = norm(sys.spheres.torque[ia]);
+    ASSERT_GT(m, 0.0) << law;
+    EXPECT_TRUE(RelativelyNear(m, 6.0 * kr * norm(wi - wj) * sys.dt, 1e-9)) << law;
+    EXPECT_TRUE(RelativelyNear(sys.energies().spring, 0.5 * m * m / kr, 1e-9)) << law;
+  }
+}
+
 TEST(RollingResistance, RollingSphereStopsAtThePredictedDistance) {
   const double r = 1.0e-3, v0 = 0.05;
   const double mass = kDensity * 4.0 / 3.0 * M_PI * r * r * r;
