@@ -26,6 +26,12 @@ if(TETRAGEL_NATIVE AND NOT TETRAGEL_SANITIZE)
 endif()
 if(TETRAGEL_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  # GCC 12's flow analysis under the sanitizers' instrumentation reports std::regex and
+  # std::function internals as "maybe uninitialized" (false positives in libstdc++ headers);
+  # the Release build keeps the warning as an error.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    add_compile_options(-Wno-maybe-uninitialized)
+  endif()
   add_link_options(-fsanitize=address,undefined)
 endif()
 
