@@ -48,7 +48,10 @@ std::vector<CsvSphere> read_csv(const std::string& path) {
     for (auto& c : cell)
       if (!std::getline(ss, c, ','))
         throw std::runtime_error(path + ":" + std::to_string(lineno) + ": expected 8 columns");
-    out.push_back({std::stoi(cell[1]), std::stoi(cell[2]), std::stod(cell[3]), std::stod(cell[4]),
+    out.push_back({std::stoi(cell[1]),
+                   std::stoi(cell[2]),
+                   std::stod(cell[3]),
+                   std::stod(cell[4]),
                    {std::stod(cell[5]), std::stod(cell[6]), std::stod(cell[7])}});
   }
   return out;
@@ -93,26 +96,35 @@ Json bench_scene(const std::vector<CsvSphere>& csv, const std::string& mode, std
   const double Y = 1e8, nu = 0.3;
   Json s;
   s["time"] = {{"dt", 3.8e-8}, {"steps", steps}, {"sample_every", steps}};
-  s["species"] = Json::array({{{"name", "water"}, {"youngs_modulus", Y}, {"poisson_ratio", nu}, {"density", 997.0}},
-                              {{"name", "tetrapod"}, {"youngs_modulus", Y}, {"poisson_ratio", nu}, {"density", 1723.0}}});
+  s["species"] = Json::array(
+      {{{"name", "water"}, {"youngs_modulus", Y}, {"poisson_ratio", nu}, {"density", 997.0}},
+       {{"name", "tetrapod"}, {"youngs_modulus", Y}, {"poisson_ratio", nu}, {"density", 1723.0}}});
   s["wall_material"] = {{"youngs_modulus", Y}, {"poisson_ratio", nu}};
   const bool cohesion = mode == "cohesion";
-  s["models"] = {{"normal", "hertz"}, {"tangential", "history"}, {"rolling", "epsd2"},
+  s["models"] = {{"normal", "hertz"},
+                 {"tangential", "history"},
+                 {"rolling", "epsd2"},
                  {"cohesion", cohesion ? "truncated_harmonic" : "none"}};
   auto pair = [&](const char* a, const char* b, double h, double seq) {
-    Json p = {{"species", {a, b}}, {"restitution", 0.3}, {"friction", 0.7}, {"rolling_friction", 0.8}};
+    Json p = {
+        {"species", {a, b}}, {"restitution", 0.3}, {"friction", 0.7}, {"rolling_friction", 0.8}};
     if (cohesion) p["cohesion"] = {{"h", h}, {"s_eq", seq}, {"s_max", 2.10}};
     return p;
   };
   // Table 3a: h11 233, h22 5.12, h12 1.98 N/m; s_eq 1.98, 1.97, 1.97; s_max 2.10 (1 = tetrapod).
-  s["pairs"] = Json::array({pair("tetrapod", "tetrapod", 233.0, 1.98), pair("water", "water", 5.12, 1.97),
-                            pair("tetrapod", "water", 1.98, 1.97)});
+  s["pairs"] =
+      Json::array({pair("tetrapod", "tetrapod", 233.0, 1.98), pair("water", "water", 5.12, 1.97),
+                   pair("tetrapod", "water", 1.98, 1.97)});
   s["wall_pairs"] = Json::array();
   for (const char* sp : {"water", "tetrapod"})
-    s["wall_pairs"].push_back({{"species", sp}, {"restitution", 0.3}, {"friction", 0.4}, {"rolling_friction", 0.8}});
-  s["walls"] = Json::array({{{"name", "bottom"}, {"point", {0, 0, -1.086682536e-3}}, {"normal", {0, 0, 1}}},
-                            {{"name", "top"}, {"point", {0, 0, 1.079391533e-3}}, {"normal", {0, 0, -1}},
-                             {"velocity", {0, 0, -0.003}}}});
+    s["wall_pairs"].push_back(
+        {{"species", sp}, {"restitution", 0.3}, {"friction", 0.4}, {"rolling_friction", 0.8}});
+  s["walls"] =
+      Json::array({{{"name", "bottom"}, {"point", {0, 0, -1.086682536e-3}}, {"normal", {0, 0, 1}}},
+                   {{"name", "top"},
+                    {"point", {0, 0, 1.079391533e-3}},
+                    {"normal", {0, 0, -1}},
+                    {"velocity", {0, 0, -0.003}}}});
   if (!cohesion) s["central_force"] = {{"centre", {0, 0, 0}}, {"acceleration", 1e4}};
   s["neighbor"] = {{"skin", 1.5e-5}};
   s["spheres"] = Json::array();
@@ -132,11 +144,13 @@ Json bench_scene(const std::vector<CsvSphere>& csv, const std::string& mode, std
   fit_residual = 0.0;
   if (rigid) {
     const double xi = 1.365e-4;
-    s["tetrapod"] = {{"species", "tetrapod"}, {"sphere_radius", tetra_radius}, {"circumradius", xi}};
+    s["tetrapod"] = {
+        {"species", "tetrapod"}, {"sphere_radius", tetra_radius}, {"circumradius", xi}};
     s["tetrapods"] = Json::array();
     for (const auto& [mol, members] : bodies) {
-      if (members.size() != 4) throw std::runtime_error("tetrapod " + std::to_string(mol) + " has " +
-                                                        std::to_string(members.size()) + " spheres");
+      if (members.size() != 4)
+        throw std::runtime_error("tetrapod " + std::to_string(mol) + " has " +
+                                 std::to_string(members.size()) + " spheres");
       std::array<Vec3, 4> p;
       Vec3 c{};
       for (int k = 0; k < 4; ++k) {
@@ -208,37 +222,41 @@ int main(int argc, char** argv) {
     const double cpu0 = process_cpu_seconds();
     for (std::uint64_t s = 0; s < steps; ++s) sys.step();
     const double cpu_secs = process_cpu_seconds() - cpu0;
-    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double secs =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     sys.check_health();
     const std::size_t contacts = sys.contact_count();
     double max_speed = 0.0;
     for (const Vec3& v : sys.spheres.velocity) max_speed = std::max(max_speed, tetragel::norm(v));
     const double rate = static_cast<double>(sys.spheres.size() * steps) / secs;
-    const Json out = {{"case", mode},
-                      {"threads", threads},
-                      {"spheres", sys.spheres.size()},
-                      {"tetrapods", sys.tetrapods.size()},
-                      {"steps", steps},
-                      {"seconds", secs},
-                      {"sphere_steps_per_second", rate},
-                      {"cpu_seconds", cpu_secs},
-                      {"sphere_steps_per_cpu_second", static_cast<double>(sys.spheres.size() * steps) / cpu_secs},
-                      {"neighbour_builds", sys.neighbors.builds()},
-                      {"neighbour_entries", sys.neighbors.entries()},
-                      {"contacts_per_sphere", 2.0 * static_cast<double>(contacts) / static_cast<double>(sys.spheres.size())},
-                      {"top_wall_force_N", sys.walls[1].force.z},
-                      {"max_sphere_speed_m_s", max_speed},
-                      {"peak_memory_MiB", static_cast<double>(peak_rss_kib()) / 1024.0},
-                      {"tetrapod_fit_residual_m", residual},
-                      {"state_hash", state_hash(sys.spheres)}};
+    const Json out = {
+        {"case", mode},
+        {"threads", threads},
+        {"spheres", sys.spheres.size()},
+        {"tetrapods", sys.tetrapods.size()},
+        {"steps", steps},
+        {"seconds", secs},
+        {"sphere_steps_per_second", rate},
+        {"cpu_seconds", cpu_secs},
+        {"sphere_steps_per_cpu_second", static_cast<double>(sys.spheres.size() * steps) / cpu_secs},
+        {"neighbour_builds", sys.neighbors.builds()},
+        {"neighbour_entries", sys.neighbors.entries()},
+        {"contacts_per_sphere",
+         2.0 * static_cast<double>(contacts) / static_cast<double>(sys.spheres.size())},
+        {"top_wall_force_N", sys.walls[1].force.z},
+        {"max_sphere_speed_m_s", max_speed},
+        {"peak_memory_MiB", static_cast<double>(peak_rss_kib()) / 1024.0},
+        {"tetrapod_fit_residual_m", residual},
+        {"state_hash", state_hash(sys.spheres)}};
     if (format == "json") {
       std::printf("%s\n", out.dump(2).c_str());
     } else {
-      std::printf("case %-9s threads %d: %zu spheres, %llu steps in %.3f s -> %.3e sphere-steps/s "
-                  "(CPU %.3f s), peak memory %.1f MiB, %.2f contacts/sphere, %zu neighbour builds\n",
-                  mode.c_str(), threads, sys.spheres.size(), static_cast<unsigned long long>(steps), secs,
-                  rate, cpu_secs, out["peak_memory_MiB"].get<double>(),
-                  out["contacts_per_sphere"].get<double>(), sys.neighbors.builds());
+      std::printf(
+          "case %-9s threads %d: %zu spheres, %llu steps in %.3f s -> %.3e sphere-steps/s "
+          "(CPU %.3f s), peak memory %.1f MiB, %.2f contacts/sphere, %zu neighbour builds\n",
+          mode.c_str(), threads, sys.spheres.size(), static_cast<unsigned long long>(steps), secs,
+          rate, cpu_secs, out["peak_memory_MiB"].get<double>(),
+          out["contacts_per_sphere"].get<double>(), sys.neighbors.builds());
       std::printf("final state hash %016llx\n",
                   static_cast<unsigned long long>(out["state_hash"].get<std::uint64_t>()));
     }

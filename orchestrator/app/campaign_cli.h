@@ -17,11 +17,11 @@
 namespace tetragel::app {
 
 // Command groups (main.cpp lists them).
-void add_run_commands(CLI::App& app, Context& context);    // run, submit
-void add_status_command(CLI::App& app, Context& context);  // status
-void add_query_commands(CLI::App& app, Context& context);  // query ..., aggregate
-void add_plot_command(CLI::App& app, Context& context);    // plot
-void add_repair_command(CLI::App& app, Context& context);  // repair
+void add_run_commands(CLI::App& app, Context& context);      // run, submit
+void add_status_command(CLI::App& app, Context& context);    // status
+void add_query_commands(CLI::App& app, Context& context);    // query ..., aggregate
+void add_plot_command(CLI::App& app, Context& context);      // plot
+void add_repair_command(CLI::App& app, Context& context);    // repair
 void add_diagnose_command(CLI::App& app, Context& context);  // diagnose (cmd_diagnose.cpp)
 // query calibration, query validation (cmd_calibration.cpp), under `query`.
 void add_calibration_queries(CLI::App& query, Context& context);

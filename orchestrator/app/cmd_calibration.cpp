@@ -86,7 +86,8 @@ Json calibration_document(store::Database& db, const store::CampaignInfo& info) 
               {"anova", r.anova ? Json(*r.anova) : Json(nullptr)},
               {"strain", strains_json(grid)}};
   try {
-    doc["target_curve"] = curve_json(calibrate::target_curve(db, c.kind_settings.at("target"), grid));
+    doc["target_curve"] =
+        curve_json(calibrate::target_curve(db, c.kind_settings.at("target"), grid));
   } catch (const std::invalid_argument& e) {
     doc["target_curve"] = nullptr;
     doc["target_error"] = e.what();
@@ -148,17 +149,13 @@ Json validation_document(store::Database& db, const store::CampaignInfo& info,
       row["worst_strain"] = opt(cmp.worst_strain);
       row["worst_ratio"] = opt(cmp.worst_ratio);
     } else {
-      row["note"] = !rec ? "no monotonic recordings at this rate in '" + set + "'"
-                         : "no done realisation";
+      row["note"] =
+          !rec ? "no monotonic recordings at this rate in '" + set + "'" : "no done realisation";
     }
     rows.push_back(std::move(row));
   }
-  return {{"campaign", info.record.name},
-          {"table", "validation"},
-          {"recordings", set},
-          {"window", {window.lo, window.hi}},
-          {"strain", strains_json(grid)},
-          {"rows", rows}};
+  return {{"campaign", info.record.name},     {"table", "validation"},        {"recordings", set},
+          {"window", {window.lo, window.hi}}, {"strain", strains_json(grid)}, {"rows", rows}};
 }
 
 campaign::Campaign resolve_with_database(store::Database& db, const campaign::Campaign& loaded) {
@@ -174,9 +171,9 @@ campaign::Campaign resolve_with_database(store::Database& db, const campaign::Ca
   } catch (const campaign::CampaignError& e) {
     throw UsageError(std::string("invalid campaign, nothing was submitted:\n") + e.what());
   } catch (const std::invalid_argument& e) {
-    throw UsageError(std::string("invalid campaign, nothing was submitted:\n") + c.source +
-                     ": " + (c.kind == campaign::Kind::kCalibration ? "/calibration/target"
-                                                                    : "/validation/recordings") +
+    throw UsageError(std::string("invalid campaign, nothing was submitted:\n") + c.source + ": " +
+                     (c.kind == campaign::Kind::kCalibration ? "/calibration/target"
+                                                             : "/validation/recordings") +
                      ": " + e.what());
   }
   return c;
@@ -194,14 +191,10 @@ std::optional<int> run_if_calibration(store::Database& db, const std::string& na
   std::size_t failed = 0;
   for (const auto& p : r.points) failed += p.status == "failed";
   if (format == Format::kJson) {
-    Json out = {{"campaign", name},
-                {"stage", r.stage},
-                {"finished", r.finished()},
-                {"interrupted", s.interrupted},
-                {"points", r.points.size()},
-                {"failed_points", failed},
-                {"batches_run", s.batches},
-                {"iterations", r.iteration_best.size()}};
+    Json out = {{"campaign", name},          {"stage", r.stage},
+                {"finished", r.finished()},  {"interrupted", s.interrupted},
+                {"points", r.points.size()}, {"failed_points", failed},
+                {"batches_run", s.batches},  {"iterations", r.iteration_best.size()}};
     if (r.best) {
       out["best"] = {{"parameters", r.points[*r.best].parameters},
                      {"objective", *r.points[*r.best].objective}};
@@ -254,11 +247,10 @@ int run_calibration_query(const QueryArgs& args, const Context& context) {
   }
   for (const auto& n : names) points.columns.push_back({n});
   for (const Json& p : doc.at("points")) {
-    std::vector<Cell> row = row_of(p.at("position").get<std::int64_t>(),
-                                   p.at("stage").get<std::string>(),
-                                   p.at("iteration").get<std::int64_t>(),
-                                   p.at("status").get<std::string>(),
-                                   num(p.at("objective"), args.format));
+    std::vector<Cell> row =
+        row_of(p.at("position").get<std::int64_t>(), p.at("stage").get<std::string>(),
+               p.at("iteration").get<std::int64_t>(), p.at("status").get<std::string>(),
+               num(p.at("objective"), args.format));
     for (const auto& n : names) row.push_back(num(p.at("parameters").at(n), args.format));
     points.rows.push_back(std::move(row));
   }
@@ -313,13 +305,11 @@ int run_validation_query(const QueryArgs& args, const Context& context) {
           {}};
   for (const Json& r : doc.at("rows")) {
     auto get = [&](const char* k) { return r.contains(k) ? r.at(k) : Json(nullptr); };
-    t.rows.push_back(row_of(number(r.at("rate_mm_s").get<double>(), args.format),
-                            r.at("realisations").get<std::int64_t>(),
-                            num(get("rmsle_log1p"), args.format),
-                            num(get("rmsle_relative"), args.format),
-                            num(get("worst_strain"), args.format),
-                            num(get("worst_ratio"), args.format),
-                            r.value("note", std::string())));
+    t.rows.push_back(
+        row_of(number(r.at("rate_mm_s").get<double>(), args.format),
+               r.at("realisations").get<std::int64_t>(), num(get("rmsle_log1p"), args.format),
+               num(get("rmsle_relative"), args.format), num(get("worst_strain"), args.format),
+               num(get("worst_ratio"), args.format), r.value("note", std::string())));
   }
   if (args.format == Format::kTable) {
     std::cout << "campaign '" << info.record.name << "' against recordings '"
@@ -347,7 +337,9 @@ void add_calibration_queries(CLI::App& query, Context& context) {
   add_format_option(*c, calibration->format);
   add_database_option(*c, context);
   c->callback([calibration, &context] {
-    context.action = [calibration, &context] { return run_calibration_query(*calibration, context); };
+    context.action = [calibration, &context] {
+      return run_calibration_query(*calibration, context);
+    };
   });
 
   auto validation = std::make_shared<QueryArgs>();

@@ -239,8 +239,8 @@ Campaign load_campaign(const json::Document& document,
       }
       if (c.kind_settings.at("min_iterations").get<int>() >
           c.kind_settings.at("max_iterations").get<int>()) {
-        fail(c.source, {"/calibration/min_iterations", "bounds",
-                        "min_iterations exceeds max_iterations"});
+        fail(c.source,
+             {"/calibration/min_iterations", "bounds", "min_iterations exceeds max_iterations"});
       }
       break;
     }

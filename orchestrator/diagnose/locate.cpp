@@ -12,26 +12,40 @@ namespace tetragel::diagnose {
 
 std::string to_string(StrainExtent extent) {
   switch (extent) {
-    case StrainExtent::kNone: return "none";
-    case StrainExtent::kThroughout: return "throughout";
-    case StrainExtent::kSmallStrain: return "small strain only";
-    case StrainExtent::kLargeStrain: return "large strain only";
-    case StrainExtent::kVaries: return "varies with strain";
+    case StrainExtent::kNone:
+      return "none";
+    case StrainExtent::kThroughout:
+      return "throughout";
+    case StrainExtent::kSmallStrain:
+      return "small strain only";
+    case StrainExtent::kLargeStrain:
+      return "large strain only";
+    case StrainExtent::kVaries:
+      return "varies with strain";
   }
   return "none";
 }
 
 std::string to_string(Pattern pattern) {
   switch (pattern) {
-    case Pattern::kNone: return "none";
-    case Pattern::kUniformFactor: return "uniform factor";
-    case Pattern::kGrowsAsRateFalls: return "grows as rate falls";
-    case Pattern::kGrowsAsRateRises: return "grows as rate rises";
-    case Pattern::kChangesSignWithRate: return "changes sign with rate";
-    case Pattern::kSmallStrainOnly: return "only at small strain";
-    case Pattern::kLargeStrainOnly: return "only at large strain";
-    case Pattern::kVariesWithStrain: return "varies with strain";
-    case Pattern::kSomeRatesOnly: return "at some rates only";
+    case Pattern::kNone:
+      return "none";
+    case Pattern::kUniformFactor:
+      return "uniform factor";
+    case Pattern::kGrowsAsRateFalls:
+      return "grows as rate falls";
+    case Pattern::kGrowsAsRateRises:
+      return "grows as rate rises";
+    case Pattern::kChangesSignWithRate:
+      return "changes sign with rate";
+    case Pattern::kSmallStrainOnly:
+      return "only at small strain";
+    case Pattern::kLargeStrainOnly:
+      return "only at large strain";
+    case Pattern::kVariesWithStrain:
+      return "varies with strain";
+    case Pattern::kSomeRatesOnly:
+      return "at some rates only";
   }
   return "none";
 }
@@ -247,8 +261,7 @@ void across_rates(FamilyResult& f, const std::vector<GroupResult>& groups, doubl
     } else {
       const bool below = negative || (!positive && *f.pooled_log_ratio < 0.0);
       // |y| grows as ln(rate) falls when the slope has the opposite sign to y.
-      f.pattern = (*f.slope > 0) == below ? Pattern::kGrowsAsRateFalls
-                                          : Pattern::kGrowsAsRateRises;
+      f.pattern = (*f.slope > 0) == below ? Pattern::kGrowsAsRateFalls : Pattern::kGrowsAsRateRises;
     }
     return;
   }
@@ -268,13 +281,14 @@ void across_rates(FamilyResult& f, const std::vector<GroupResult>& groups, doubl
     bool one_sign = true;
     for (const GroupResult* g : located) {
       for (const Window& w : g->windows) {
-        one_sign = one_sign && (w.mean_log_ratio > 0) == (located.front()->windows.front().mean_log_ratio > 0);
+        one_sign = one_sign &&
+                   (w.mean_log_ratio > 0) == (located.front()->windows.front().mean_log_ratio > 0);
       }
     }
     const bool homogeneous = !f.heterogeneity_p || *f.heterogeneity_p >= alpha;
     const bool every_rate = located.size() == k || k <= 1 || f.pooled_significant;
-    f.pattern = one_sign && homogeneous && every_rate ? Pattern::kUniformFactor
-                                                      : Pattern::kSomeRatesOnly;
+    f.pattern =
+        one_sign && homogeneous && every_rate ? Pattern::kUniformFactor : Pattern::kSomeRatesOnly;
   }
 }
 
@@ -285,9 +299,11 @@ LocateResult locate(const std::vector<GroupInput>& inputs, const LocateOptions& 
   out.options = options;
   for (const GroupInput& in : inputs) out.groups.push_back(residuals(in, options));
   for (const GroupResult& g : out.groups) {
-    if (!g.points.empty()) out.blocks += std::max<std::size_t>(1, g.points.size() / options.min_run);
+    if (!g.points.empty())
+      out.blocks += std::max<std::size_t>(1, g.points.size() / options.min_run);
   }
-  for (GroupResult& g : out.groups) find_windows(g, options.alpha, std::max<std::size_t>(1, out.blocks), options);
+  for (GroupResult& g : out.groups)
+    find_windows(g, options.alpha, std::max<std::size_t>(1, out.blocks), options);
 
   std::map<std::tuple<std::string, std::string, std::string>, std::size_t> family_of;
   for (std::size_t i = 0; i < out.groups.size(); ++i) {
@@ -324,8 +340,8 @@ LocateResult locate(const std::vector<GroupInput>& inputs, const LocateOptions& 
       double z = 0.0;
       if (f.pooled_significant) z = std::abs(*f.pooled_z);
       if (f.slope_significant) z = std::max(z, std::abs(*f.slope_z));
-      out.located.push_back({std::nullopt, f.param_set_id, f.protocol, f.phase, lo, hi,
-                             f.pattern, std::exp(*f.pooled_log_ratio), z});
+      out.located.push_back({std::nullopt, f.param_set_id, f.protocol, f.phase, lo, hi, f.pattern,
+                             std::exp(*f.pooled_log_ratio), z});
     }
   }
   return out;

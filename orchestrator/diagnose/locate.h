@@ -70,7 +70,7 @@ std::string to_string(StrainExtent extent);
 struct GroupResult {
   std::string param_set_id, protocol, phase;
   double rate_mm_s = 0.0;
-  std::size_t n_sim = 0, n_rec = 0;  // curves (the largest n over the compared points)
+  std::size_t n_sim = 0, n_rec = 0;      // curves (the largest n over the compared points)
   bool recordings_scatter_only = false;  // n_sim = 1: the z uses the recordings' scatter alone
   std::vector<PointResidual> points;     // the compared points
   std::optional<double> z_crit;          // nullopt when no point has a scatter
@@ -88,14 +88,14 @@ struct GroupResult {
 
 enum class Pattern {
   kNone,
-  kUniformFactor,      // the same ratio at every strain and every rate
-  kGrowsAsRateFalls,   // |mean log ratio| larger at lower rates (significant slope)
+  kUniformFactor,     // the same ratio at every strain and every rate
+  kGrowsAsRateFalls,  // |mean log ratio| larger at lower rates (significant slope)
   kGrowsAsRateRises,
   kChangesSignWithRate,
   kSmallStrainOnly,
   kLargeStrainOnly,
   kVariesWithStrain,
-  kSomeRatesOnly,      // located at some rates, no trend, not uniform
+  kSomeRatesOnly,  // located at some rates, no trend, not uniform
 };
 std::string to_string(Pattern pattern);
 

@@ -50,10 +50,10 @@ LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
       }
     }
     if (!match || g.n_done == 0) {
-      out.not_compared.push_back(
-          {g.key.protocol, "loading", g.key.rate_mm_s,
-           !match ? "in the campaign only: no analysed " + g.key.protocol + " recording at this rate"
-                  : "no done realisation"});
+      out.not_compared.push_back({g.key.protocol, "loading", g.key.rate_mm_s,
+                                  !match ? "in the campaign only: no analysed " + g.key.protocol +
+                                               " recording at this rate"
+                                         : "no done realisation"});
       continue;
     }
     GroupInput in;
@@ -98,8 +98,9 @@ LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
     const recordings::RateGroup& r = analysis.groups[k];
     if (used[k] || r.members.empty()) continue;
     out.not_compared.push_back({std::string(recordings::to_string(r.protocol)), "loading",
-                                r.rate_mm_s, "in the recordings only: the campaign has no group "
-                                             "at this protocol and rate"});
+                                r.rate_mm_s,
+                                "in the recordings only: the campaign has no group "
+                                "at this protocol and rate"});
   }
   return out;
 }

@@ -1,11 +1,12 @@
 #include "orchestrator/diagnose/report.h"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
-#include <unistd.h>
 
 namespace tetragel::diagnose {
 
@@ -28,7 +29,8 @@ std::string fmt(double x, int digits = 3) {
 
 std::string rates_text(const std::vector<double>& rates) {
   if (rates.size() == 1) return std::string("at ") + fmt(rates.front()) + " mm/s";
-  return std::string("between ") + fmt(rates.front()) + std::string(" and ") + fmt(rates.back()) + " mm/s";
+  return std::string("between ") + fmt(rates.front()) + std::string(" and ") + fmt(rates.back()) +
+         " mm/s";
 }
 
 // The recordings relative to the model: F_rec / F_sim - 1 = 1 / ratio - 1.
@@ -40,7 +42,8 @@ std::string softer_stiffer(const std::vector<double>& ratios) {
   std::vector<double> mag;
   for (const double p : pct) mag.push_back(std::abs(p));
   const auto [lo, hi] = std::minmax_element(mag.begin(), mag.end());
-  const std::string range = std::abs(*hi - *lo) < 0.5 ? fmt(*lo, 3) : fmt(*lo, 3) + std::string("–") + fmt(*hi, 3);
+  const std::string range =
+      std::abs(*hi - *lo) < 0.5 ? fmt(*lo, 3) : fmt(*lo, 3) + std::string("–") + fmt(*hi, 3);
   if (softer) return "the recordings are " + range + " % softer than the model";
   if (stiffer) return "the recordings are " + range + " % stiffer than the model";
   return "the recordings are by turns softer and stiffer than the model (by " + range + " %)";
@@ -88,7 +91,8 @@ std::vector<std::string> findings_in_words(const LocateResult& result) {
           s += std::string(" at large strain only (") + fmt(lo) + std::string("–") + fmt(hi) + ")";
           break;
         case Pattern::kVariesWithStrain:
-          s += std::string(" over strains ") + fmt(lo) + std::string("–") + fmt(hi) + ", by an amount that varies with strain";
+          s += std::string(" over strains ") + fmt(lo) + std::string("–") + fmt(hi) +
+               ", by an amount that varies with strain";
           break;
         default:
           s += std::string(" at every strain (") + fmt(lo) + std::string("–") + fmt(hi) + ")";
@@ -97,7 +101,9 @@ std::vector<std::string> findings_in_words(const LocateResult& result) {
     if (f.pattern == Pattern::kGrowsAsRateFalls) s += ", more so as the rate falls";
     if (f.pattern == Pattern::kGrowsAsRateRises) s += ", more so as the rate rises";
     if (f.pattern == Pattern::kChangesSignWithRate) s += "; the difference changes sign with rate";
-    if (f.slope_significant) s += std::string(" (slope of ln ratio on ln rate ") + fmt(*f.slope) + std::string(", z ") + fmt(*f.slope_z) + ")";
+    if (f.slope_significant)
+      s += std::string(" (slope of ln ratio on ln rate ") + fmt(*f.slope) + std::string(", z ") +
+           fmt(*f.slope_z) + ")";
     if (f.pattern == Pattern::kSomeRatesOnly && !quiet.empty()) {
       s += "; not significant at";
       for (const double r : quiet) s += std::string(" ") + fmt(r);
@@ -106,8 +112,9 @@ std::vector<std::string> findings_in_words(const LocateResult& result) {
     out.push_back(s + std::string(" [") + to_string(f.pattern) + "].");
   }
   if (out.empty()) {
-    out.push_back("No significant difference: at every compared rate, protocol and strain the "
-                  "model lies within the combined scatter of the ensembles and the recordings.");
+    out.push_back(
+        "No significant difference: at every compared rate, protocol and strain the "
+        "model lies within the combined scatter of the ensembles and the recordings.");
   }
   return out;
 }
@@ -128,8 +135,10 @@ Json report_json(const LocateResult& r, const ReportContext& c) {
   for (const GroupResult& g : r.groups) {
     Json windows = Json::array();
     for (const Window& w : g.windows) {
-      windows.push_back({{"window", {w.lo, w.hi}}, {"points", w.points},
-                         {"mean_ratio", std::exp(w.mean_log_ratio)}, {"max_abs_z", w.max_abs_z}});
+      windows.push_back({{"window", {w.lo, w.hi}},
+                         {"points", w.points},
+                         {"mean_ratio", std::exp(w.mean_log_ratio)},
+                         {"max_abs_z", w.max_abs_z}});
     }
     Json z = Json::array(), strain = Json::array(), log_ratio = Json::array();
     for (const PointResidual& p : g.points) {
@@ -137,32 +146,47 @@ Json report_json(const LocateResult& r, const ReportContext& c) {
       log_ratio.push_back(p.log_ratio);
       z.push_back(p.z);
     }
-    groups.push_back({{"rate", g.rate_mm_s}, {"protocol", g.protocol}, {"phase", g.phase},
-                      {"param_set_id", g.param_set_id}, {"n_sim", g.n_sim}, {"n_rec", g.n_rec},
+    groups.push_back({{"rate", g.rate_mm_s},
+                      {"protocol", g.protocol},
+                      {"phase", g.phase},
+                      {"param_set_id", g.param_set_id},
+                      {"n_sim", g.n_sim},
+                      {"n_rec", g.n_rec},
                       {"recordings_scatter_only", g.recordings_scatter_only},
-                      {"points", g.points.size()}, {"z_crit", opt(g.z_crit)},
-                      {"mean_log_ratio", opt(g.mean_log_ratio)}, {"mean_se", opt(g.mean_se)},
-                      {"max_abs_z", g.max_abs_z}, {"extent", to_string(g.extent)},
+                      {"points", g.points.size()},
+                      {"z_crit", opt(g.z_crit)},
+                      {"mean_log_ratio", opt(g.mean_log_ratio)},
+                      {"mean_se", opt(g.mean_se)},
+                      {"max_abs_z", g.max_abs_z},
+                      {"extent", to_string(g.extent)},
                       {"strain_difference_z", opt(g.strain_difference_z)},
-                      {"windows", windows}, {"notes", g.notes},
-                      {"strain", strain}, {"log_ratio", log_ratio}, {"z", z}});
+                      {"windows", windows},
+                      {"notes", g.notes},
+                      {"strain", strain},
+                      {"log_ratio", log_ratio},
+                      {"z", z}});
   }
   Json families = Json::array();
   for (const FamilyResult& f : r.families) {
     Json rates = Json::array();
     for (const std::size_t i : f.groups) rates.push_back(r.groups[i].rate_mm_s);
-    families.push_back({{"protocol", f.protocol}, {"phase", f.phase},
-                        {"param_set_id", f.param_set_id}, {"rates", rates},
+    families.push_back({{"protocol", f.protocol},
+                        {"phase", f.phase},
+                        {"param_set_id", f.param_set_id},
+                        {"rates", rates},
                         {"pattern", to_string(f.pattern)},
-                        {"pooled_log_ratio", opt(f.pooled_log_ratio)}, {"pooled_z", opt(f.pooled_z)},
-                        {"slope", opt(f.slope)}, {"slope_se", opt(f.slope_se)},
-                        {"slope_z", opt(f.slope_z)}, {"heterogeneity_p", opt(f.heterogeneity_p)},
+                        {"pooled_log_ratio", opt(f.pooled_log_ratio)},
+                        {"pooled_z", opt(f.pooled_z)},
+                        {"slope", opt(f.slope)},
+                        {"slope_se", opt(f.slope_se)},
+                        {"slope_z", opt(f.slope_z)},
+                        {"heterogeneity_p", opt(f.heterogeneity_p)},
                         {"z_crit_across", f.z_crit_across}});
   }
   Json not_compared = Json::array();
   for (const PhaseNote& n : c.not_compared) {
-    not_compared.push_back({{"protocol", n.protocol}, {"phase", n.phase}, {"rate", n.rate_mm_s},
-                            {"note", n.note}});
+    not_compared.push_back(
+        {{"protocol", n.protocol}, {"phase", n.phase}, {"rate", n.rate_mm_s}, {"note", n.note}});
   }
   const LocateOptions& o = r.options;
   return {{"campaign", c.campaign},
@@ -226,13 +250,14 @@ std::string report_markdown(const LocateResult& r, const ReportContext& c) {
   for (const std::string& s : findings_in_words(r)) out << "- " << s << '\n';
   out << "\n**Mechanism:** " << (r.significant() ? "not named" : "none") << ". " << kNaming
       << ".\n\n## Per rate\n\n| protocol | phase | rate [mm/s] | n sim | n rec | points | z crit | "
-         "mean F_sim/F_rec | max abs z | significant windows |\n|---|---|---|---|---|---|---|---|---|---|\n";
+         "mean F_sim/F_rec | max abs z | significant windows "
+         "|\n|---|---|---|---|---|---|---|---|---|---|\n";
   for (const GroupResult& g : r.groups) {
     out << "| " << g.protocol << " | " << g.phase << " | " << fmt(g.rate_mm_s, 4) << " | "
         << g.n_sim << " | " << g.n_rec << " | " << g.points.size() << " | "
         << (g.z_crit ? fmt(*g.z_crit) : "–") << " | "
-        << (g.mean_log_ratio ? fmt(std::exp(*g.mean_log_ratio)) : "–") << " | "
-        << fmt(g.max_abs_z) << " | ";
+        << (g.mean_log_ratio ? fmt(std::exp(*g.mean_log_ratio)) : "–") << " | " << fmt(g.max_abs_z)
+        << " | ";
     if (g.windows.empty()) out << "none";
     for (std::size_t k = 0; k < g.windows.size(); ++k) {
       out << (k ? ", " : "") << fmt(g.windows[k].lo) << "–" << fmt(g.windows[k].hi) << " (×"
@@ -267,8 +292,7 @@ void write_report(const std::filesystem::path& dir, const LocateResult& result,
   std::filesystem::create_directories(dir);
   auto write = [&](const std::string& name, const std::string& text) {
     const std::filesystem::path final_path = dir / name;
-    const std::filesystem::path temp =
-        dir / ("." + name + ".tmp." + std::to_string(::getpid()));
+    const std::filesystem::path temp = dir / ("." + name + ".tmp." + std::to_string(::getpid()));
     {
       std::ofstream out(temp, std::ios::binary | std::ios::trunc);
       out << text;

@@ -252,7 +252,6 @@ LEFT JOIN attempts a ON a.id = j.last_attempt
 LEFT JOIN results r ON r.job_id = j.job_id;
 )sql";
 
-
 // Migration 3: calibration campaigns (issue 7). A calibration's points are written before their
 // jobs are submitted, so that a resumed calibration continues with the same points; the state
 // row holds what the stages decided (the ANOVA table, the parameters that went on, the

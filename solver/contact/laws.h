@@ -24,10 +24,10 @@ struct HertzParams {
 };
 
 struct HertzResult {
-  double force;      // normal force on i along n [N] (spring + damping; may be < 0 late in a collision)
-  double kn;         // 4/3 Y* sqrt(R* dn) [N/m]
-  double kt;         // 8 G* sqrt(R* dn) [N/m], the tangential stiffness the other slots use
-  double gamma_t;    // tangential damping coefficient [kg/s]
+  double force;  // normal force on i along n [N] (spring + damping; may be < 0 late in a collision)
+  double kn;     // 4/3 Y* sqrt(R* dn) [N/m]
+  double kt;     // 8 G* sqrt(R* dn) [N/m], the tangential stiffness the other slots use
+  double gamma_t;  // tangential damping coefficient [kg/s]
 };
 
 // The part of the Hertz law fixed by the two partners (R*, m*), computed once per neighbour-list
@@ -88,9 +88,11 @@ inline Vec3 tangential_history(const TangentialParams& p, const Vec3& n, const V
 
 // ---- rolling slot: elastic-plastic spring-dashpot after Iwashita & Oda -------------------------
 // epsd2 (LIGGGHTS `rolling_friction epsd2`): kr = kt R*^2, no viscous torque.
-// epsd  (LIGGGHTS `rolling_friction epsd`, Ai et al. 2011): kr = 2.25 kn mu_r^2 R*^2, viscous torque
+// epsd  (LIGGGHTS `rolling_friction epsd`, Ai et al. 2011): kr = 2.25 kn mu_r^2 R*^2, viscous
+// torque
 //       -C_r w_t with C_r = eta_r 2 sqrt(I_r kr), switched off at full mobilisation.
-// Both: the spring torque is limited to mu_r R* |Fn|. The relative spin about n (torsion) is removed.
+// Both: the spring torque is limited to mu_r R* |Fn|. The relative spin about n (torsion) is
+// removed.
 struct RollingParams {
   double rolling_friction;  // mu_r [-]
   double rolling_damping;   // eta_r [-] (epsd only)
@@ -113,9 +115,9 @@ template <RollingKind kind>
 inline Vec3 rolling_torque(const RollingParams& p, const RollingInput& in, Vec3& spring_torque) {
   static_assert(kind != RollingKind::kNone);
   const Vec3 wt = in.relative_spin - in.n * dot(in.relative_spin, in.n);
-  const double kr = kind == RollingKind::kEpsd2
-                        ? in.kt * in.reff * in.reff
-                        : 2.25 * in.kn * p.rolling_friction * p.rolling_friction * in.reff * in.reff;
+  const double kr = kind == RollingKind::kEpsd2 ? in.kt * in.reff * in.reff
+                                                : 2.25 * in.kn * p.rolling_friction *
+                                                      p.rolling_friction * in.reff * in.reff;
   spring_torque -= in.n * dot(spring_torque, in.n);
   spring_torque -= wt * (kr * in.dt);
   const double limit = p.rolling_friction * in.reff * std::fabs(in.normal_force);
@@ -123,7 +125,8 @@ inline Vec3 rolling_torque(const RollingParams& p, const RollingInput& in, Vec3&
   const bool mobilised = m2 > limit * limit;  // full mobilisation: no damping (both variants)
   spring_torque *= mobilised ? limit / std::sqrt(m2) : 1.0;
   if constexpr (kind == RollingKind::kEpsd) {
-    const double cr = mobilised ? 0.0 : p.rolling_damping * 2.0 * std::sqrt(in.rolling_inertia * kr);
+    const double cr =
+        mobilised ? 0.0 : p.rolling_damping * 2.0 * std::sqrt(in.rolling_inertia * kr);
     return spring_torque - wt * cr;
   }
   return spring_torque;
@@ -213,7 +216,8 @@ inline double drainage_weight(double r2, double inv_range2) {
 }
 
 // Coefficient c_f of a fluid sphere of volume V_f whose weight sum is W_f (0: no drag).
-inline double drainage_coefficient(const DrainageParams& p, double fluid_volume, double weight_sum) {
+inline double drainage_coefficient(const DrainageParams& p, double fluid_volume,
+                                   double weight_sum) {
   return weight_sum > 0.0 ? p.viscosity / p.permeability * fluid_volume / weight_sum : 0.0;
 }
 

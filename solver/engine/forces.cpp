@@ -77,8 +77,7 @@ contact::HertzParams hertz_of(const PairLoopScratch::PairFields& t, std::uint32_
 
 // Compacts the entries of spheres [i0, i1) within interaction range into `kept`.
 template <CohesionKind kCohesion, bool kDrainage>
-std::size_t find_interacting(const System& s, std::size_t i0, std::size_t i1,
-                             std::uint32_t* kept) {
+std::size_t find_interacting(const System& s, std::size_t i0, std::size_t i1, std::uint32_t* kept) {
   const double drag_reach = s.drainage.params.range_factor;
   const SphereArrays& sp = s.spheres;
   const NeighborList& nl = s.neighbors;
@@ -104,7 +103,8 @@ std::size_t find_interacting(const System& s, std::size_t i0, std::size_t i1,
       const double rsum = ri + rad[j];
       double reach = rsum;
       if constexpr (kCohesion != CohesionKind::kNone) reach *= row[species[j]].reach_factor;
-      if constexpr (kDrainage) reach = std::max(reach, row[species[j]].drainage ? rsum * drag_reach : 0.0);
+      if constexpr (kDrainage)
+        reach = std::max(reach, row[species[j]].drainage ? rsum * drag_reach : 0.0);
       kept[m] = k;
       m += norm2(xi - x[j]) < reach * reach;
     }
@@ -235,8 +235,10 @@ void compute(const PairLoopScratch::PairFields& t, double dt, std::size_t nb,
       f = pick(touching, ft, Vec3{});
       ti = pick(touching, tor * (-cri), Vec3{});
       tj = pick(touching, tor * (-crj), Vec3{});
-      if constexpr (kMaxwell) shear = pick(touching, shear, Vec3{});
-      else if constexpr (kApart) shear = pick(touching, shear, shear0);
+      if constexpr (kMaxwell)
+        shear = pick(touching, shear, Vec3{});
+      else if constexpr (kApart)
+        shear = pick(touching, shear, shear0);
       b.sx[c] = shear.x;
       b.sy[c] = shear.y;
       b.sz[c] = shear.z;
@@ -245,15 +247,17 @@ void compute(const PairLoopScratch::PairFields& t, double dt, std::size_t nb,
       // I_r of Ai et al. (2011): 1 / (1/(I_i + m_i r_i^2) + 1/(I_j + m_j r_j^2)), I = 2/5 m r^2.
       const double inertia = 1.4 / (1.0 / (mi * ri * ri) + 1.0 / (mj * rj * rj));
       const Vec3 spin{b.wix[c] - b.wjx[c], b.wiy[c] - b.wjy[c], b.wiz[c] - b.wjz[c]};
-      const contact::RollingInput in{nrm,   spin,    dt,       reff,
-                                     hz.kn, hz.kt,   hz.force, inertia};
+      const contact::RollingInput in{nrm, spin, dt, reff, hz.kn, hz.kt, hz.force, inertia};
       const Vec3 spring0{b.mx[c], b.my[c], b.mz[c]};
       Vec3 spring = spring0;
-      const Vec3 mr = contact::rolling_torque<kRolling>({t.rolling_friction[p], t.rolling_damping[p]}, in, spring);
+      const Vec3 mr = contact::rolling_torque<kRolling>(
+          {t.rolling_friction[p], t.rolling_damping[p]}, in, spring);
       ti += pick(touching, mr, Vec3{});
       tj -= pick(touching, mr, Vec3{});
-      if constexpr (kMaxwell) spring = pick(touching, spring, Vec3{});
-      else if constexpr (kApart) spring = pick(touching, spring, spring0);
+      if constexpr (kMaxwell)
+        spring = pick(touching, spring, Vec3{});
+      else if constexpr (kApart)
+        spring = pick(touching, spring, spring0);
       b.mx[c] = spring.x;
       b.my[c] = spring.y;
       b.mz[c] = spring.z;
@@ -267,7 +271,8 @@ void compute(const PairLoopScratch::PairFields& t, double dt, std::size_t nb,
       // beyond it has no bond and its element restarts unstressed when it bonds again. A pair
       // without a Maxwell element has stiffness 0 in the table.
       const bool bonded = r <= t.s_max[p] * 0.5 * rsum;
-      const double e = contact::maxwell_elongation({t.maxwell_decay[p], t.maxwell_gain[p]}, b.bond[c], vn);
+      const double e =
+          contact::maxwell_elongation({t.maxwell_decay[p], t.maxwell_gain[p]}, b.bond[c], vn);
       const double kept_e = bonded ? e : 0.0;
       fn += contact::maxwell_force(t.maxwell_stiffness[p], kept_e);
       b.bond[c] = kept_e;
@@ -323,8 +328,8 @@ void scatter(System& s, const ContactBlock& b, std::size_t nb, std::uint64_t epo
 }
 
 template <TangentialKind kT, RollingKind kR, CohesionKind kC, bool kM, bool kD>
-void pair_range(System& s, const PairLoopScratch& scratch, std::size_t i0,
-                std::size_t i1, std::uint32_t* kept, std::uint64_t epoch,
+void pair_range(System& s, const PairLoopScratch& scratch, std::size_t i0, std::size_t i1,
+                std::uint32_t* kept, std::uint64_t epoch,
                 std::vector<PairLoopScratch::Deferred>& deferred) {
   const PairLoopScratch::PairFields& fields = scratch.fields;
   const double* drag = scratch.drainage_coefficient.data();
@@ -358,7 +363,8 @@ void fill_fields(const System& s, PairLoopScratch::PairFields& t) {
     t.s_max[p] = pc.cohesion.s_max;
   }
   if constexpr (kMaxwell) {
-    for (auto* v : {&t.maxwell_stiffness, &t.maxwell_decay, &t.maxwell_gain}) v->resize(pairs.size());
+    for (auto* v : {&t.maxwell_stiffness, &t.maxwell_decay, &t.maxwell_gain})
+      v->resize(pairs.size());
     for (std::size_t p = 0; p < pairs.size(); ++p) {
       const contact::MaxwellStep step = contact::maxwell_step(pairs[p].maxwell, s.dt);
       t.maxwell_stiffness[p] = pairs[p].maxwell.stiffness;
@@ -396,14 +402,16 @@ void drainage_coefficients(const System& s, PairLoopScratch& scratch) {
       const std::uint32_t j = nl.neighbors_[k];
       if (!row[sp.species[j]].drainage) continue;
       const double rsum = sp.radius[i] + sp.radius[j];
-      const double w = contact::drainage_weight(norm2(sp.position[i] - sp.position[j]), inv_f2 / (rsum * rsum));
+      const double w =
+          contact::drainage_weight(norm2(sp.position[i] - sp.position[j]), inv_f2 / (rsum * rsum));
       wsum[sp.species[i] == fluid ? i : j] += w;
     }
   }
   for (std::size_t i = 0; i < n; ++i) {
     if (sp.species[i] != fluid) continue;
     const double r = sp.radius[i];
-    coef[i] = contact::drainage_coefficient(s.drainage.params, 4.0 / 3.0 * M_PI * r * r * r, wsum[i]);
+    coef[i] =
+        contact::drainage_coefficient(s.drainage.params, 4.0 / 3.0 * M_PI * r * r * r, wsum[i]);
   }
 }
 
@@ -417,8 +425,10 @@ void partition(const System& s, int threads, PairLoopScratch& scratch) {
   scratch.bounds[t_count] = static_cast<std::uint32_t>(n);
   for (std::size_t t = 1; t < t_count; ++t) {
     const std::size_t target = s.neighbors.entries() * t / t_count;
-    const auto it = std::lower_bound(offsets.begin(), offsets.begin() + static_cast<std::ptrdiff_t>(n), target);
-    scratch.bounds[t] = std::max(scratch.bounds[t - 1], static_cast<std::uint32_t>(it - offsets.begin()));
+    const auto it =
+        std::lower_bound(offsets.begin(), offsets.begin() + static_cast<std::ptrdiff_t>(n), target);
+    scratch.bounds[t] =
+        std::max(scratch.bounds[t - 1], static_cast<std::uint32_t>(it - offsets.begin()));
   }
   scratch.bounds_build = s.neighbors.builds();
   scratch.bounds_threads = threads;
@@ -492,14 +502,14 @@ void wall_loop(System& s, std::uint64_t epoch) {
       if constexpr (kTangential == TangentialKind::kHistory) {
         const double cri = ri - dn;  // the contact point lies on the plane
         const Vec3 vt = vrel - nrm * vn + cross(nrm, sp.angular_velocity[i] * cri);
-        const Vec3 ft = contact::tangential_history(pc.tangential, nrm, vt, s.dt, hz.kt,
-                                                    hz.gamma_t, hz.force, hist.shear);
+        const Vec3 ft = contact::tangential_history(pc.tangential, nrm, vt, s.dt, hz.kt, hz.gamma_t,
+                                                    hz.force, hist.shear);
         f += ft;
         sp.torque[i] -= cross(nrm, ft) * cri;
       }
       if constexpr (kRolling != RollingKind::kNone) {
-        const contact::RollingInput in{nrm,   sp.angular_velocity[i], s.dt,     ri,
-                                       hz.kn, hz.kt,                  hz.force, 1.4 * mi * ri * ri};
+        const contact::RollingInput in{nrm,      sp.angular_velocity[i], s.dt, ri, hz.kn, hz.kt,
+                                       hz.force, 1.4 * mi * ri * ri};
         sp.torque[i] += contact::rolling_torque<kRolling>(pc.rolling, in, hist.rolling);
       }
       sp.force[i] += f;
@@ -532,9 +542,12 @@ void dispatch_cohesion(System& s, PairLoopScratch& scratch, std::uint64_t epoch)
 template <TangentialKind kT>
 void dispatch_rolling(System& s, PairLoopScratch& scratch, std::uint64_t epoch) {
   switch (s.models.rolling) {
-    case RollingKind::kNone: return dispatch_cohesion<kT, RollingKind::kNone>(s, scratch, epoch);
-    case RollingKind::kEpsd: return dispatch_cohesion<kT, RollingKind::kEpsd>(s, scratch, epoch);
-    case RollingKind::kEpsd2: return dispatch_cohesion<kT, RollingKind::kEpsd2>(s, scratch, epoch);
+    case RollingKind::kNone:
+      return dispatch_cohesion<kT, RollingKind::kNone>(s, scratch, epoch);
+    case RollingKind::kEpsd:
+      return dispatch_cohesion<kT, RollingKind::kEpsd>(s, scratch, epoch);
+    case RollingKind::kEpsd2:
+      return dispatch_cohesion<kT, RollingKind::kEpsd2>(s, scratch, epoch);
   }
 }
 

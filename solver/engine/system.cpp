@@ -1,12 +1,12 @@
 // Time integration: velocity Verlet (kick-drift-kick) for translation; for the rigid tetrapods,
 // whose inertia is isotropic, the angular momentum is kicked by the torque and the orientation
 // advanced by the exact rotation exp(omega dt), so a free tetrapod conserves L and its energy.
+#include "solver/engine/system.h"
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
-
-#include "solver/engine/system.h"
 
 namespace tetragel {
 
@@ -21,7 +21,9 @@ std::vector<double> reach_factors(const System& s) {
   return f;
 }
 
-bool finite(const Vec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
+bool finite(const Vec3& v) {
+  return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
+}
 }  // namespace
 
 namespace {
@@ -52,8 +54,10 @@ void System::sort_spatially() {
   for (double r : spheres.radius) r_max = std::max(r_max, r);
   const double cell = std::max(2.0 * r_max, 1e-300);
   Vec3 lo{1e300, 1e300, 1e300};
-  for (const Vec3& p : spheres.position) lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
-  for (const Vec3& p : tetrapods.position) lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
+  for (const Vec3& p : spheres.position)
+    lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
+  for (const Vec3& p : tetrapods.position)
+    lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
   auto key = [&](const Vec3& p) {
     return morton(static_cast<std::uint64_t>((p.x - lo.x) / cell),
                   static_cast<std::uint64_t>((p.y - lo.y) / cell),
@@ -74,14 +78,17 @@ void System::sort_spatially() {
   const auto free_order = order_by(n_free, [&](std::size_t k) { return spheres.position[k]; });
   for (auto* v : {&spheres.position, &spheres.velocity, &spheres.angular_velocity})
     permute(*v, free_order, 0);
-  for (auto* v : {&spheres.radius, &spheres.mass, &spheres.contact_mass}) permute(*v, free_order, 0);
+  for (auto* v : {&spheres.radius, &spheres.mass, &spheres.contact_mass})
+    permute(*v, free_order, 0);
   permute(spheres.species, free_order, 0);
-  const auto body_order = order_by(tetrapods.size(), [&](std::size_t b) { return tetrapods.position[b]; });
+  const auto body_order =
+      order_by(tetrapods.size(), [&](std::size_t b) { return tetrapods.position[b]; });
   for (auto* v : {&tetrapods.position, &tetrapods.velocity, &tetrapods.angular_momentum})
     permute(*v, body_order, 0);
   permute(tetrapods.orientation, body_order, 0);
   free_row_of_input.assign(n_free, 0);
-  for (std::size_t k = 0; k < n_free; ++k) free_row_of_input[free_order[k]] = static_cast<std::uint32_t>(k);
+  for (std::size_t k = 0; k < n_free; ++k)
+    free_row_of_input[free_order[k]] = static_cast<std::uint32_t>(k);
   tetrapod_row_of_input.assign(tetrapods.size(), 0);
   for (std::size_t b = 0; b < tetrapods.size(); ++b)
     tetrapod_row_of_input[body_order[b]] = static_cast<std::uint32_t>(b);
@@ -135,8 +142,10 @@ void System::rebuild_neighbors() {
 
 void System::enable_maxwell(SpeciesIndex a, SpeciesIndex b, const contact::MaxwellParams& p) {
   if (models.cohesion == contact::CohesionKind::kNone)
-    throw std::invalid_argument("a Maxwell bond element needs a cohesion law (it lives on bonded pairs)");
-  if (a >= n_species || b >= n_species) throw std::invalid_argument("Maxwell element: unknown species");
+    throw std::invalid_argument(
+        "a Maxwell bond element needs a cohesion law (it lives on bonded pairs)");
+  if (a >= n_species || b >= n_species)
+    throw std::invalid_argument("Maxwell element: unknown species");
   PairConstants& ab = pair[a * n_species + b];
   if (!ab.cohesive)
     throw std::invalid_argument("a Maxwell bond element needs a cohesive pair (h > 0): " +
@@ -150,9 +159,12 @@ void System::enable_maxwell(SpeciesIndex a, SpeciesIndex b, const contact::Maxwe
 
 void System::enable_drainage(const DrainageSettings& d) {
   if (d.fluid >= n_species || d.network >= n_species || d.fluid == d.network)
-    throw std::invalid_argument("drainage: the fluid and network species must be two different species");
-  if (!(d.params.permeability > 0.0) || !(d.params.viscosity > 0.0) || !(d.params.range_factor >= 1.0))
-    throw std::invalid_argument("drainage: permeability > 0, viscosity > 0 and range factor >= 1 required");
+    throw std::invalid_argument(
+        "drainage: the fluid and network species must be two different species");
+  if (!(d.params.permeability > 0.0) || !(d.params.viscosity > 0.0) ||
+      !(d.params.range_factor >= 1.0))
+    throw std::invalid_argument(
+        "drainage: permeability > 0, viscosity > 0 and range factor >= 1 required");
   for (PairConstants& pc : pair) pc.drainage = false;
   pair[d.fluid * n_species + d.network].drainage = true;
   pair[d.network * n_species + d.fluid].drainage = true;
@@ -172,8 +184,9 @@ double System::drag_step_number() const {
       const std::uint32_t j = neighbors.neighbors_[k];
       if (!pair[sp.species[i] * n_species + sp.species[j]].drainage) continue;
       const double rsum = sp.radius[i] + sp.radius[j];
-      const double g = (c[i] + c[j]) *
-                       contact::drainage_weight(norm2(sp.position[i] - sp.position[j]), inv_f2 / (rsum * rsum));
+      const double g =
+          (c[i] + c[j]) *
+          contact::drainage_weight(norm2(sp.position[i] - sp.position[j]), inv_f2 / (rsum * rsum));
       total[i] += g;
       total[j] += g;
     }
@@ -344,7 +357,8 @@ Energies System::energies() const {
           e.spring += springs(neighbors.history_[k], kn, kt, reff, pc.rolling.rolling_friction);
         }
       }
-      if (cohesion && pc.cohesive) e.cohesion += contact::cohesion_energy(pc.cohesion, r, 0.5 * rsum);
+      if (cohesion && pc.cohesive)
+        e.cohesion += contact::cohesion_energy(pc.cohesion, r, 0.5 * rsum);
       if (maxwell && neighbors.history_[k].current(epoch_))
         e.spring += contact::maxwell_energy(pc.maxwell.stiffness, neighbors.history_[k].bond);
     }

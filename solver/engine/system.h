@@ -44,20 +44,20 @@ struct EntryConstants {
 };
 
 struct BodyForces {
-  Vec3 gravity;                      // [m/s^2]
-  bool central = false;              // acceleration of magnitude central_acceleration toward centre
-  Vec3 central_centre;               // [m]
-  double central_acceleration = 0;   // [m/s^2]
+  Vec3 gravity;                     // [m/s^2]
+  bool central = false;             // acceleration of magnitude central_acceleration toward centre
+  Vec3 central_centre;              // [m]
+  double central_acceleration = 0;  // [m/s^2]
 };
 
 struct Energies {
   double kinetic_translational = 0;
   double kinetic_rotational = 0;
-  double elastic = 0;      // Hertz normal springs
-  double spring = 0;       // tangential and rolling springs
-  double cohesion = 0;     // cohesive potential (zero when all bonds are broken)
-  double body_force = 0;   // gravity and central force potentials
-  double wall_work = 0;    // work done by the moving walls on the particles since t = 0
+  double elastic = 0;     // Hertz normal springs
+  double spring = 0;      // tangential and rolling springs
+  double cohesion = 0;    // cohesive potential (zero when all bonds are broken)
+  double body_force = 0;  // gravity and central force potentials
+  double wall_work = 0;   // work done by the moving walls on the particles since t = 0
   double kinetic() const { return kinetic_translational + kinetic_rotational; }
   double potential() const { return elastic + spring + cohesion + body_force; }
 };
@@ -93,8 +93,8 @@ struct PairLoopScratch {
 
 // Limits that stop a run instead of letting it produce garbage.
 struct SafetyLimits {
-  double max_overlap_fraction = 0.5;      // overlap / smaller radius
-  double max_step_fraction = 0.05;        // |v| dt / smallest radius
+  double max_overlap_fraction = 0.5;  // overlap / smaller radius
+  double max_step_fraction = 0.05;    // |v| dt / smallest radius
   // Drainage drag is explicit: every body needs dt * (sum of its drag coefficients) / mass below
   // this (forward Euler on the half-step velocities is monotone below 1, unstable above 2).
   double max_drag_step = 0.5;
@@ -104,7 +104,7 @@ class System {
  public:
   SphereArrays spheres;
   TetrapodArrays tetrapods;
-  std::size_t n_free = 0;        // free spheres are rows [0, n_free); members follow
+  std::size_t n_free = 0;  // free spheres are rows [0, n_free); members follow
   std::vector<Wall> walls;
 
   std::size_t n_species = 0;
@@ -171,8 +171,8 @@ class System {
   double wall_work_ = 0.0;
   std::uint64_t epoch_ = 0;
   PairLoopScratch pair_scratch_;
-  std::vector<double> inv_mass_;            // free spheres
-  std::vector<double> inv_inertia_;         // free spheres
+  std::vector<double> inv_mass_;     // free spheres
+  std::vector<double> inv_inertia_;  // free spheres
 };
 
 }  // namespace tetragel

@@ -13,7 +13,9 @@ namespace {
 
 using Json = nlohmann::json;
 
-Vec3 vec3(const Json& a) { return {a.at(0).get<double>(), a.at(1).get<double>(), a.at(2).get<double>()}; }
+Vec3 vec3(const Json& a) {
+  return {a.at(0).get<double>(), a.at(1).get<double>(), a.at(2).get<double>()};
+}
 Vec3 vec3_or_zero(const Json& obj, const char* key) {
   return obj.contains(key) ? vec3(obj.at(key)) : Vec3{};
 }
@@ -134,10 +136,12 @@ Scene build_scene(const Json& in, const std::string& source) {
     if (!pairs[k].contains("maxwell")) continue;
     const std::string ptr = "/pairs/" + std::to_string(k) + "/maxwell";
     if (bond_viscosity != contact::BondViscosityKind::kMaxwell)
-      fail(source, ptr, "models", "Maxwell parameters are given but models.bond_viscosity is not \"maxwell\"");
+      fail(source, ptr, "models",
+           "Maxwell parameters are given but models.bond_viscosity is not \"maxwell\"");
     const Json& m = pairs[k].at("maxwell");
     try {
-      sys.enable_maxwell(species_index.at(pairs[k].at("species")[0]), species_index.at(pairs[k].at("species")[1]),
+      sys.enable_maxwell(species_index.at(pairs[k].at("species")[0]),
+                         species_index.at(pairs[k].at("species")[1]),
                          {m.at("stiffness"), m.at("relaxation_time")});
     } catch (const std::invalid_argument& e) {
       fail(source, ptr, "maxwell", e.what());
@@ -273,9 +277,10 @@ Scene build_scene(const Json& in, const std::string& source) {
   sys.dt = time.contains("dt") ? time.at("dt").get<double>()
                                : time.value("dt_rayleigh_fraction", 0.1) * rayleigh;
   scene.run.sample_every = time.value("sample_every", std::uint64_t{100});
-  scene.run.steps = time.contains("steps")
-                        ? time.at("steps").get<std::uint64_t>()
-                        : static_cast<std::uint64_t>(std::llround(time.at("duration").get<double>() / sys.dt));
+  scene.run.steps =
+      time.contains("steps")
+          ? time.at("steps").get<std::uint64_t>()
+          : static_cast<std::uint64_t>(std::llround(time.at("duration").get<double>() / sys.dt));
 
   // Body forces, neighbour skin, limits.
   sys.body_forces.gravity = vec3_or_zero(in, "gravity");
@@ -291,7 +296,8 @@ Scene build_scene(const Json& in, const std::string& source) {
                  : 0.3 * r_min;
   if (in.contains("limits")) {
     const Json& l = in.at("limits");
-    sys.limits.max_overlap_fraction = l.value("max_overlap_fraction", sys.limits.max_overlap_fraction);
+    sys.limits.max_overlap_fraction =
+        l.value("max_overlap_fraction", sys.limits.max_overlap_fraction);
     sys.limits.max_step_fraction = l.value("max_step_fraction", sys.limits.max_step_fraction);
     sys.limits.max_drag_step = l.value("max_drag_step", sys.limits.max_drag_step);
   }

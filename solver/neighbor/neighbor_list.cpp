@@ -112,7 +112,8 @@ void NeighborList::build(const std::vector<Vec3>& pos, const std::vector<double>
     const std::uint32_t a_end = carry ? offsets_[i + 1] : 0;
     for (std::uint32_t b = new_offsets[i]; b < new_offsets[i + 1]; ++b) {
       while (a < a_end && neighbors_[a] < new_neighbors[b]) ++a;
-      new_history[b] = a < a_end && neighbors_[a] == new_neighbors[b] ? history_[a] : ContactHistory{};
+      new_history[b] =
+          a < a_end && neighbors_[a] == new_neighbors[b] ? history_[a] : ContactHistory{};
     }
   }
   offsets_.swap(new_offsets);
@@ -120,7 +121,8 @@ void NeighborList::build(const std::vector<Vec3>& pos, const std::vector<double>
   history_.swap(new_history);
   owner_.resize(neighbors_.size());
   for (std::size_t i = 0; i < n; ++i)
-    for (std::uint32_t k = offsets_[i]; k < offsets_[i + 1]; ++k) owner_[k] = static_cast<std::uint32_t>(i);
+    for (std::uint32_t k = offsets_[i]; k < offsets_[i + 1]; ++k)
+      owner_[k] = static_cast<std::uint32_t>(i);
   built_at_ = pos;
 }
 

@@ -16,10 +16,10 @@ namespace tetragel {
 // not, with the shear and rolling springs zeroed while apart, so `epoch` then means "bonded at the
 // last evaluation" and the springs still restart from zero when a contact re-forms.
 struct alignas(64) ContactHistory {
-  Vec3 shear;                // tangential spring elongation [m]
-  Vec3 rolling;              // rolling spring torque [N m]
-  double bond = 0.0;         // bond-level state: the Maxwell element's spring elongation [m]
-  std::uint64_t epoch = 0;   // last force evaluation in contact (0: never)
+  Vec3 shear;               // tangential spring elongation [m]
+  Vec3 rolling;             // rolling spring torque [N m]
+  double bond = 0.0;        // bond-level state: the Maxwell element's spring elongation [m]
+  std::uint64_t epoch = 0;  // last force evaluation in contact (0: never)
 
   // Called by a contact at evaluation `now`: forgets state from an earlier, broken contact.
   void touch(std::uint64_t now) {

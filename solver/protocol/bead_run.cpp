@@ -1,5 +1,7 @@
 #include "solver/protocol/bead_run.h"
 
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -14,8 +16,6 @@
 #include "solver/json/schema.h"
 #include "solver/version.h"
 
-#include <spdlog/spdlog.h>
-
 namespace tetragel::bead_run {
 namespace {
 
@@ -24,8 +24,8 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr SpeciesIndex kTetrapod = 0;
 constexpr SpeciesIndex kWater = 1;
 
-[[noreturn]] void reject(const std::string& source, const std::string& pointer, const std::string& rule,
-                         const std::string& message) {
+[[noreturn]] void reject(const std::string& source, const std::string& pointer,
+                         const std::string& rule, const std::string& message) {
   throw InputError(source + ": " + pointer + ": " + message + " [" + rule + "]");
 }
 
@@ -135,13 +135,15 @@ RunSpec parse_run(const Json& in, const std::string& source) {
   s.preset = in.at("preset");
   if (s.preset == "paper") {
     if (in.contains("lambda") && in.at("lambda").get<double>() != 1.0)
-      reject(source, "/lambda", "paper preset", "the paper preset is lambda = 1; use preset \"coarse\"");
+      reject(source, "/lambda", "paper preset",
+             "the paper preset is lambda = 1; use preset \"coarse\"");
     s.lambda = 1.0;
   } else {
     s.lambda = in.value("lambda", 2.0);
   }
   if (in.contains("diameter_ratio") && s.preset != "small")
-    reject(source, "/diameter_ratio", "small preset only", "only the \"small\" preset takes a diameter ratio");
+    reject(source, "/diameter_ratio", "small preset only",
+           "only the \"small\" preset takes a diameter ratio");
   s.diameter_ratio = in.value("diameter_ratio", s.preset == "small" ? 0.5 : 1.0);
   s.packing_file = in.value("packing_file", "");
   const Json o = in.value("overrides", Json::object());
@@ -163,14 +165,17 @@ RunSpec parse_run(const Json& in, const std::string& source) {
   p.s_eq22 = c.value("s_eq22", p.s_eq22);
   p.s_eq12 = c.value("s_eq12", p.s_eq12);
   p.s_max = c.value("s_max", p.s_max);
-  for (const auto& [name, v] : {std::pair{"s_eq11", p.s_eq11}, {"s_eq22", p.s_eq22}, {"s_eq12", p.s_eq12}})
+  for (const auto& [name, v] :
+       {std::pair{"s_eq11", p.s_eq11}, {"s_eq22", p.s_eq22}, {"s_eq12", p.s_eq12}})
     if (p.s_max <= v)
       reject(source, std::string("/overrides/cohesion/") + name, "s_max > s_eq",
              "the cut-off s_max = " + std::to_string(p.s_max) + " must exceed " + name);
   const Json pre = in.value("precompaction", Json::object());
-  s.precompaction_volume_fraction = pre.value("target_volume_fraction", s.precompaction_volume_fraction);
+  s.precompaction_volume_fraction =
+      pre.value("target_volume_fraction", s.precompaction_volume_fraction);
   s.precompaction_shell_speed = pre.value("shell_speed_m_s", s.precompaction_shell_speed);
-  s.precompaction_shell_stiffness = pre.value("shell_stiffness_n_m", s.precompaction_shell_stiffness);
+  s.precompaction_shell_stiffness =
+      pre.value("shell_stiffness_n_m", s.precompaction_shell_stiffness);
   s.preparation_damping_time = pre.value("damping_time_s", s.preparation_damping_time);
   const Json eq = in.value("equilibration", Json::object());
   s.equilibration_force_ratio = eq.value("force_ratio", s.equilibration_force_ratio);
@@ -206,28 +211,50 @@ RunSpec parse_run(const Json& in, const std::string& source) {
   m.time_scale = in.value("time_scale", 1.0);
   const Json out = in.value("output", Json::object());
   s.strain_grid_step = out.value("strain_grid_step", s.strain_grid_step);
-  if (out.contains("snapshot_strains")) s.snapshot_strains = out.at("snapshot_strains").get<std::vector<double>>();
+  if (out.contains("snapshot_strains"))
+    s.snapshot_strains = out.at("snapshot_strains").get<std::vector<double>>();
 
   s.resolved = {
-      {"preset", s.preset}, {"lambda", s.lambda}, {"diameter_ratio", s.diameter_ratio},
+      {"preset", s.preset},
+      {"lambda", s.lambda},
+      {"diameter_ratio", s.diameter_ratio},
       {"overrides",
-       {{"youngs_modulus", p.youngs_modulus}, {"poisson_ratio", p.poisson_ratio},
-        {"restitution", p.restitution}, {"friction_particle", p.friction_particle},
-        {"friction_wall", p.friction_wall}, {"rolling_friction", p.rolling_friction},
-        {"rolling_model", p.rolling_model}, {"rolling_damping", p.rolling_damping},
+       {{"youngs_modulus", p.youngs_modulus},
+        {"poisson_ratio", p.poisson_ratio},
+        {"restitution", p.restitution},
+        {"friction_particle", p.friction_particle},
+        {"friction_wall", p.friction_wall},
+        {"rolling_friction", p.rolling_friction},
+        {"rolling_model", p.rolling_model},
+        {"rolling_damping", p.rolling_damping},
         {"dt_rayleigh_fraction", p.dt_rayleigh_fraction},
-        {"cohesion", {{"h11", p.h11}, {"h22", p.h22}, {"h12", p.h12}, {"s_eq11", p.s_eq11},
-                      {"s_eq22", p.s_eq22}, {"s_eq12", p.s_eq12}, {"s_max", p.s_max}}}}},
-      {"precompaction", {{"target_volume_fraction", s.precompaction_volume_fraction},
-                         {"shell_speed_m_s", s.precompaction_shell_speed},
-                         {"shell_stiffness_n_m", s.precompaction_shell_stiffness},
-                         {"damping_time_s", s.preparation_damping_time}}},
-      {"equilibration", {{"force_ratio", s.equilibration_force_ratio}, {"max_time_s", s.equilibration_max_time}}},
-      {"protocol", {{"kind", kind}, {"rate_mm_s", q.rate * 1e3}, {"max_strain", q.max_strain},
-                    {"target_strain", q.target_strain}, {"hold_time_s", q.hold_time},
-                    {"approach_gap_m", q.approach_gap}, {"sample_strain", q.sample_strain}}},
-      {"output", {{"strain_grid_step", s.strain_grid_step}, {"snapshot_strains", s.snapshot_strains}}}};
-  if (q.pre_compression_rate > 0) s.resolved["protocol"]["pre_compression_mm_s"] = q.pre_compression_rate * 1e3;
+        {"cohesion",
+         {{"h11", p.h11},
+          {"h22", p.h22},
+          {"h12", p.h12},
+          {"s_eq11", p.s_eq11},
+          {"s_eq22", p.s_eq22},
+          {"s_eq12", p.s_eq12},
+          {"s_max", p.s_max}}}}},
+      {"precompaction",
+       {{"target_volume_fraction", s.precompaction_volume_fraction},
+        {"shell_speed_m_s", s.precompaction_shell_speed},
+        {"shell_stiffness_n_m", s.precompaction_shell_stiffness},
+        {"damping_time_s", s.preparation_damping_time}}},
+      {"equilibration",
+       {{"force_ratio", s.equilibration_force_ratio}, {"max_time_s", s.equilibration_max_time}}},
+      {"protocol",
+       {{"kind", kind},
+        {"rate_mm_s", q.rate * 1e3},
+        {"max_strain", q.max_strain},
+        {"target_strain", q.target_strain},
+        {"hold_time_s", q.hold_time},
+        {"approach_gap_m", q.approach_gap},
+        {"sample_strain", q.sample_strain}}},
+      {"output",
+       {{"strain_grid_step", s.strain_grid_step}, {"snapshot_strains", s.snapshot_strains}}}};
+  if (q.pre_compression_rate > 0)
+    s.resolved["protocol"]["pre_compression_mm_s"] = q.pre_compression_rate * 1e3;
   if (!s.packing_file.empty()) s.resolved["packing_file"] = s.packing_file;
   // Only when given: a run without mechanisms keeps the identity (hash) it had before them.
   if (m.drainage)
@@ -252,18 +279,26 @@ System build_system(const bead::Packing& packing, const RunSpec& spec) {
   const double lambda = packing.recipe.resolution;
   Json s;
   s["time"] = {{"dt_rayleigh_fraction", p.dt_rayleigh_fraction}, {"steps", 0}};
-  s["species"] = Json::array(
-      {{{"name", "tetrapod"}, {"youngs_modulus", p.youngs_modulus}, {"poisson_ratio", p.poisson_ratio},
-        {"density", packing.tetrapod_density}},
-       {{"name", "water"}, {"youngs_modulus", p.youngs_modulus}, {"poisson_ratio", p.poisson_ratio},
-        {"density", packing.water_density}}});
+  s["species"] = Json::array({{{"name", "tetrapod"},
+                               {"youngs_modulus", p.youngs_modulus},
+                               {"poisson_ratio", p.poisson_ratio},
+                               {"density", packing.tetrapod_density}},
+                              {{"name", "water"},
+                               {"youngs_modulus", p.youngs_modulus},
+                               {"poisson_ratio", p.poisson_ratio},
+                               {"density", packing.water_density}}});
   s["wall_material"] = {{"youngs_modulus", p.youngs_modulus}, {"poisson_ratio", p.poisson_ratio}};
-  s["models"] = {{"normal", "hertz"}, {"tangential", "history"}, {"rolling", p.rolling_model},
+  s["models"] = {{"normal", "hertz"},
+                 {"tangential", "history"},
+                 {"rolling", p.rolling_model},
                  {"cohesion", "truncated_harmonic"}};
   // Cohesion strengths scale with the resolution (docs/bead.md): h(lambda) = lambda h(1).
   auto pair = [&](const char* a, const char* b, double h, double s_eq) {
-    return Json{{"species", {a, b}}, {"restitution", p.restitution}, {"friction", p.friction_particle},
-                {"rolling_friction", p.rolling_friction}, {"rolling_damping", p.rolling_damping},
+    return Json{{"species", {a, b}},
+                {"restitution", p.restitution},
+                {"friction", p.friction_particle},
+                {"rolling_friction", p.rolling_friction},
+                {"rolling_damping", p.rolling_damping},
                 {"cohesion", {{"h", h * lambda}, {"s_eq", s_eq}, {"s_max", p.s_max}}}};
   };
   s["pairs"] = Json::array({pair("tetrapod", "tetrapod", p.h11, p.s_eq11),
@@ -271,22 +306,27 @@ System build_system(const bead::Packing& packing, const RunSpec& spec) {
                             pair("tetrapod", "water", p.h12, p.s_eq12)});
   s["wall_pairs"] = Json::array();
   for (const char* sp : {"tetrapod", "water"})
-    s["wall_pairs"].push_back({{"species", sp}, {"restitution", p.restitution}, {"friction", p.friction_wall},
-                               {"rolling_friction", p.rolling_friction}, {"rolling_damping", p.rolling_damping}});
+    s["wall_pairs"].push_back({{"species", sp},
+                               {"restitution", p.restitution},
+                               {"friction", p.friction_wall},
+                               {"rolling_friction", p.rolling_friction},
+                               {"rolling_damping", p.rolling_damping}});
   // Walls start parked far away; the protocol moves them to the bead.
   const double far = 10.0 * packing.domain_radius;
   s["walls"] = Json::array({{{"name", "bottom"}, {"point", {0, 0, -far}}, {"normal", {0, 0, 1}}},
                             {{"name", "top"}, {"point", {0, 0, far}}, {"normal", {0, 0, -1}}}});
-  s["tetrapod"] = {{"species", "tetrapod"}, {"sphere_radius", packing.tetrapod.sphere_radius},
+  s["tetrapod"] = {{"species", "tetrapod"},
+                   {"sphere_radius", packing.tetrapod.sphere_radius},
                    {"circumradius", packing.tetrapod.circumradius}};
   s["spheres"] = Json::array();
   for (const Vec3& x : packing.water_positions)
-    s["spheres"].push_back({{"species", "water"}, {"radius", packing.water_radius}, {"position", vec(x)}});
+    s["spheres"].push_back(
+        {{"species", "water"}, {"radius", packing.water_radius}, {"position", vec(x)}});
   s["tetrapods"] = Json::array();
   for (std::size_t b = 0; b < packing.tetrapod_centres.size(); ++b) {
     const Quat& q = packing.tetrapod_orientations[b];
-    s["tetrapods"].push_back({{"position", vec(packing.tetrapod_centres[b])},
-                              {"orientation", {q.w, q.x, q.y, q.z}}});
+    s["tetrapods"].push_back(
+        {{"position", vec(packing.tetrapod_centres[b])}, {"orientation", {q.w, q.x, q.y, q.z}}});
   }
   s["neighbor"] = {{"skin", 0.3 * std::min(packing.water_radius, packing.tetrapod.sphere_radius)}};
   // At large strain the soft Hertz contacts of the paper's Y overlap by well over half the small
@@ -308,7 +348,8 @@ PreparationReport prepare(System& sys, const bead::Packing& packing, const RunSp
   //    shrinks from the bead's outer radius until the solid fraction inside it reaches the target.
   const Vec3 c = centroid(sys);
   const double r_start = outer_radius(sys, c);
-  const double r_end = std::cbrt(3.0 * solid_volume(sys) / (4.0 * M_PI * spec.precompaction_volume_fraction));
+  const double r_end =
+      std::cbrt(3.0 * solid_volume(sys) / (4.0 * M_PI * spec.precompaction_volume_fraction));
   const double k = spec.precompaction_shell_stiffness * lambda;
   double shell = r_start;
   // Preparation damping: a drag -m v / tau on every sphere while the packing is prepared (shell
@@ -337,7 +378,9 @@ PreparationReport prepare(System& sys, const bead::Packing& packing, const RunSp
     sys.step();
     if (n % 2000 == 0) {
       sys.check_health();
-      if (progress) progress("precompaction", static_cast<double>(n) / static_cast<double>(shrink_steps + hold_steps));
+      if (progress)
+        progress("precompaction",
+                 static_cast<double>(n) / static_cast<double>(shrink_steps + hold_steps));
     }
   }
   rep.shell_final_radius = shell;
@@ -375,9 +418,10 @@ PreparationReport prepare(System& sys, const bead::Packing& packing, const RunSp
   rep.equilibration_steps = n;
   rep.equilibration_capped = rep.equilibration_force_ratio >= spec.equilibration_force_ratio;
   rep.bead_diameter = 2.0 * outer_radius(sys, centroid(sys));
-  spdlog::info("equilibration: {} steps, force ratio {:.3g} (criterion {:.3g}{}), bead diameter {:.4g} mm",
-               n, rep.equilibration_force_ratio, spec.equilibration_force_ratio,
-               rep.equilibration_capped ? ", CAP HIT" : "", 1e3 * rep.bead_diameter);
+  spdlog::info(
+      "equilibration: {} steps, force ratio {:.3g} (criterion {:.3g}{}), bead diameter {:.4g} mm",
+      n, rep.equilibration_force_ratio, spec.equilibration_force_ratio,
+      rep.equilibration_capped ? ", CAP HIT" : "", 1e3 * rep.bead_diameter);
   rep.bead_volume_fraction = solid_volume(sys) / (M_PI / 6.0 * std::pow(rep.bead_diameter, 3));
   return rep;
 }
@@ -392,7 +436,8 @@ ForceShares force_shares(const System& s) {
       const double dn = sp.radius[i] + sp.radius[j] - norm(sp.position[i] - sp.position[j]);
       if (dn <= 0.0) continue;
       const double f = contact::hertz(s.entry_constants[k].hertz, dn, 0.0).force;
-      const int kind = (sp.species[i] == kTetrapod) + (sp.species[j] == kTetrapod);  // 2 TT, 1 TW, 0 WW
+      const int kind =
+          (sp.species[i] == kTetrapod) + (sp.species[j] == kTetrapod);  // 2 TT, 1 TW, 0 WW
       by[kind] += f;
       ++out.contacts;
     }
@@ -457,8 +502,9 @@ ProtocolResult run_protocol(System& sys, const RunSpec& spec_in,
 
   const double end_strain = q.kind == ProtocolKind::kMonotonic ? q.max_strain : q.target_strain;
   // Generous cap: approach, loading, unloading or hold, three times over.
-  const double expected_time = (q.approach_gap + 2.0 * end_strain * height_estimate) / approach_rate +
-                               (q.kind == ProtocolKind::kRelaxation ? q.hold_time : 0.0);
+  const double expected_time =
+      (q.approach_gap + 2.0 * end_strain * height_estimate) / approach_rate +
+      (q.kind == ProtocolKind::kRelaxation ? q.hold_time : 0.0);
   const auto cap = static_cast<std::uint64_t>(3.0 * expected_time / sys.dt) + 10 * every;
 
   int phase = 0;
@@ -477,8 +523,9 @@ ProtocolResult run_protocol(System& sys, const RunSpec& spec_in,
     for (const Wall* w : {&bottom, &top}) {
       for (std::uint32_t i : w->candidates) {
         if (dot(sp.position[i] - w->point, w->normal) <= 0.0) {
-          res.ended_early = "a " + sys.species_names[sp.species[i]] + " sphere passed through the " +
-                            w->name + " wall at strain " + std::to_string(eps);
+          res.ended_early = "a " + sys.species_names[sp.species[i]] +
+                            " sphere passed through the " + w->name + " wall at strain " +
+                            std::to_string(eps);
           done = true;
           break;
         }
@@ -529,7 +576,8 @@ ProtocolResult run_protocol(System& sys, const RunSpec& spec_in,
         Snapshot s;
         s.strain = eps;
         for (std::size_t i = 0; i < sp.size(); ++i) {
-          s.position.insert(s.position.end(), {sp.position[i].x, sp.position[i].y, sp.position[i].z});
+          s.position.insert(s.position.end(),
+                            {sp.position[i].x, sp.position[i].y, sp.position[i].z});
           s.radius.push_back(sp.radius[i]);
           s.species.push_back(sp.species[i]);
         }
@@ -558,12 +606,16 @@ ProtocolResult run_protocol(System& sys, const RunSpec& spec_in,
       if (sys.time - hold_start >= q.hold_time) done = true;
     }
     if (progress && res.time.size() % 20 == 0)
-      progress(phase == 0 ? "approach" : phase == 1 ? "loading" : phase == 2 ? "unloading" : "hold",
+      progress(phase == 0   ? "approach"
+               : phase == 1 ? "loading"
+               : phase == 2 ? "unloading"
+                            : "hold",
                phase == 3 ? (sys.time - hold_start) / q.hold_time : eps / end_strain);
   }
   res.steps = sys.step_count;
-  spdlog::info("protocol: contact at t = {:.4g} s, H0 = {:.4g} mm, strain reached {:.3f}, {} samples",
-               res.contact_time, 1e3 * res.initial_height, eps, res.time.size());
+  spdlog::info(
+      "protocol: contact at t = {:.4g} s, H0 = {:.4g} mm, strain reached {:.3f}, {} samples",
+      res.contact_time, 1e3 * res.initial_height, eps, res.time.size());
   if (!done)
     throw std::runtime_error("protocol did not finish within " + std::to_string(cap) +
                              " steps (strain reached " + std::to_string(eps) + ")");
@@ -615,11 +667,14 @@ void write_xdmf(const std::string& h5path, const std::string& xmf, const Protoco
         << "    <Time Value=\"" << r.snapshots[k].strain << "\"/>\n"
         << "    <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" << n << "\"/>\n"
         << "    <Geometry GeometryType=\"XYZ\"><DataItem Dimensions=\"" << n
-        << " 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">" << g << "/position</DataItem></Geometry>\n"
+        << " 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">" << g
+        << "/position</DataItem></Geometry>\n"
         << "    <Attribute Name=\"radius\" Center=\"Node\"><DataItem Dimensions=\"" << n
-        << "\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">" << g << "/radius</DataItem></Attribute>\n"
+        << "\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">" << g
+        << "/radius</DataItem></Attribute>\n"
         << "    <Attribute Name=\"species\" Center=\"Node\"><DataItem Dimensions=\"" << n
-        << "\" NumberType=\"Int\" Precision=\"8\" Format=\"HDF\">" << g << "/species</DataItem></Attribute>\n"
+        << "\" NumberType=\"Int\" Precision=\"8\" Format=\"HDF\">" << g
+        << "/species</DataItem></Attribute>\n"
         << "   </Grid>\n";
   }
   out << "  </Grid>\n </Domain>\n</Xdmf>\n";
@@ -627,13 +682,18 @@ void write_xdmf(const std::string& h5path, const std::string& xmf, const Protoco
 }
 
 Json stats_json(const bead::PackingStats& s) {
-  return {{"n_tetrapods", s.n_tetrapods}, {"n_surface_tetrapods", s.n_surface_tetrapods},
-          {"n_water", s.n_water}, {"n_water_sites", s.n_water_sites},
-          {"n_overlap_removed", s.n_overlap_removed}, {"alginate_mass_fraction", s.alginate_mass_fraction},
-          {"solid_volume", s.solid_volume}, {"bead_diameter", s.bead_diameter},
+  return {{"n_tetrapods", s.n_tetrapods},
+          {"n_surface_tetrapods", s.n_surface_tetrapods},
+          {"n_water", s.n_water},
+          {"n_water_sites", s.n_water_sites},
+          {"n_overlap_removed", s.n_overlap_removed},
+          {"alginate_mass_fraction", s.alginate_mass_fraction},
+          {"solid_volume", s.solid_volume},
+          {"bead_diameter", s.bead_diameter},
           {"solid_volume_fraction", s.solid_volume_fraction},
           {"solid_volume_fraction_target", s.solid_volume_fraction_target},
-          {"lattice_spacing", s.lattice_spacing}, {"lattice_gap", s.lattice_gap}};
+          {"lattice_spacing", s.lattice_spacing},
+          {"lattice_gap", s.lattice_gap}};
 }
 
 }  // namespace
@@ -650,10 +710,12 @@ void write_result(const std::string& path, const RunSpec& spec, std::uint64_t se
     f.write_attribute("/", "solver_build", kSolverBuild);
     f.write_attribute("/", "recipe", packing.recipe.label);
     Json levers = Json::array();
-    if (spec.lambda != 1.0) levers.push_back({{"lever", "coarse_resolution"}, {"lambda", spec.lambda}});
+    if (spec.lambda != 1.0)
+      levers.push_back({{"lever", "coarse_resolution"}, {"lambda", spec.lambda}});
     if (spec.params.youngs_modulus != 1.0e8)
       levers.push_back({{"lever", "youngs_modulus"}, {"value", spec.params.youngs_modulus}});
-    if (spec.preset == "small") levers.push_back({{"lever", "small_bead"}, {"diameter_ratio", spec.diameter_ratio}});
+    if (spec.preset == "small")
+      levers.push_back({{"lever", "small_bead"}, {"diameter_ratio", spec.diameter_ratio}});
     if (spec.mechanisms.time_scale != 1.0)
       levers.push_back({{"lever", "time_scale"}, {"alpha", spec.mechanisms.time_scale}});
     f.write_attribute("/", "levers", levers.dump());
@@ -681,20 +743,26 @@ void write_result(const std::string& path, const RunSpec& spec, std::uint64_t se
     f.create_group("/curve");
     f.write("/curve/strain", r.grid_strain, {r.grid_strain.size()});
     f.write("/curve/force", r.grid_force, {r.grid_force.size()});
-    Json derived = {{"contact_time", r.contact_time}, {"ended_early", r.ended_early},
-                    {"max_strain_reached", r.grid_strain.empty() ? 0.0 : r.grid_strain.back()}, {"initial_height", r.initial_height},
-                    {"initial_width", r.initial_width}, {"residual_strain", r.residual_strain},
+    Json derived = {{"contact_time", r.contact_time},
+                    {"ended_early", r.ended_early},
+                    {"max_strain_reached", r.grid_strain.empty() ? 0.0 : r.grid_strain.back()},
+                    {"initial_height", r.initial_height},
+                    {"initial_width", r.initial_width},
+                    {"residual_strain", r.residual_strain},
                     {"tar30", std::isnan(r.tar30) ? Json() : Json(r.tar30)},
-                    {"poisson_apparent_7_5", std::isnan(r.poisson_apparent) ? Json() : Json(r.poisson_apparent)}};
+                    {"poisson_apparent_7_5",
+                     std::isnan(r.poisson_apparent) ? Json() : Json(r.poisson_apparent)}};
     for (double e : {0.2, 0.4, 0.5}) {
       const double fv = interpolate(r.grid_strain, r.grid_force, e);
       derived["force_at_" + std::to_string(e).substr(0, 3)] = std::isnan(fv) ? Json() : Json(fv);
     }
     Json shares = Json::array();
     for (const Snapshot& s : r.snapshots)
-      shares.push_back({{"strain", s.strain}, {"contacts", s.shares.contacts},
+      shares.push_back({{"strain", s.strain},
+                        {"contacts", s.shares.contacts},
                         {"tetrapod_tetrapod", s.shares.tetrapod_tetrapod},
-                        {"tetrapod_water", s.shares.tetrapod_water}, {"water_water", s.shares.water_water}});
+                        {"tetrapod_water", s.shares.tetrapod_water},
+                        {"water_water", s.shares.water_water}});
     derived["contact_force_shares"] = shares;
     derived["time_scale"] = r.time_scale;
     derived["wall_speed_simulated_m_s"] = r.wall_speed;
@@ -725,11 +793,14 @@ void write_packing(const std::string& path, const bead::Packing& p, const Json& 
     f.write_attribute("/", "stats", stats_json(p.stats).dump());
     f.write_attribute("/", "seed", std::to_string(p.seed));
     f.write_attribute("/", "solver_version", kSolverVersion);
-    const Json geo = {{"water_radius", p.water_radius}, {"water_density", p.water_density},
+    const Json geo = {{"water_radius", p.water_radius},
+                      {"water_density", p.water_density},
                       {"tetrapod_sphere_radius", p.tetrapod.sphere_radius},
                       {"tetrapod_circumradius", p.tetrapod.circumradius},
-                      {"tetrapod_density", p.tetrapod_density}, {"domain_radius", p.domain_radius},
-                      {"resolution", p.recipe.resolution}, {"recipe", p.recipe.label}};
+                      {"tetrapod_density", p.tetrapod_density},
+                      {"domain_radius", p.domain_radius},
+                      {"resolution", p.recipe.resolution},
+                      {"recipe", p.recipe.label}};
     f.write_attribute("/", "geometry", geo.dump());
     std::vector<double> w, c, q;
     for (const Vec3& x : p.water_positions) w.insert(w.end(), {x.x, x.y, x.z});
@@ -764,11 +835,14 @@ bead::Packing read_packing(const std::string& path) {
   p.stats.bead_diameter = st.at("bead_diameter");
   p.stats.solid_volume = st.at("solid_volume");
   const auto w = f.read_doubles("/water_positions");
-  for (std::size_t k = 0; k + 2 < w.size(); k += 3) p.water_positions.push_back({w[k], w[k + 1], w[k + 2]});
+  for (std::size_t k = 0; k + 2 < w.size(); k += 3)
+    p.water_positions.push_back({w[k], w[k + 1], w[k + 2]});
   const auto c = f.read_doubles("/tetrapod_centres");
-  for (std::size_t k = 0; k + 2 < c.size(); k += 3) p.tetrapod_centres.push_back({c[k], c[k + 1], c[k + 2]});
+  for (std::size_t k = 0; k + 2 < c.size(); k += 3)
+    p.tetrapod_centres.push_back({c[k], c[k + 1], c[k + 2]});
   const auto q = f.read_doubles("/tetrapod_orientations");
-  for (std::size_t k = 0; k + 3 < q.size(); k += 4) p.tetrapod_orientations.push_back({q[k], q[k + 1], q[k + 2], q[k + 3]});
+  for (std::size_t k = 0; k + 3 < q.size(); k += 4)
+    p.tetrapod_orientations.push_back({q[k], q[k + 1], q[k + 2], q[k + 3]});
   return p;
 }
 
@@ -784,7 +858,8 @@ void run(const RunSpec& spec, std::uint64_t seed, const std::string& out,
   System sys = build_system(packing, spec);
   const PreparationReport prep = prepare(sys, packing, spec, progress);
   const ProtocolResult res = run_protocol(sys, spec, progress);
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double wall =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   write_result(out, spec, seed, packing, prep, res, wall);
 }
 

@@ -4,10 +4,9 @@
 // protocol between two planar walls. RUN.json is described by schemas/run.schema.json.
 #include <cstdint>
 #include <functional>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "solver/bead/packing.h"
 #include "solver/engine/system.h"
@@ -27,7 +26,7 @@ struct BeadParameters {
   std::string rolling_model = "epsd2";
   double dt_rayleigh_fraction = 0.1;
   // Truncated-harmonic cohesion, species 1 = tetrapod, 2 = water (Table 3a).
-  double h11 = 233.0, h22 = 5.12, h12 = 1.98;   // [N/m] at lambda = 1
+  double h11 = 233.0, h22 = 5.12, h12 = 1.98;  // [N/m] at lambda = 1
   double s_eq11 = 1.98, s_eq22 = 1.97, s_eq12 = 1.97;
   double s_max = 2.10;
 };
@@ -36,10 +35,10 @@ enum class ProtocolKind { kMonotonic, kCyclic, kRelaxation };
 
 struct ProtocolSpec {
   ProtocolKind kind = ProtocolKind::kMonotonic;
-  double rate = 3.0e-3;         // [m/s]
-  double max_strain = 0.60;     // monotonic
-  double target_strain = 0.30;  // cyclic / relaxation
-  double hold_time = 0.1;       // relaxation [s]
+  double rate = 3.0e-3;               // [m/s]
+  double max_strain = 0.60;           // monotonic
+  double target_strain = 0.30;        // cyclic / relaxation
+  double hold_time = 0.1;             // relaxation [s]
   double pre_compression_rate = 0.0;  // [m/s], 0: single-stage
   double approach_gap = 0.0;          // [m]
   double sample_strain = 0.001;
@@ -49,9 +48,9 @@ struct ProtocolSpec {
 // packing is prepared without them, so the same seed gives the same prepared bead either way.
 struct MechanismSpec {
   bool drainage = false;
-  double permeability = 0.0;          // k [m^2]
-  double viscosity = 1.0e-3;          // mu [Pa s] (water at 20 C)
-  double drag_range_factor = 2.0;     // drag range / (r_water + r_tetrapod)
+  double permeability = 0.0;       // k [m^2]
+  double viscosity = 1.0e-3;       // mu [Pa s] (water at 20 C)
+  double drag_range_factor = 2.0;  // drag range / (r_water + r_tetrapod)
   bool maxwell = false;
   double maxwell_stiffness_ratio = 0.0;  // k_m / (2 h11), at any lambda
   double maxwell_relaxation_time = 0.0;  // tau [s]
@@ -67,11 +66,11 @@ struct RunSpec {
   std::string packing_file;
   BeadParameters params;
   double precompaction_volume_fraction = 0.50;
-  double precompaction_shell_speed = 0.02;      // [m/s]
-  double precompaction_shell_stiffness = 100.0; // [N/m] at lambda = 1
+  double precompaction_shell_speed = 0.02;       // [m/s]
+  double precompaction_shell_stiffness = 100.0;  // [N/m] at lambda = 1
   double preparation_damping_time = 2.0e-4;      // [s] drag time of the preparation stages
   double equilibration_force_ratio = 0.02;
-  double equilibration_max_time = 0.01;          // [s]
+  double equilibration_max_time = 0.01;  // [s]
   ProtocolSpec protocol;
   MechanismSpec mechanisms;
   double strain_grid_step = 0.005;
@@ -121,23 +120,24 @@ struct Snapshot {
 
 struct ProtocolResult {
   std::vector<double> time, top_z, bottom_z, force, bottom_force, strain, lateral_width;
-  std::vector<std::int64_t> phase;  // 0 approach, 1 loading, 2 unloading, 3 hold
-  double contact_time = 0;          // strain origin
-  double initial_height = 0;        // bead height at the strain origin [m]
-  double initial_width = 0;         // lateral width at the strain origin [m]
+  std::vector<std::int64_t> phase;              // 0 approach, 1 loading, 2 unloading, 3 hold
+  double contact_time = 0;                      // strain origin
+  double initial_height = 0;                    // bead height at the strain origin [m]
+  double initial_width = 0;                     // lateral width at the strain origin [m]
   std::vector<double> grid_strain, grid_force;  // loading branch on the uniform grid
-  double tar30 = 0, poisson_apparent = 0;      // NaN when the strain was not reached
+  double tar30 = 0, poisson_apparent = 0;       // NaN when the strain was not reached
   double residual_strain = 0;                   // cyclic
   std::vector<Snapshot> snapshots;
   std::uint64_t steps = 0;
-  std::string ended_early;  // empty, or why the protocol stopped before its end (e.g. wall pass-through)
+  std::string
+      ended_early;  // empty, or why the protocol stopped before its end (e.g. wall pass-through)
   // Rate-time similarity: series times are simulated times; real time = time_scale x time.
   double time_scale = 1.0;
-  double wall_speed = 0.0;          // simulated loading speed [m/s]
+  double wall_speed = 0.0;  // simulated loading speed [m/s]
   // I = (v / H0) d_water sqrt(rho_water / P) at the peak force, P = F_max / (pi W0^2 / 4):
   // quasi-static while well below 1e-3.
   double inertial_number = 0.0;
-  double drag_step_number = 0.0;    // System::drag_step_number() at the end (0 without drainage)
+  double drag_step_number = 0.0;  // System::drag_step_number() at the end (0 without drainage)
 };
 
 ProtocolResult run_protocol(System& system, const RunSpec& spec,
@@ -153,7 +153,8 @@ void run(const RunSpec& spec, std::uint64_t seed, const std::string& out,
          const std::function<void(const std::string&, double)>& progress);
 
 // Packing files (tetragel-solver pack).
-void write_packing(const std::string& path, const bead::Packing& packing, const nlohmann::json& meta);
+void write_packing(const std::string& path, const bead::Packing& packing,
+                   const nlohmann::json& meta);
 bead::Packing read_packing(const std::string& path);
 
 }  // namespace tetragel::bead_run

@@ -2,10 +2,9 @@
 // 30 mm/s wall; not a paper preset): the outputs pass the sanity checks of issue 3, and the
 // same seed gives the same realisation bit for bit.
 #include <gtest/gtest.h>
-
-#include <cmath>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 
@@ -19,8 +18,12 @@ nlohmann::json small_run(const char* kind) {
   return {{"preset", "small"},
           {"lambda", 2.0},
           {"diameter_ratio", 0.6},
-          {"protocol", {{"kind", kind}, {"rate_mm_s", 30.0}, {"max_strain", 0.5},
-                        {"target_strain", 0.3}, {"hold_time_s", 0.004}}}};
+          {"protocol",
+           {{"kind", kind},
+            {"rate_mm_s", 30.0},
+            {"max_strain", 0.5},
+            {"target_strain", 0.3},
+            {"hold_time_s", 0.004}}}};
 }
 
 // One prepared bead shared by the protocol tests (preparation is most of the cost).
@@ -58,7 +61,8 @@ TEST_F(BeadProtocols, PreparationHoldsTheBeadTogether) {
   // spheres beyond the 5 % cohesion reach grows far more than that).
   EXPECT_GT(report_->bead_diameter, 0.0);
   EXPECT_LT(report_->bead_diameter, 1.3 * 2.0 * report_->shell_final_radius);
-  EXPECT_FALSE(report_->equilibration_capped) << "force ratio " << report_->equilibration_force_ratio;
+  EXPECT_FALSE(report_->equilibration_capped)
+      << "force ratio " << report_->equilibration_force_ratio;
 }
 
 TEST_F(BeadProtocols, MonotonicForceRisesWithStrain) {
@@ -119,7 +123,8 @@ TEST(BeadDeterminism, SameSeedSameFileDifferentSeedDifferent) {
   const h5::File a = h5::File::open_read((dir / "a.h5").string());
   const h5::File b = h5::File::open_read((dir / "b.h5").string());
   const h5::File c = h5::File::open_read((dir / "c.h5").string());
-  for (const char* set : {"/series/force", "/series/top_wall_z", "/curve/force", "/snapshots/0/position"}) {
+  for (const char* set :
+       {"/series/force", "/series/top_wall_z", "/curve/force", "/snapshots/0/position"}) {
     const auto va = a.read_doubles(set);
     const auto vb = b.read_doubles(set);
     ASSERT_EQ(va.size(), vb.size()) << set;

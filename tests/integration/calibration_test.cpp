@@ -67,11 +67,11 @@ class CalibrationCampaign : public ::testing::Test {
       "protocol": {"kind": "monotonic", "rate_mm_s": 100, "max_strain": 0.5}})");
     truth["overrides"]["cohesion"] = {{"h11", kTrueH11}, {"s_max", kTrueSmax}};
     std::ofstream(dir_ / "truth.json") << truth.dump(2);
-    ASSERT_EQ(run({(kBin / "tetragel-solver").string(), "run", "--config",
-                   (dir_ / "truth.json").string(), "--seed", "1", "--out",
-                   (dir_ / "truth.h5").string(), "--quiet"})
-                  .code,
-              0);
+    ASSERT_EQ(
+        run({(kBin / "tetragel-solver").string(), "run", "--config", (dir_ / "truth.json").string(),
+             "--seed", "1", "--out", (dir_ / "truth.h5").string(), "--quiet"})
+            .code,
+        0);
     const Exit csv = run({"/usr/bin/python3", "-c", R"PY(
 import json, sys
 import h5py
@@ -87,17 +87,16 @@ print("%.9g" % height)
                           (dir_ / "truth.h5").string(), (dir_ / "truth.csv").string()});
     ASSERT_EQ(csv.code, 0) << csv.err;
     const std::string height = csv.out.substr(0, csv.out.find('\n'));
-    const Exit synth = run({(kBin / "tetragel").string(), "synth", "--out",
-                            (dir_ / "recordings").string(), "--truth", "csv", "--truth-file",
-                            (dir_ / "truth.csv").string(), "--truth-diameter", height,
-                            "--diameter", height, "--diameter-sd", "0", "--rates", "100",
-                            "--replicates", "3", "--max-strain", "0.5", "--seed", "7",
-                            // 100 mm/s crosses the bead in ms: sample as fast as that needs;
-                            // the small bead's forces are mN at small strain: a 10x finer load
-                            // cell than the paper's (0.1 mN resolution, 0.2 mN offset).
-                            "--sample-rate", "50000", "--start-height", "1.4",
-                            "--force-resolution", "0.0001", "--force-offset-sd", "0.0002",
-                            "--force-noise", "0.00003"});
+    const Exit synth =
+        run({(kBin / "tetragel").string(), "synth", "--out", (dir_ / "recordings").string(),
+             "--truth", "csv", "--truth-file", (dir_ / "truth.csv").string(), "--truth-diameter",
+             height, "--diameter", height, "--diameter-sd", "0", "--rates", "100", "--replicates",
+             "3", "--max-strain", "0.5", "--seed", "7",
+             // 100 mm/s crosses the bead in ms: sample as fast as that needs;
+             // the small bead's forces are mN at small strain: a 10x finer load
+             // cell than the paper's (0.1 mN resolution, 0.2 mN offset).
+             "--sample-rate", "50000", "--start-height", "1.4", "--force-resolution", "0.0001",
+             "--force-offset-sd", "0.0002", "--force-noise", "0.00003"});
     ASSERT_EQ(synth.code, 0) << synth.out << synth.err;
   }
   static void TearDownTestSuite() {
@@ -114,8 +113,8 @@ print("%.9g" % height)
   static fs::path db(const std::string& name) { return dir_ / name / "tetragel.db"; }
   static void import_recordings(const std::string& name) {
     fs::create_directories(dir_ / name);
-    const Exit e = tetragel(name, {"recordings", "import", (dir_ / "recordings").string(),
-                                   "--name", "truth"});
+    const Exit e =
+        tetragel(name, {"recordings", "import", (dir_ / "recordings").string(), "--name", "truth"});
     ASSERT_EQ(e.code, 0) << e.out << e.err;
   }
   static fs::path calibration_file() {
@@ -181,8 +180,7 @@ TEST_F(CalibrationCampaign, RunsItsStagesAndResumesToTheSameResult) {
   bool killed_mid_batch = false;
   for (int i = 0; i < 3000; ++i) {
     std::this_thread::sleep_for(100ms);
-    if (count_in(b_db,
-                 "SELECT count(*) FROM calibration_points WHERE iteration = 1") > 0 &&
+    if (count_in(b_db, "SELECT count(*) FROM calibration_points WHERE iteration = 1") > 0 &&
         count_in(b_db, "SELECT count(*) FROM jobs WHERE state = 'running'") > 0) {
       ::kill(pid, SIGKILL);
       killed_mid_batch = true;

@@ -65,13 +65,13 @@ print("%.9g" % height)
     const std::string height = e.out.substr(0, e.out.find('\n'));
     for (const std::string set : {"same", "scaled"}) {
       e = run({(kBin / "tetragel").string(), "synth", "--out", (dir_ / set).string(), "--truth",
-               "csv", "--truth-file", (dir_ / (set + ".csv")).string(), "--truth-diameter",
-               height, "--diameter", height, "--diameter-sd", "0", "--rates", "100",
-               "--replicates", "5", "--cv", "0.05", "--max-strain", "0.5", "--seed", "7",
+               "csv", "--truth-file", (dir_ / (set + ".csv")).string(), "--truth-diameter", height,
+               "--diameter", height, "--diameter-sd", "0", "--rates", "100", "--replicates", "5",
+               "--cv", "0.05", "--max-strain", "0.5", "--seed", "7",
                // As in calibration_test: 100 mm/s needs a fast sample rate, the small bead's mN
                // forces a finer load cell than the paper's.
-               "--sample-rate", "50000", "--start-height", "1.4", "--force-resolution",
-               "0.0001", "--force-offset-sd", "0.0002", "--force-noise", "0.00003"});
+               "--sample-rate", "50000", "--start-height", "1.4", "--force-resolution", "0.0001",
+               "--force-offset-sd", "0.0002", "--force-noise", "0.00003"});
       ASSERT_EQ(e.code, 0) << e.out << e.err;
       e = tetragel({"recordings", "import", (dir_ / set).string(), "--name", set});
       ASSERT_EQ(e.code, 0) << e.out << e.err;
@@ -94,8 +94,8 @@ print("%.9g" % height)
 fs::path DiagnoseCli::dir_;
 
 TEST_F(DiagnoseCli, SameCurveGivesNone) {
-  const Exit e = tetragel(
-      {"diagnose", "--campaign", "sim", "--recordings", "same", "--format", "json"});
+  const Exit e =
+      tetragel({"diagnose", "--campaign", "sim", "--recordings", "same", "--format", "json"});
   ASSERT_EQ(e.code, 0) << e.out << e.err;
   const Json j = Json::parse(e.out);
   EXPECT_EQ(j.at("mechanism"), "none") << j.at("groups").dump();
@@ -113,8 +113,8 @@ TEST_F(DiagnoseCli, SameCurveGivesNone) {
 
 TEST_F(DiagnoseCli, ScaledRecordingsAreLocatedAsAUniformFactor) {
   const fs::path report = dir_ / "report";
-  Exit e = tetragel({"diagnose", "--campaign", "sim", "--recordings", "scaled", "--format",
-                     "json", "--report", report.string()});
+  Exit e = tetragel({"diagnose", "--campaign", "sim", "--recordings", "scaled", "--format", "json",
+                     "--report", report.string()});
   ASSERT_EQ(e.code, 0) << e.out << e.err;
   const Json j = Json::parse(e.out);
   EXPECT_TRUE(j.at("mechanism").is_null());

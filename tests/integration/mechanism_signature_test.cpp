@@ -24,8 +24,12 @@ Json run_json(double diameter_ratio, const char* kind, double rate_mm_s, double 
   return {{"preset", "small"},
           {"lambda", 2.0},
           {"diameter_ratio", diameter_ratio},
-          {"protocol", {{"kind", kind}, {"rate_mm_s", rate_mm_s}, {"target_strain", 0.3},
-                        {"hold_time_s", hold_s > 0 ? hold_s : 0.1}, {"sample_strain", 0.002}}},
+          {"protocol",
+           {{"kind", kind},
+            {"rate_mm_s", rate_mm_s},
+            {"target_strain", 0.3},
+            {"hold_time_s", hold_s > 0 ? hold_s : 0.1},
+            {"sample_strain", 0.002}}},
           {"output", {{"snapshot_strains", Json::array()}}}};
 }
 
@@ -74,8 +78,10 @@ Relaxation relaxation(const ProtocolResult& r) {
   std::vector<double> t, f;
   for (std::size_t k = 0; k < r.phase.size(); ++k)
     if (r.phase[k] == 3) {
-      if (t.empty()) t.push_back(0.0);
-      else t.push_back(r.time[k] - r.time[k - t.size()]);
+      if (t.empty())
+        t.push_back(0.0);
+      else
+        t.push_back(r.time[k] - r.time[k - t.size()]);
       f.push_back(r.force[k]);
     }
   EXPECT_GT(t.size(), 20u) << "no hold";
@@ -91,7 +97,8 @@ Relaxation relaxation(const ProtocolResult& r) {
     }
     const double a = (n * sxy - sx * sy) / (n * sxx - sx * sx);
     const double c = (sy - a * sx) / n;
-    const double residual = syy - 2 * a * sxy - 2 * c * sy + a * a * sxx + 2 * a * c * sx + c * c * n;
+    const double residual =
+        syy - 2 * a * sxy - 2 * c * sy + a * a * sxx + 2 * a * c * sx + c * c * n;
     if (residual < best_residual) {
       best_residual = residual;
       best = {T, a / c};
@@ -113,8 +120,8 @@ TEST(MechanismSignature, MaxwellBondsWidenTheLoadUnloadHysteresis) {
   const ProtocolResult mx = run(ratio, on);
   ASSERT_TRUE(off.ended_early.empty() && mx.ended_early.empty());
   const double a_off = hysteresis_area(off), a_on = hysteresis_area(mx);
-  std::printf("hysteresis area off %.4g J, on %.4g J (x %.3f); F(0.3) %.4g vs %.4g N\n", a_off, a_on,
-              a_on / a_off, off.grid_force.back(), mx.grid_force.back());
+  std::printf("hysteresis area off %.4g J, on %.4g J (x %.3f); F(0.3) %.4g vs %.4g N\n", a_off,
+              a_on, a_on / a_off, off.grid_force.back(), mx.grid_force.back());
   EXPECT_GT(a_on, 1.08 * a_off);
   // Rate stiffening: the loading branch is stiffer with the element on.
   EXPECT_GT(mx.grid_force.back(), 1.1 * off.grid_force.back());
@@ -176,8 +183,9 @@ TEST(MechanismSignature, TimeScaleRunsTheScaledProtocol) {
   EXPECT_LT(b.inertial_number, 1e-3);
   EXPECT_GT(b.inertial_number, a.inertial_number);  // twice the strain rate
   const Relaxation ra = relaxation(a), rb = relaxation(b);
-  std::printf("real: t_r %.4g s, fraction %.3f, I %.3g; alpha 2: t_r %.4g s real, fraction %.3f, I %.3g\n",
-              ra.time, ra.fraction, a.inertial_number, 2.0 * rb.time, rb.fraction, b.inertial_number);
+  std::printf(
+      "real: t_r %.4g s, fraction %.3f, I %.3g; alpha 2: t_r %.4g s real, fraction %.3f, I %.3g\n",
+      ra.time, ra.fraction, a.inertial_number, 2.0 * rb.time, rb.fraction, b.inertial_number);
   for (const double t_real : {ra.time, 2.0 * rb.time}) {
     EXPECT_GT(t_real, tau);
     EXPECT_LT(t_real, 3.0 * tau);

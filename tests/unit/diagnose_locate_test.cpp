@@ -87,7 +87,8 @@ TEST(DiagnoseLocate, UniformFactorIsLocatedAtEveryRateAndStrain) {
 
 TEST(DiagnoseLocate, FactorGrowingAsRateFallsIsATrend) {
   // F_sim / F_rec = (3 / rate)^0.1: 1 at 3 mm/s, 1.40 at 0.1 mm/s.
-  const LocateResult r = locate(every_rate([](double rate, double) { return 0.1 * std::log(3.0 / rate); }));
+  const LocateResult r =
+      locate(every_rate([](double rate, double) { return 0.1 * std::log(3.0 / rate); }));
   ASSERT_EQ(r.families.size(), 1u);
   const FamilyResult& f = r.families[0];
   EXPECT_EQ(f.pattern, Pattern::kGrowsAsRateFalls);
@@ -99,7 +100,8 @@ TEST(DiagnoseLocate, FactorGrowingAsRateFallsIsATrend) {
   EXPECT_NE(findings_in_words(r)[0].find("more so as the rate falls"), std::string::npos);
 
   // The mirror: the recordings stiffer, more so as the rate rises.
-  const LocateResult m = locate(every_rate([](double rate, double) { return -0.1 * std::log(rate / 0.1); }));
+  const LocateResult m =
+      locate(every_rate([](double rate, double) { return -0.1 * std::log(rate / 0.1); }));
   EXPECT_EQ(m.families[0].pattern, Pattern::kGrowsAsRateRises);
 }
 
@@ -121,9 +123,8 @@ TEST(DiagnoseLocate, DifferenceInsideTheScatterIsNone) {
 TEST(DiagnoseLocate, ALongRunOfModestZIsNeededNotOnePoint) {
   // A single 8-se spike at one grid point: beyond z_crit there but shorter than min_run.
   const double se = std::sqrt(2 * 0.05 * 0.05 / 10);
-  const LocateResult r = locate({group(1.0, [se](double, double eps) {
-    return std::abs(eps - 0.3) < 0.012 ? 8.0 * se : 0.0;
-  })});
+  const LocateResult r = locate({group(
+      1.0, [se](double, double eps) { return std::abs(eps - 0.3) < 0.012 ? 8.0 * se : 0.0; })});
   EXPECT_GT(r.groups[0].max_abs_z, *r.groups[0].z_crit);
   EXPECT_TRUE(r.groups[0].windows.empty());
   EXPECT_FALSE(r.significant());
@@ -131,9 +132,8 @@ TEST(DiagnoseLocate, ALongRunOfModestZIsNeededNotOnePoint) {
 
 TEST(DiagnoseLocate, SmallStrainOnly) {
   // ln(F_sim / F_rec) = 0.5 (1 - eps / 0.15) below 0.15 strain, 0 above; CV 3 %.
-  const LocateResult r = locate(every_rate([](double, double eps) {
-    return eps < 0.15 ? 0.5 * (1.0 - eps / 0.15) : 0.0;
-  }, 0.03));
+  const LocateResult r = locate(every_rate(
+      [](double, double eps) { return eps < 0.15 ? 0.5 * (1.0 - eps / 0.15) : 0.0; }, 0.03));
   ASSERT_EQ(r.families.size(), 1u);
   EXPECT_EQ(r.families[0].pattern, Pattern::kSmallStrainOnly);
   for (const GroupResult& g : r.groups) {
@@ -145,7 +145,8 @@ TEST(DiagnoseLocate, SmallStrainOnly) {
 }
 
 TEST(DiagnoseLocate, OneRealisationUsesTheRecordingsScatterAndSaysSo) {
-  const LocateResult r = locate({group(1.0, [](double, double) { return std::log(1.3); }, 0.05, 1)});
+  const LocateResult r = locate({group(
+      1.0, [](double, double) { return std::log(1.3); }, 0.05, 1)});
   const GroupResult& g = r.groups[0];
   EXPECT_TRUE(g.recordings_scatter_only);
   ASSERT_FALSE(g.notes.empty());
@@ -156,7 +157,8 @@ TEST(DiagnoseLocate, OneRealisationUsesTheRecordingsScatterAndSaysSo) {
 }
 
 TEST(DiagnoseLocate, NoScatterOnEitherSideIsNotCompared) {
-  const LocateResult r = locate({group(1.0, [](double, double) { return 0.5; }, 0.05, 1, 1)});
+  const LocateResult r = locate({group(
+      1.0, [](double, double) { return 0.5; }, 0.05, 1, 1)});
   EXPECT_TRUE(r.groups[0].points.empty());
   EXPECT_FALSE(r.significant());
   EXPECT_FALSE(r.groups[0].notes.empty());
@@ -169,20 +171,26 @@ TEST(DiagnoseReport, JsonFieldsAndAtomicFiles) {
   EXPECT_FALSE(j.at("named").get<bool>());
   ASSERT_FALSE(j.at("located").empty());
   const nlohmann::json& l = j.at("located").at(0);
-  for (const char* key : {"rate", "protocol", "phase", "window", "pattern", "mean_ratio", "max_abs_z"}) {
+  for (const char* key :
+       {"rate", "protocol", "phase", "window", "pattern", "mean_ratio", "max_abs_z"}) {
     EXPECT_TRUE(l.contains(key)) << key;
   }
   EXPECT_EQ(l.at("pattern"), "uniform factor");
   EXPECT_NEAR(l.at("mean_ratio").get<double>(), 0.8, 1e-9);
-  EXPECT_NE(findings_in_words(r)[0].find("25 % stiffer"), std::string::npos) << findings_in_words(r)[0];
+  EXPECT_NE(findings_in_words(r)[0].find("25 % stiffer"), std::string::npos)
+      << findings_in_words(r)[0];
 
-  const auto dir = std::filesystem::temp_directory_path() / ("diagnose_report_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) + "_" + std::to_string(reinterpret_cast<std::uintptr_t>(&r)));
+  const auto dir =
+      std::filesystem::temp_directory_path() /
+      ("diagnose_report_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
+       "_" + std::to_string(reinterpret_cast<std::uintptr_t>(&r)));
   std::filesystem::remove_all(dir);
   write_report(dir, r, {"sim", "rec", {}});
   std::size_t files = 0;
   for (const auto& e : std::filesystem::directory_iterator(dir)) {
     ++files;
-    EXPECT_TRUE(e.path().filename() == "report.json" || e.path().filename() == "report.md") << e.path();
+    EXPECT_TRUE(e.path().filename() == "report.json" || e.path().filename() == "report.md")
+        << e.path();
   }
   EXPECT_EQ(files, 2u);
   std::ifstream in(dir / "report.json");

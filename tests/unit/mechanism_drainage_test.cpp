@@ -59,11 +59,17 @@ Json drag_scene(const std::vector<Vec3>& fluid, const std::vector<Vec3>& fluid_v
   Json s = scene(Json::array({species("fluid", 1e8, 0.3, kRho), species("net", 1e8, 0.3, kRho)}),
                  {{"tangential", "history"}, {"rolling", "none"}, {"drainage", "darcy"}}, dt, 0);
   const ContactSpec c{.restitution = 0.5, .friction = 0.5};
-  s["pairs"] = Json::array({pair("fluid", "fluid", c), pair("fluid", "net", c), pair("net", "net", c)});
-  s["drainage"] = {{"fluid_species", "fluid"}, {"network_species", "net"}, {"permeability", kK},
-                   {"viscosity", kMu}, {"range_factor", kFactor}};
-  for (std::size_t k = 0; k < fluid.size(); ++k) s["spheres"].push_back(sphere("fluid", kRf, fluid[k], fluid_v[k]));
-  for (std::size_t k = 0; k < net.size(); ++k) s["spheres"].push_back(sphere("net", kRn, net[k], net_v[k]));
+  s["pairs"] =
+      Json::array({pair("fluid", "fluid", c), pair("fluid", "net", c), pair("net", "net", c)});
+  s["drainage"] = {{"fluid_species", "fluid"},
+                   {"network_species", "net"},
+                   {"permeability", kK},
+                   {"viscosity", kMu},
+                   {"range_factor", kFactor}};
+  for (std::size_t k = 0; k < fluid.size(); ++k)
+    s["spheres"].push_back(sphere("fluid", kRf, fluid[k], fluid_v[k]));
+  for (std::size_t k = 0; k < net.size(); ++k)
+    s["spheres"].push_back(sphere("net", kRn, net[k], net_v[k]));
   return s;
 }
 
@@ -72,9 +78,11 @@ double fluid_volume() { return 4.0 / 3.0 * std::numbers::pi * kRf * kRf * kRf; }
 TEST(MechanismDrainage, FluidSphereInAUniformNetworkFeelsDarcysForce) {
   // Network spheres at unequal distances (unequal weights), all moving at v_s: the force on the
   // fluid sphere is -(mu / k) V (v_f - v_s) whatever the weights.
-  const std::vector<Vec3> net = {{1.6e-4, 0, 0}, {0, -2.1e-4, 0}, {0, 0, 2.6e-4}, {-1.9e-4, 1.0e-4, 0}};
+  const std::vector<Vec3> net = {
+      {1.6e-4, 0, 0}, {0, -2.1e-4, 0}, {0, 0, 2.6e-4}, {-1.9e-4, 1.0e-4, 0}};
   const Vec3 vs{0.01, -0.02, 0.005}, vf{-0.03, 0.01, 0.02};
-  System sys = test::build_system(drag_scene({{0, 0, 0}}, {vf}, net, std::vector<Vec3>(net.size(), vs)));
+  System sys =
+      test::build_system(drag_scene({{0, 0, 0}}, {vf}, net, std::vector<Vec3>(net.size(), vs)));
   const Vec3 f = sys.spheres.force[test::free_row(sys, 0)];
   const Vec3 expected = (vf - vs) * (-kMu / kK * fluid_volume());
   EXPECT_TRUE(RelativelyNear(f.x, expected.x, 1e-12));
@@ -93,7 +101,8 @@ TEST(MechanismDrainage, PairForcesConserveMomentumAndDissipate) {
       for (int c = 0; c < 2; ++c) {
         fluid.push_back(Vec3{a * 3.0e-4, b * 3.0e-4, c * 3.0e-4});
         fv.push_back(Vec3{u(rng), u(rng), u(rng)} * 0.01);
-        net.push_back(Vec3{a * 3.0e-4 + 1.5e-4, b * 3.0e-4 + 1.5e-4 + 0.2e-4 * u(rng), c * 3.0e-4 + 1.5e-4});
+        net.push_back(
+            Vec3{a * 3.0e-4 + 1.5e-4, b * 3.0e-4 + 1.5e-4 + 0.2e-4 * u(rng), c * 3.0e-4 + 1.5e-4});
         nv.push_back(Vec3{u(rng), u(rng), u(rng)} * 0.01);
       }
   System sys = test::build_system(drag_scene(fluid, fv, net, nv));
@@ -110,14 +119,17 @@ TEST(MechanismDrainage, PairForcesConserveMomentumAndDissipate) {
   // Independent pairwise sum: weight sums, coefficients, then -c w |dv|^2 over all pairs.
   const double rc2 = std::pow(kFactor * (kRf + kRn), 2);
   std::vector<double> wsum(fluid.size(), 0.0);
-  auto w = [&](const Vec3& a, const Vec3& b) { return contact::drainage_weight(norm2(a - b), 1.0 / rc2); };
+  auto w = [&](const Vec3& a, const Vec3& b) {
+    return contact::drainage_weight(norm2(a - b), 1.0 / rc2);
+  };
   for (std::size_t a = 0; a < fluid.size(); ++a)
     for (std::size_t b = 0; b < net.size(); ++b) wsum[a] += w(fluid[a], net[b]);
   double expected = 0.0;
   for (std::size_t a = 0; a < fluid.size(); ++a)
     for (std::size_t b = 0; b < net.size(); ++b)
       if (wsum[a] > 0.0)
-        expected -= kMu / kK * fluid_volume() / wsum[a] * w(fluid[a], net[b]) * norm2(fv[a] - nv[b]);
+        expected -=
+            kMu / kK * fluid_volume() / wsum[a] * w(fluid[a], net[b]) * norm2(fv[a] - nv[b]);
   EXPECT_LT(power, 0.0);
   EXPECT_TRUE(RelativelyNear(power, expected, 1e-10));
 }
@@ -141,8 +153,8 @@ TEST(MechanismDrainage, TetrapodMembersAreTheNetwork) {
 
 TEST(MechanismDrainage, RelativeVelocityDecaysAtTheDarcyRate) {
   // A fluid sphere at the centre of a ring of six network spheres at rest (equal weights, so they
-  // all move alike): a two-body problem, d(v_f - v_s)/dt = -(mu / (rho k)) (1 + m_f / M) (v_f - v_s)
-  // with M the ring's mass. The drag acts on half-step velocities, explicitly: per step the
+  // all move alike): a two-body problem, d(v_f - v_s)/dt = -(mu / (rho k)) (1 + m_f / M) (v_f -
+  // v_s) with M the ring's mass. The drag acts on half-step velocities, explicitly: per step the
   // relative velocity is multiplied by (1 - rate dt), here rate dt = 0.023.
   std::vector<Vec3> net, nv;
   for (int k = 0; k < 6; ++k) {
@@ -171,21 +183,25 @@ TEST(MechanismDrainage, RelativeVelocityDecaysAtTheDarcyRate) {
   // one by half a step (1.2 %), and the exponential differs from it by 1.6 %.
   const double euler = 0.01 * std::pow(1.0 - rate * dt, steps);
   EXPECT_LT(rel, 0.01 * 0.5);  // it decayed (t = 1.4 drag times: e^-1.4 ~ 0.25)
-  EXPECT_TRUE(RelativelyNear(rel, euler, 0.05)) << rel << " vs Euler " << euler << ", exp " << expected;
+  EXPECT_TRUE(RelativelyNear(rel, euler, 0.05))
+      << rel << " vs Euler " << euler << ", exp " << expected;
   // Momentum of the whole system is unchanged.
   double p = 0.0;
-  for (std::size_t i = 0; i < sys.spheres.size(); ++i) p += sys.spheres.mass[i] * sys.spheres.velocity[i].x;
+  for (std::size_t i = 0; i < sys.spheres.size(); ++i)
+    p += sys.spheres.mass[i] * sys.spheres.velocity[i].x;
   EXPECT_TRUE(RelativelyNear(p, m_f * 0.01, 1e-10));
 }
 
 TEST(MechanismDrainage, TooStrongADragForTheStepIsRefused) {
   // drag step number of the fluid sphere = dt (mu / k) V / m = dt mu / (rho k); with dt = 1e-8 and
   // k = 1e-12: 1e-8 * 1e-3 / (1e3 * 1e-12) = 0.01. A permeability 100 x lower gives 1 > 0.5.
-  System ok = test::build_system(drag_scene({{0, 0, 0}}, {{0.01, 0, 0}}, {{2e-4, 0, 0}}, {{0, 0, 0}}));
+  System ok =
+      test::build_system(drag_scene({{0, 0, 0}}, {{0.01, 0, 0}}, {{2e-4, 0, 0}}, {{0, 0, 0}}));
   // The network sphere (8x lighter) carries the same drag: its number is 8x larger.
   EXPECT_TRUE(RelativelyNear(ok.drag_step_number(), 0.01 * std::pow(kRf / kRn, 3), 1e-12));
   EXPECT_NO_THROW(ok.check_health());
-  System bad = test::build_system(drag_scene({{0, 0, 0}}, {{0.01, 0, 0}}, {{2e-4, 0, 0}}, {{0, 0, 0}}, 5e-7));
+  System bad = test::build_system(
+      drag_scene({{0, 0, 0}}, {{0.01, 0, 0}}, {{2e-4, 0, 0}}, {{0, 0, 0}}, 5e-7));
   EXPECT_THROW(bad.check_health(), std::runtime_error);
 }
 

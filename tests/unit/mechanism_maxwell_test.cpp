@@ -25,7 +25,8 @@ TEST(MechanismMaxwell, StepFactorsAreTheClosedForm) {
   const double dt = 1.0e-5;
   const MaxwellStep s = contact::maxwell_step(kElement, dt);
   EXPECT_TRUE(RelativelyNear(s.decay, std::exp(-dt / kElement.relaxation_time), 1e-15));
-  EXPECT_TRUE(RelativelyNear(s.gain, kElement.relaxation_time * -std::expm1(-dt / kElement.relaxation_time), 1e-12));
+  EXPECT_TRUE(RelativelyNear(
+      s.gain, kElement.relaxation_time * -std::expm1(-dt / kElement.relaxation_time), 1e-12));
   // dt >> tau: the spring forgets at once and the element is a dashpot, e = rdot tau.
   const MaxwellStep stiff = contact::maxwell_step({300.0, 1e-9}, 1e-5);
   EXPECT_EQ(stiff.decay, 0.0);
@@ -66,7 +67,8 @@ TEST(MechanismMaxwell, ConstantRateIsExactAndSaturates) {
   for (int n = 1; n <= 2000; ++n) {
     e = contact::maxwell_elongation(s, e, v);
     const double t = n * dt;
-    ASSERT_TRUE(RelativelyNear(e, v * kElement.relaxation_time * -std::expm1(-t / kElement.relaxation_time), 1e-11))
+    ASSERT_TRUE(RelativelyNear(
+        e, v * kElement.relaxation_time * -std::expm1(-t / kElement.relaxation_time), 1e-11))
         << "step " << n;
   }
   EXPECT_TRUE(RelativelyNear(e, v * kElement.relaxation_time, 1e-9));
@@ -101,8 +103,10 @@ TEST(MechanismMaxwell, UpdateConvergesToTheOdeAtSmallSteps) {
   const double amplitude = 1e-6, tau = kElement.relaxation_time;
   const double omega = 2.0 * std::numbers::pi / (1.3 * tau), t_end = 1.5 * 1.3 * tau;
   const double reference = rk4_elongation(amplitude, omega, tau, t_end, 200000);
-  const double coarse = std::fabs(exponential_elongation(amplitude, omega, tau, t_end, 400) - reference);
-  const double fine = std::fabs(exponential_elongation(amplitude, omega, tau, t_end, 800) - reference);
+  const double coarse =
+      std::fabs(exponential_elongation(amplitude, omega, tau, t_end, 400) - reference);
+  const double fine =
+      std::fabs(exponential_elongation(amplitude, omega, tau, t_end, 800) - reference);
   // Small dt (t_end / 800 ~ tau / 400): within 1e-5 of the amplitude.
   EXPECT_LT(fine, 1e-5 * amplitude);
   // Second order: halving dt divides the error by about 4 (3 to 5 allowed for the phase of
@@ -129,10 +133,12 @@ TEST(MechanismMaxwell, CycleDissipatesTheClosedFormEnergy) {
       if (n >= 29 * per_period) work += 0.5 * k * (e + e_new) * rdot * dt;
       e = e_new;
     }
-    const double expected = std::numbers::pi * amplitude * amplitude * k * wtau / (1.0 + wtau * wtau);
+    const double expected =
+        std::numbers::pi * amplitude * amplitude * k * wtau / (1.0 + wtau * wtau);
     EXPECT_GT(work, 0.0);
     // Tolerance 0.1 %: discretisation of a 20000-step period.
-    EXPECT_TRUE(RelativelyNear(work, expected, 1e-3)) << "w tau " << wtau << ": " << work << " vs " << expected;
+    EXPECT_TRUE(RelativelyNear(work, expected, 1e-3))
+        << "w tau " << wtau << ": " << work << " vs " << expected;
   }
 }
 
@@ -141,7 +147,9 @@ TEST(MechanismMaxwell, CycleDissipatesTheClosedFormEnergy) {
 test::Json bonded_pair(double gap_s, double v, const MaxwellParams& element = kElement) {
   using namespace test;
   Json s = scene(Json::array({species("net", 1e8, 0.3, 1.0e7)}),
-                 {{"tangential", "history"}, {"rolling", "none"}, {"cohesion", "truncated_harmonic"},
+                 {{"tangential", "history"},
+                  {"rolling", "none"},
+                  {"cohesion", "truncated_harmonic"},
                   {"bond_viscosity", "maxwell"}},
                  1e-8, 0);
   Json p = pair("net", "net", ContactSpec{.restitution = 0.5, .friction = 0.5});
@@ -163,7 +171,8 @@ TEST(MechanismMaxwell, PairLoopAppliesTheElementBesideTheCohesion) {
   const double e = contact::maxwell_step(kElement, sys.dt).gain * v;
   const double cohesion = 2.0 * 200.0 * (1.98 * r - 2.05 * r);
   EXPECT_TRUE(RelativelyNear(sys.spheres.force[right].x, cohesion - kElement.stiffness * e, 1e-9));
-  EXPECT_TRUE(RelativelyNear(sys.spheres.force[test::free_row(sys, 0)].x, -(cohesion - kElement.stiffness * e), 1e-9));
+  EXPECT_TRUE(RelativelyNear(sys.spheres.force[test::free_row(sys, 0)].x,
+                             -(cohesion - kElement.stiffness * e), 1e-9));
   // The state is the history's bond slot, and survives a rebuild of the list.
   const ContactHistory& h = sys.neighbors.history_.at(0);
   EXPECT_TRUE(RelativelyNear(h.bond, e, 1e-12));
@@ -189,12 +198,14 @@ TEST(MechanismMaxwell, ElementFollowsTheOdeThroughTheSystemAndResetsWhenTheBondB
   }
   const double vrel = sys.spheres.velocity[b].x - sys.spheres.velocity[a].x;
   EXPECT_TRUE(RelativelyNear(vrel, v, 0.02));
-  const double expected = v * element.relaxation_time * -std::expm1(-t_bonded / element.relaxation_time);
+  const double expected =
+      v * element.relaxation_time * -std::expm1(-t_bonded / element.relaxation_time);
   EXPECT_TRUE(RelativelyNear(sys.neighbors.history_.at(0).bond, expected, 0.02))
       << sys.neighbors.history_.at(0).bond << " vs " << expected;
   while (norm(sys.spheres.position[b] - sys.spheres.position[a]) < 2.12 * r) sys.step();
   sys.step();
-  const ContactHistory h = sys.neighbors.entries() ? sys.neighbors.history_.at(0) : ContactHistory{};
+  const ContactHistory h =
+      sys.neighbors.entries() ? sys.neighbors.history_.at(0) : ContactHistory{};
   EXPECT_FALSE(h.current(sys.epoch()) && h.bond != 0.0);
   EXPECT_EQ(sys.spheres.force[b].x, 0.0);
 }

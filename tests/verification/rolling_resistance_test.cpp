@@ -101,8 +101,8 @@ TEST(RollingResistance, RollingSpringEnergyIsCountedForEpsdAndEpsd2) {
     const double reff = ri * rj / (ri + rj);
     const double kt = 8.0 * sys.pair[0].hertz.effective_shear * std::sqrt(reff * dn);
     const double kn = 4.0 / 3.0 * sys.pair[0].hertz.effective_youngs * std::sqrt(reff * dn);
-    const double kr = std::string(law) == "epsd2" ? kt * reff * reff
-                                                   : 2.25 * kn * kMuR * kMuR * reff * reff;
+    const double kr =
+        std::string(law) == "epsd2" ? kt * reff * reff : 2.25 * kn * kMuR * kMuR * reff * reff;
     const double m = norm(sys.spheres.torque[ia]);
     ASSERT_GT(m, 0.0) << law;
     EXPECT_TRUE(RelativelyNear(m, 6.0 * kr * norm(wi - wj) * sys.dt, 1e-9)) << law;
