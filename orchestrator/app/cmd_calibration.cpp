@@ -128,6 +128,8 @@ Json validation_document(store::Database& db, const store::CampaignInfo& info,
   }
   const stats::StrainGrid grid;
   stats::aggregate_campaign(db, info.id, grid);
+  const std::vector<calibrate::RateCurve> recorded =
+      calibrate::recording_mean_curves(db, set, grid);
   Json rows = Json::array();
   for (const stats::StoredGroup& g : stats::stored_groups(db, info.id)) {
     if (g.key.protocol != "monotonic") continue;
@@ -137,7 +139,7 @@ Json validation_document(store::Database& db, const store::CampaignInfo& info,
                 {"failed", g.n_failed},
                 {"partial", g.partial}};
     const auto sim = calibrate::simulated_mean_curve(db, info.id, g.key, grid);
-    const auto rec = calibrate::recording_mean_curve(db, set, g.key.rate_mm_s, grid);
+    const calibrate::Curve* rec = calibrate::curve_at(recorded, g.key.rate_mm_s);
     if (sim) row["simulated_curve"] = curve_json(*sim);
     if (rec) row["recorded_curve"] = curve_json(*rec);
     if (sim && rec) {

@@ -7,6 +7,7 @@
 
 #include "orchestrator/calibrate/bayes_opt.h"
 #include "orchestrator/calibrate/objective.h"
+#include "orchestrator/calibrate/random.h"
 #include "orchestrator/stats/aggregate.h"
 #include "orchestrator/store/jobs.h"
 #include "solver/json/canonical.h"
@@ -190,17 +191,11 @@ void write_state(store::Database& db, std::int64_t campaign_id, const std::strin
 std::vector<Point> latin_hypercube(const std::vector<Parameter>& parameters, std::size_t n,
                                    std::uint64_t seed) {
   std::vector<Point> points(n, Point(parameters.size()));
-  std::uint64_t state = seed * 0x9E3779B97F4A7C15ull + 1;
-  auto next = [&state] {  // splitmix64
-    std::uint64_t z = (state += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-  };
+  detail::SplitMix64 random(seed * 0x9E3779B97F4A7C15ull + 1);
   for (std::size_t d = 0; d < parameters.size(); ++d) {
     std::vector<std::size_t> strata(n);
     for (std::size_t i = 0; i < n; ++i) strata[i] = i;
-    for (std::size_t i = n; i > 1; --i) std::swap(strata[i - 1], strata[next() % i]);
+    for (std::size_t i = n; i > 1; --i) std::swap(strata[i - 1], strata[random.next() % i]);
     for (std::size_t i = 0; i < n; ++i) {
       const double u = (static_cast<double>(strata[i]) + 0.5) / static_cast<double>(n);
       points[i][d] = parameters[d].min + u * (parameters[d].max - parameters[d].min);

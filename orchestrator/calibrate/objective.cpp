@@ -36,35 +36,39 @@ recordings::StrainGrid recordings_grid(const stats::StrainGrid& grid) {
   return g;
 }
 
-std::vector<double> recording_rates(store::Database& db, const std::string& set) {
-  const recordings::SetAnalysis analysis = analyse(db, set, stats::StrainGrid{});
-  std::vector<double> rates;
-  for (const recordings::RateGroup& g : analysis.groups) {
-    if (g.protocol == recordings::ProtocolKind::kMonotonic && !g.members.empty()) {
-      rates.push_back(g.rate_mm_s);
-    }
-  }
-  std::sort(rates.begin(), rates.end());
-  return rates;
-}
-
-std::optional<Curve> recording_mean_curve(store::Database& db, const std::string& set,
-                                          double rate_mm_s, const stats::StrainGrid& grid) {
+std::vector<RateCurve> recording_mean_curves(store::Database& db, const std::string& set,
+                                             const stats::StrainGrid& grid) {
   const recordings::SetAnalysis analysis = analyse(db, set, grid);
+  std::vector<RateCurve> out;
   for (const recordings::RateGroup& g : analysis.groups) {
-    if (g.protocol != recordings::ProtocolKind::kMonotonic || !same_rate(g.rate_mm_s, rate_mm_s))
-      continue;
-    if (g.members.empty()) return std::nullopt;
-    Curve c;
-    c.force_n.resize(grid.points);
+    if (g.protocol != recordings::ProtocolKind::kMonotonic || g.members.empty()) continue;
+    RateCurve r{g.rate_mm_s, {}};
+    r.curve.force_n.resize(grid.points);
     for (std::size_t i = 0; i < grid.points && i < g.envelope.size(); ++i) {
       // The mean where every replicate reaches the point: past the shortest replicate the mean
       // of the survivors would be biased towards the stiffer beads.
-      if (g.envelope[i].n == g.members.size()) c.force_n[i] = g.envelope[i].mean;
+      if (g.envelope[i].n == g.members.size()) r.curve.force_n[i] = g.envelope[i].mean;
     }
-    return c;
+    out.push_back(std::move(r));
   }
-  return std::nullopt;
+  std::sort(out.begin(), out.end(),
+            [](const RateCurve& x, const RateCurve& y) { return x.rate_mm_s < y.rate_mm_s; });
+  return out;
+}
+
+const Curve* curve_at(const std::vector<RateCurve>& curves, double rate_mm_s) {
+  for (const RateCurve& r : curves) {
+    if (same_rate(r.rate_mm_s, rate_mm_s)) return &r.curve;
+  }
+  return nullptr;
+}
+
+std::vector<double> recording_rates(store::Database& db, const std::string& set) {
+  std::vector<double> rates;
+  for (const RateCurve& r : recording_mean_curves(db, set, stats::StrainGrid{})) {
+    rates.push_back(r.rate_mm_s);
+  }
+  return rates;
 }
 
 Curve target_curve(store::Database& db, const nlohmann::json& target,
@@ -78,10 +82,11 @@ Curve target_curve(store::Database& db, const nlohmann::json& target,
   }
   const std::string set = target.at("recordings").get<std::string>();
   const double rate = target.at("rate_mm_s").get<double>();
-  if (auto c = recording_mean_curve(db, set, rate, grid)) return *c;
+  const std::vector<RateCurve> curves = recording_mean_curves(db, set, grid);
+  if (const Curve* c = curve_at(curves, rate)) return *c;
   std::string rates;
-  for (const double r : recording_rates(db, set)) {
-    rates += (rates.empty() ? "" : ", ") + nlohmann::json(r).dump();
+  for (const RateCurve& r : curves) {
+    rates += (rates.empty() ? "" : ", ") + nlohmann::json(r.rate_mm_s).dump();
   }
   throw std::invalid_argument(
       "recording set '" + set + "' has no analysed monotonic replicate at " +

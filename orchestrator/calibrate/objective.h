@@ -28,9 +28,16 @@ recordings::StrainGrid recordings_grid(const stats::StrainGrid& grid);
 // rate (the message names both).
 Curve target_curve(store::Database& db, const nlohmann::json& target,
                    const stats::StrainGrid& grid);
-// The replicate-mean monotonic curve of a recording set at a rate; nullopt without replicates.
-std::optional<Curve> recording_mean_curve(store::Database& db, const std::string& set,
-                                          double rate_mm_s, const stats::StrainGrid& grid);
+// The replicate-mean monotonic curve of a recording set at each rate that has analysed
+// replicates, by increasing rate (the set is loaded and analysed once).
+struct RateCurve {
+  double rate_mm_s = 0.0;
+  Curve curve;
+};
+std::vector<RateCurve> recording_mean_curves(store::Database& db, const std::string& set,
+                                             const stats::StrainGrid& grid);
+// The curve at `rate_mm_s` (within 1e-9 relative), or null.
+const Curve* curve_at(const std::vector<RateCurve>& curves, double rate_mm_s);
 // The monotonic rates a recording set holds, increasing.
 std::vector<double> recording_rates(store::Database& db, const std::string& set);
 
