@@ -235,6 +235,9 @@ TEST_F(OrchestratorRun, RunsEveryJobOnceAndARerunRunsNone) {
 }
 
 TEST_F(OrchestratorRun, KillNineAtRandomMomentsThenResumeFinishesEverythingOnce) {
+  // Jobs of ~0.2 s each, so that 8 rounds of at most 0.4 s cannot finish 40 of them on 2 workers
+  // however fast the machine (CI once finished a 40-step campaign before the third kill).
+  scene_["time"]["steps"] = 20000;
   const auto ids = submit_scenes("c", 40);
   std::mt19937 random(20240607);  // fixed: a failure can be replayed
   std::uniform_int_distribution<int> delay_ms(20, 400);
@@ -243,7 +246,13 @@ TEST_F(OrchestratorRun, KillNineAtRandomMomentsThenResumeFinishesEverythingOnce)
     const pid_t pid = spawn(cli("c", {"--workers", "2"}), dir_ / "kill.out", dir_ / "kill.err");
     std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms(random)));
     ::kill(pid, SIGKILL);
-    EXPECT_EQ(wait_for(pid), 128 + SIGKILL);
+    const int code = wait_for(pid);
+    if (code == 0) {
+      // The run ended before the kill: legal only if nothing is left to do.
+      EXPECT_EQ(count("SELECT count(*) FROM jobs WHERE state <> 'done'"), 0);
+      break;
+    }
+    EXPECT_EQ(code, 128 + SIGKILL);
     if (count("SELECT count(*) FROM jobs WHERE state = 'running'") > 0) ++kills_with_jobs_running;
     // The kernel ends the solvers with their orchestrator (PR_SET_PDEATHSIG).
     std::this_thread::sleep_for(50ms);
