@@ -110,6 +110,8 @@ Json calibration_document(store::Database& db, const store::CampaignInfo& info) 
   } else {
     doc["best"] = nullptr;
   }
+  const auto identified = calibrate::identify(r, c);
+  doc["identifiability"] = identified ? Json(*identified) : Json(nullptr);
   return doc;
 }
 
@@ -282,6 +284,20 @@ int run_calibration_query(const QueryArgs& args, const Context& context) {
     if (!doc.at("last_delta").is_null()) std::cout << ", last Delta_t " << doc.at("last_delta");
     std::cout << "):\n";
     print(std::cout, conv, args.format);
+  }
+  if (!doc.at("identifiability").is_null()) {
+    const Json& id = doc.at("identifiability");
+    Table t{{{"parameter"}, {"best"}, {"indistinguishable_from"}, {"to"}, {"identified"}}, {}};
+    for (const Json& p : id.at("parameters")) {
+      t.rows.push_back(row_of(p.at("name").get<std::string>(), num(p.at("best"), args.format),
+                              num(p.at("interval").at(0), args.format),
+                              num(p.at("interval").at(1), args.format),
+                              p.at("identified").get<bool>() ? "yes" : "no"));
+    }
+    std::cout << "\nidentifiability (GP over " << id.at("evaluations")
+              << " evaluations; objective noise sd " << id.at("noise_sd").get<double>()
+              << "; parameters the evaluations cannot tell from the best, docs/calibration.md):\n";
+    print(std::cout, t, args.format);
   }
   if (!doc.at("anova").is_null()) {
     std::cout << "\nANOVA (full factorial):\n"

@@ -81,10 +81,61 @@ RateLaw rate_law_from(const SynthArgs& a, bool default_constant) {
   return law;
 }
 
+nlohmann::json campaign_source(const Context& context, const std::string& campaign,
+                               const CampaignRealisations& group) {
+  return {{"kind", "campaign"},
+          {"database", context.database},
+          {"campaign", campaign},
+          {"param_set_id", group.param_set_id},
+          {"rate_mm_s", group.rate_mm_s},
+          {"protocol", group.protocol},
+          {"jobs_in_group", group.jobs_in_group},
+          {"done_realisations_used", group.curves.size()}};
+}
+
+// The done realisations of a rate sweep: each synthetic rate is served by the realisations run
+// at it; the rates default to the sweep's, the diameters to the beads'.
+std::unique_ptr<Truth> rate_table_truth_from(SynthArgs& a, const Context& context,
+                                             std::vector<CampaignRealisations> groups) {
+  const RealisationUse use =
+      a.realisations == "mean" ? RealisationUse::kMean : RealisationUse::kCycle;
+  std::vector<std::unique_ptr<Truth>> truths;
+  std::vector<double> rates;
+  double height_sum = 0.0;
+  std::size_t heights = 0;
+  for (CampaignRealisations& g : groups) {
+    for (const SolverCurve& c : g.curves) height_sum += c.initial_height_mm;
+    heights += g.curves.size();
+    rates.push_back(g.rate_mm_s);
+    nlohmann::json source = campaign_source(context, a.campaign, g);
+    truths.push_back(make_solver_truth(std::move(g.curves), use, RateLaw{}, std::move(source)));
+  }
+  SynthOptions& o = a.options;
+  if (!a.rates_given) o.rates_mm_s = rates;
+  if (!a.diameter_given && !a.diameter_sd_given) {
+    o.diameters_from_truth = true;
+  } else if (!a.diameter_given) {
+    o.diameter_mean_mm = height_sum / static_cast<double>(heights);
+  }
+  if (a.description.empty()) {
+    a.description = "from the done realisations of campaign '" + a.campaign + "' at " +
+                    std::to_string(rates.size()) + " rates (database " + context.database + ")";
+  }
+  return make_rate_table_truth(std::move(truths));
+}
+
 // A truth made of solver results, and the defaults it brings: its rate, its beads' diameters.
 std::unique_ptr<Truth> solver_truth_from(SynthArgs& a, const Context& context) {
   std::vector<SolverCurve> curves;
   nlohmann::json source;
+  if (a.truth == "campaign" && !a.truth_rate_mm_s) {
+    // Every rate of a rate sweep (one parameter set and protocol): one truth per rate.
+    if (a.campaign.empty()) throw UsageError("--truth campaign needs --campaign NAME");
+    std::vector<CampaignRealisations> groups =
+        load_campaign_rate_groups({context.database, a.campaign, std::nullopt, a.param_set});
+    if (groups.size() > 1) return rate_table_truth_from(a, context, std::move(groups));
+    a.truth_rate_mm_s = groups.front().rate_mm_s;
+  }
   if (a.truth == "solver") {
     if (a.truth_file.empty()) throw UsageError("--truth solver needs --truth-file R.h5");
     curves.push_back(read_solver_curve(a.truth_file));
@@ -93,14 +144,7 @@ std::unique_ptr<Truth> solver_truth_from(SynthArgs& a, const Context& context) {
     if (a.campaign.empty()) throw UsageError("--truth campaign needs --campaign NAME");
     CampaignRealisations group =
         load_campaign_realisations({context.database, a.campaign, a.truth_rate_mm_s, a.param_set});
-    source = {{"kind", "campaign"},
-              {"database", context.database},
-              {"campaign", a.campaign},
-              {"param_set_id", group.param_set_id},
-              {"rate_mm_s", group.rate_mm_s},
-              {"protocol", group.protocol},
-              {"jobs_in_group", group.jobs_in_group},
-              {"done_realisations_used", group.curves.size()}};
+    source = campaign_source(context, a.campaign, group);
     curves = std::move(group.curves);
   }
   double mean_height = 0.0;
@@ -227,7 +271,8 @@ void add_synth_command(CLI::App& app, Context& context) {
                     "--truth campaign: the campaign whose done realisations are the truth (the "
                     "database is --db)");
   synth->add_option("--truth-rate", args->truth_rate_mm_s,
-                    "--truth campaign: the group's rate [mm/s], when the campaign has several");
+                    "--truth campaign: the group's rate [mm/s]; without it a rate sweep gives "
+                    "every rate, each from its own realisations");
   synth->add_option("--param-set", args->param_set,
                     "--truth campaign: a prefix of the group's param-set id, when the campaign "
                     "has several");

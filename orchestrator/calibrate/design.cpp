@@ -5,6 +5,8 @@
 #include <set>
 #include <stdexcept>
 
+#include "orchestrator/calibrate/random.h"
+
 namespace tetragel::calibrate {
 
 void to_json(nlohmann::json& j, const Parameter& p) {
@@ -128,6 +130,22 @@ Subspace fix_at_mid_range(std::span<const Parameter> all, std::span<const std::s
   std::sort(s.active.begin(), s.active.end());
   s.active.erase(std::unique(s.active.begin(), s.active.end()), s.active.end());
   return s;
+}
+
+std::vector<Point> latin_hypercube(std::span<const Parameter> parameters, std::size_t n,
+                                   std::uint64_t seed) {
+  std::vector<Point> points(n, Point(parameters.size()));
+  detail::SplitMix64 random(seed * 0x9E3779B97F4A7C15ull + 1);
+  for (std::size_t d = 0; d < parameters.size(); ++d) {
+    std::vector<std::size_t> strata(n);
+    for (std::size_t i = 0; i < n; ++i) strata[i] = i;
+    for (std::size_t i = n; i > 1; --i) std::swap(strata[i - 1], strata[random.next() % i]);
+    for (std::size_t i = 0; i < n; ++i) {
+      const double u = (static_cast<double>(strata[i]) + 0.5) / static_cast<double>(n);
+      points[i][d] = parameters[d].min + u * (parameters[d].max - parameters[d].min);
+    }
+  }
+  return points;
 }
 
 }  // namespace tetragel::calibrate

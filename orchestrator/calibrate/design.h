@@ -7,6 +7,7 @@
 // Runs are in standard (Yates) order: in run r (0-based) factor i is at +1 when bit i of r is set,
 // so the first factor alternates fastest: (1), a, b, ab, c, ac, bc, abc, ...
 #include <cstddef>
+#include <cstdint>
 #include <nlohmann/json.hpp>
 #include <span>
 #include <string>
@@ -62,5 +63,10 @@ struct Subspace {
 };
 // Throws std::invalid_argument if a name in `keep` is not a parameter.
 Subspace fix_at_mid_range(std::span<const Parameter> all, std::span<const std::string> keep);
+
+// A space-filling sample of n points: a seeded Latin hypercube with each point at the centre of
+// its strata (deterministic for the seed; the start of a calibration with screening "none").
+std::vector<Point> latin_hypercube(std::span<const Parameter> parameters, std::size_t n,
+                                   std::uint64_t seed);
 
 }  // namespace tetragel::calibrate

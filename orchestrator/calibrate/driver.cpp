@@ -7,7 +7,6 @@
 
 #include "orchestrator/calibrate/bayes_opt.h"
 #include "orchestrator/calibrate/objective.h"
-#include "orchestrator/calibrate/random.h"
 #include "orchestrator/stats/aggregate.h"
 #include "orchestrator/store/jobs.h"
 #include "solver/json/canonical.h"
@@ -184,24 +183,6 @@ void write_state(store::Database& db, std::int64_t campaign_id, const std::strin
   };
   q.bind(4, text(s.active)).bind(5, text(s.anova)).bind(6, text(surrogate));
   q.bind(7, text(s.convergence)).run();
-}
-
-// Space-filling start for screening "none": a seeded Latin hypercube with its points at the
-// centres of the strata (deterministic for the seed).
-std::vector<Point> latin_hypercube(const std::vector<Parameter>& parameters, std::size_t n,
-                                   std::uint64_t seed) {
-  std::vector<Point> points(n, Point(parameters.size()));
-  detail::SplitMix64 random(seed * 0x9E3779B97F4A7C15ull + 1);
-  for (std::size_t d = 0; d < parameters.size(); ++d) {
-    std::vector<std::size_t> strata(n);
-    for (std::size_t i = 0; i < n; ++i) strata[i] = i;
-    for (std::size_t i = n; i > 1; --i) std::swap(strata[i - 1], strata[random.next() % i]);
-    for (std::size_t i = 0; i < n; ++i) {
-      const double u = (static_cast<double>(strata[i]) + 0.5) / static_cast<double>(n);
-      points[i][d] = parameters[d].min + u * (parameters[d].max - parameters[d].min);
-    }
-  }
-  return points;
 }
 
 std::optional<double> best_of(const std::vector<CalibrationPoint>& points, int iteration,
@@ -445,6 +426,23 @@ CalibrationReport read_calibration(store::Database& db, std::int64_t campaign_id
     r.last_delta = state.convergence.at("delta").get<double>();
   }
   return r;
+}
+
+std::optional<Identifiability> identify(const CalibrationReport& report,
+                                        const campaign::Campaign& campaign) {
+  const std::vector<Parameter> all = calibrated_parameters(campaign);
+  std::vector<std::string> active = report.active;
+  if (active.empty()) {
+    for (const Parameter& p : all) active.push_back(p.name);
+  }
+  const Subspace sub = fix_at_mid_range(all, active);
+  std::vector<Evaluation> history;
+  for (const CalibrationPoint& p : report.points) {
+    if (p.status == "pending") continue;
+    history.push_back({sub.project(point_of(all, p.parameters)), p.objective});
+  }
+  return identifiability(history, sub.active_parameters(),
+                         campaign.kind_settings.at("seed").get<std::uint64_t>());
 }
 
 }  // namespace tetragel::calibrate

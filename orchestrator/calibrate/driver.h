@@ -29,6 +29,7 @@
 
 #include "orchestrator/calibrate/anova.h"
 #include "orchestrator/calibrate/design.h"
+#include "orchestrator/calibrate/identify.h"
 #include "orchestrator/campaign/campaign.h"
 #include "orchestrator/exec/runner.h"
 
@@ -82,5 +83,11 @@ CalibrationReport read_calibration(store::Database& db, std::int64_t campaign_id
 // The calibrated parameters of a calibration campaign, with their bounds, in the campaign's
 // order.
 std::vector<Parameter> calibrated_parameters(const campaign::Campaign& campaign);
+
+// How well the evaluated points pin the calibrated parameters down (identify.h), in the subspace
+// that went on to the optimisation (every parameter while the screening has not decided).
+// nullopt with too few successful evaluations.
+std::optional<Identifiability> identify(const CalibrationReport& report,
+                                        const campaign::Campaign& campaign);
 
 }  // namespace tetragel::calibrate

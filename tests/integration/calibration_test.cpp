@@ -153,7 +153,8 @@ TEST_F(CalibrationCampaign, RunsItsStagesAndResumesToTheSameResult) {
   const Json a = Json::parse(e.out);
   EXPECT_TRUE(a.at("finished").get<bool>());
   ASSERT_FALSE(a.at("best").is_null());
-  // Recovery of h11 and s_max is NOT asserted: at this bead size one realisation's curve is
+  // Recovery of h11 and s_max to a tolerance is NOT asserted here (scripts/recovery.sh shows it
+  // with 3-seed ensembles per point): at this bead size one realisation's curve is
   // ragged (single contacts forming and breaking), and near-identical parameter sets differ by
   // 0.02-0.04 in the log1p objective (0.3-0.5 relative) -- as much as the whole parameter box
   // changes it -- while the truth's own parameters and seed give 0.008. Identification needs
@@ -171,6 +172,14 @@ TEST_F(CalibrationCampaign, RunsItsStagesAndResumesToTheSameResult) {
   EXPECT_EQ(a.at("iterations").size(), 2u);
   EXPECT_EQ(a.at("stage"), "max_iterations");
   EXPECT_EQ(a.at("points").size(), 4u + 3u * a.at("iterations").size());
+  // What the calibration claims to know must not exclude the truth (identify.h): the
+  // indistinguishable region's interval of each parameter holds its true value.
+  ASSERT_FALSE(a.at("identifiability").is_null()) << a.dump();
+  for (const Json& p : a.at("identifiability").at("parameters")) {
+    const double truth = p.at("name") == "h11" ? kTrueH11 : kTrueSmax;
+    EXPECT_LE(p.at("interval").at(0).get<double>(), truth) << p.dump();
+    EXPECT_GE(p.at("interval").at(1).get<double>(), truth) << p.dump();
+  }
 
   // Killed with kill -9 while an optimisation batch runs, then resumed.
   const fs::path b_db = db("b");
@@ -205,6 +214,7 @@ TEST_F(CalibrationCampaign, RunsItsStagesAndResumesToTheSameResult) {
     EXPECT_EQ(pa.at("status"), pb.at("status")) << i;
   }
   EXPECT_EQ(a.at("best"), b.at("best"));
+  EXPECT_EQ(a.at("identifiability"), b.at("identifiability"));
   EXPECT_EQ(a.at("stage"), b.at("stage"));
   // Every realisation ran to a result once (the killed attempts were lost, not done): one done
   // job per point that did not fail.

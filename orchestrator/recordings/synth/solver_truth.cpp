@@ -54,7 +54,7 @@ class SolverTruth final : public Truth {
     return curve_law(curve_of(replicate), d, rate_.factor(rate) / rate_.factor(mean_->rate_mm_s));
   }
 
-  std::optional<double> replicate_diameter_mm(int replicate) const override {
+  std::optional<double> replicate_diameter_mm(int replicate, double /*rate*/) const override {
     return curve_of(replicate)->initial_height_mm;
   }
 
@@ -180,7 +180,11 @@ SolverCurve read_solver_curve(const fs::path& path) {
   return c;
 }
 
-CampaignRealisations load_campaign_realisations(const CampaignSelection& s) {
+namespace {
+
+// The groups of a campaign that the selection leaves: exactly one, or (several_rates) one
+// parameter set and protocol at one or more rates.
+std::vector<CampaignRealisations> load_groups(const CampaignSelection& s, bool several_rates) {
   const std::string db_name = s.database.string();
   if (!fs::exists(s.database)) fail(db_name, "no results database here (give --db)");
   store::DatabaseOptions options;
@@ -215,7 +219,7 @@ CampaignRealisations load_campaign_realisations(const CampaignSelection& s) {
   if (groups.empty()) fail(db_name, "campaign '" + s.campaign + "' has no bead realisations");
 
   std::vector<const std::pair<const Key, std::vector<Row>>*> chosen;
-  std::string listing;
+  std::string listing;  // every group of the campaign, for the error messages
   for (const auto& group : groups) {
     const auto& [param_set, rate, protocol] = group.first;
     listing += "\n  param set " + param_set.substr(0, 12) + ", " + format_rate(rate) + " mm/s, " +
@@ -224,31 +228,56 @@ CampaignRealisations load_campaign_realisations(const CampaignSelection& s) {
         !s.rate_mm_s || std::abs(rate - *s.rate_mm_s) <= 1e-9 * std::abs(*s.rate_mm_s);
     if (rate_ok && param_set.rfind(s.param_set_prefix, 0) == 0) chosen.push_back(&group);
   }
-  if (chosen.size() != 1) {
-    fail(db_name,
-         "campaign '" + s.campaign + "': " +
-             (chosen.empty() ? std::string("no group matches")
-                             : std::to_string(chosen.size()) + " groups match") +
-             " the selection (choose one with --truth-rate and/or --param-set):" + listing);
+  const auto selection_error = [&](const std::string& what) {
+    fail(db_name, "campaign '" + s.campaign + "': " + what +
+                      " the selection (choose with --truth-rate and/or --param-set):" + listing);
+  };
+  if (chosen.empty()) selection_error("no group matches");
+  if (!several_rates && chosen.size() != 1) {
+    selection_error(std::to_string(chosen.size()) + " groups match");
+  }
+  if (several_rates) {
+    // One parameter set and protocol at several rates, each rate once.
+    for (const auto* group : chosen) {
+      if (std::get<0>(group->first) != std::get<0>(chosen.front()->first) ||
+          std::get<2>(group->first) != std::get<2>(chosen.front()->first)) {
+        selection_error("groups of several parameter sets or protocols match");
+      }
+    }
   }
 
-  CampaignRealisations out;
-  std::tie(out.param_set_id, out.rate_mm_s, out.protocol) = chosen.front()->first;
-  out.jobs_in_group = chosen.front()->second.size();
-  for (const Row& row : chosen.front()->second) {
-    if (!row.done) continue;
-    SolverCurve c = read_solver_curve(row.path);
-    if (c.sha256 != row.sha256) {
-      fail(row.path, "the file's SHA-256 is not the one recorded for job " + row.job_id +
-                         " (changed since it was recorded; `tetragel repair` re-queues it)");
+  std::vector<CampaignRealisations> out;
+  for (const auto* group : chosen) {
+    CampaignRealisations g;
+    std::tie(g.param_set_id, g.rate_mm_s, g.protocol) = group->first;
+    g.jobs_in_group = group->second.size();
+    for (const Row& row : group->second) {
+      if (!row.done) continue;
+      SolverCurve c = read_solver_curve(row.path);
+      if (c.sha256 != row.sha256) {
+        fail(row.path, "the file's SHA-256 is not the one recorded for job " + row.job_id +
+                           " (changed since it was recorded; `tetragel repair` re-queues it)");
+      }
+      c.job_id = row.job_id;
+      g.curves.push_back(std::move(c));
     }
-    c.job_id = row.job_id;
-    out.curves.push_back(std::move(c));
-  }
-  if (out.curves.empty()) {
-    fail(db_name, "campaign '" + s.campaign + "': the group has no done realisations yet");
+    if (g.curves.empty()) {
+      fail(db_name, "campaign '" + s.campaign + "': the group at " + format_rate(g.rate_mm_s) +
+                        " mm/s has no done realisations yet");
+    }
+    out.push_back(std::move(g));
   }
   return out;
+}
+
+}  // namespace
+
+CampaignRealisations load_campaign_realisations(const CampaignSelection& s) {
+  return std::move(load_groups(s, false).front());
+}
+
+std::vector<CampaignRealisations> load_campaign_rate_groups(const CampaignSelection& s) {
+  return load_groups(s, true);
 }
 
 std::unique_ptr<Truth> make_solver_truth(std::vector<SolverCurve> curves, RealisationUse use,
@@ -261,6 +290,55 @@ std::unique_ptr<Truth> make_solver_truth(std::vector<SolverCurve> curves, Realis
     }
   }
   return std::make_unique<SolverTruth>(std::move(curves), use, rate, std::move(source));
+}
+
+namespace {
+
+// Several one-rate truths: each test rate is served by the truth made at that rate.
+class RateTableTruth final : public Truth {
+ public:
+  explicit RateTableTruth(std::vector<std::unique_ptr<Truth>> truths)
+      : truths_(std::move(truths)) {}
+
+  BeadLaw bead(double d, double rate) const override { return at(rate).bead(d, rate); }
+  BeadLaw replicate_bead(int replicate, double d, double rate) const override {
+    return at(rate).replicate_bead(replicate, d, rate);
+  }
+  std::optional<double> replicate_diameter_mm(int replicate, double rate) const override {
+    return at(rate).replicate_diameter_mm(replicate, rate);
+  }
+  json describe() const override {
+    json rates = json::array();
+    for (const auto& t : truths_) rates.push_back(t->describe());
+    return {{"law", "solver, one truth per rate"},
+            {"description",
+             "each test rate is served by the solver realisations run at that rate (no rate "
+             "law between them)"},
+            {"rates", rates}};
+  }
+
+ private:
+  const Truth& at(double rate) const {
+    std::string known;
+    for (const auto& t : truths_) {
+      const double native = *t->native_rate_mm_s();
+      if (std::abs(native - rate) <= 1e-9 * native) return *t;
+      known += (known.empty() ? "" : ", ") + format_rate(native);
+    }
+    throw InvalidInput("the truth has realisations at " + known + " mm/s, not at " +
+                       format_rate(rate) + " mm/s");
+  }
+  std::vector<std::unique_ptr<Truth>> truths_;
+};
+
+}  // namespace
+
+std::unique_ptr<Truth> make_rate_table_truth(std::vector<std::unique_ptr<Truth>> truths) {
+  if (truths.empty()) throw InvalidInput("a rate table truth needs at least one rate");
+  for (const auto& t : truths) {
+    if (!t->native_rate_mm_s()) throw InvalidInput("a rate table truth needs one-rate truths");
+  }
+  return std::make_unique<RateTableTruth>(std::move(truths));
 }
 
 }  // namespace tetragel::recordings

@@ -57,6 +57,9 @@ struct CampaignRealisations {
   std::vector<SolverCurve> curves;
 };
 CampaignRealisations load_campaign_realisations(const CampaignSelection& selection);
+// The groups of one parameter set and protocol at every rate the selection leaves (a rate
+// sweep), by rate; the selection must not leave several parameter sets or protocols.
+std::vector<CampaignRealisations> load_campaign_rate_groups(const CampaignSelection& selection);
 
 // How a truth made of several realisations serves the replicates.
 enum class RealisationUse {
@@ -71,5 +74,10 @@ enum class RealisationUse {
 // synthetic test rate; rate-independent by default (the curves hold at their own rate).
 std::unique_ptr<Truth> make_solver_truth(std::vector<SolverCurve> curves, RealisationUse use,
                                          const RateLaw& rate, nlohmann::json source);
+
+// Serves each test rate by the one-rate truth (native_rate_mm_s) made at that rate; a test
+// rate without one is an InvalidInput. For the realisations of a rate sweep: no rate law is
+// interpolated between the rates, each is the solver's own.
+std::unique_ptr<Truth> make_rate_table_truth(std::vector<std::unique_ptr<Truth>> truths);
 
 }  // namespace tetragel::recordings

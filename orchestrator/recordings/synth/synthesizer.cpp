@@ -60,12 +60,15 @@ SynthSummary write_synthetic_set(const Truth& truth, const SynthOptions& o, cons
   check(o.diameter_mean_mm > 0.0 && o.diameter_sd_mm >= 0.0,
         "the diameter mean must be positive and its sd non-negative", issues);
   if (o.diameters_from_truth) {
-    for (int k = 1; k <= std::max(1, o.replicates); ++k) {
-      const std::optional<double> d = truth.replicate_diameter_mm(k);
-      check(d.has_value(), "this truth has no bead diameter of its own: give --diameter", issues);
-      if (!d) break;
-      check(*d < o.instrument.start_height_mm,
-            "the start height must clear the truth's bead (" + std::to_string(*d) + " mm)", issues);
+    for (double rate : o.rates_mm_s) {
+      for (int k = 1; k <= std::max(1, o.replicates); ++k) {
+        const std::optional<double> d = truth.replicate_diameter_mm(k, rate);
+        check(d.has_value(), "this truth has no bead diameter of its own: give --diameter", issues);
+        if (!d) break;
+        check(*d < o.instrument.start_height_mm,
+              "the start height must clear the truth's bead (" + std::to_string(*d) + " mm)",
+              issues);
+      }
     }
   } else {
     check(o.diameter_mean_mm + 4.0 * o.diameter_sd_mm < o.instrument.start_height_mm,
@@ -135,7 +138,7 @@ SynthSummary write_synthetic_set(const Truth& truth, const SynthOptions& o, cons
                         static_cast<std::uint32_t>(o.seed >> 32), static_cast<std::uint32_t>(r),
                         static_cast<std::uint32_t>(k)};
       std::mt19937_64 rng(seq);
-      const double d = o.diameters_from_truth ? truth.replicate_diameter_mm(k).value()
+      const double d = o.diameters_from_truth ? truth.replicate_diameter_mm(k, rate).value()
                                               : beads[static_cast<std::size_t>(k - 1)].diameter_mm;
       if (!o.diameters_from_truth &&
           !(d > 0.5 * o.diameter_mean_mm && d < o.instrument.start_height_mm)) {

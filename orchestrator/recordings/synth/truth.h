@@ -28,9 +28,10 @@ class Truth {
   virtual BeadLaw replicate_bead(int /*replicate*/, double diameter_mm, double rate_mm_s) const {
     return bead(diameter_mm, rate_mm_s);
   }
-  // The diameter of the bead behind replicate k's law, for truths that come from one bead (a
-  // solver result: its initial height); nullopt for laws that hold at any diameter.
-  virtual std::optional<double> replicate_diameter_mm(int /*replicate*/) const {
+  // The diameter of the bead behind replicate k's law at a rate, for truths that come from one
+  // bead (a solver result: its initial height); nullopt for laws that hold at any diameter.
+  virtual std::optional<double> replicate_diameter_mm(int /*replicate*/,
+                                                      double /*rate_mm_s*/) const {
     return std::nullopt;
   }
   // The test rate the truth was made at, for truths that come from one (solver results).
