@@ -74,7 +74,28 @@ LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
       if (s.n != match->members.size()) continue;
       in.recorded[i] = PointStats{s.n, s.mean, s.cv};
     }
+    NameGroup named;
+    named.param_set_id = in.param_set_id;
+    named.protocol = in.protocol;
+    named.rate_mm_s = in.rate_mm_s;
+    named.simulated = in.simulated;
+    for (const std::size_t m : match->members) {
+      const recordings::RecordingAnalysis& a = analysis.recordings[m];
+      ReplicateCurve r;
+      r.force_n = a.loading_curve;
+      r.force_n.resize(grid.points);
+      r.diameter_mm = a.diameter_mm;
+      r.age_days = a.metadata.age_days;
+      r.batch = a.metadata.batch.value_or("");
+      named.replicates.push_back(std::move(r));
+    }
+    for (const auto& [name, summary] : stats::stored_scalars(db, g.id)) {
+      if (name == "bead_diameter_m" && summary.mean) named.sim_diameter_mm = *summary.mean * 1e3;
+      if (name == "reduced_modulus_apparent_pa" && summary.mean)
+        named.sim_reduced_modulus_pa = *summary.mean;
+    }
     out.groups.push_back(std::move(in));
+    out.name_groups.push_back(std::move(named));
     // The hold and the unloading branch: the recordings have their metrics, the simulation's
     // aggregates do not (stats/aggregate.h keeps the loading envelope and Table-4 scalars only).
     if (match->protocol == recordings::ProtocolKind::kRelaxation && match->t50_s.n > 0) {

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "orchestrator/diagnose/locate.h"
+#include "orchestrator/diagnose/name.h"
 #include "orchestrator/stats/statistics.h"
 #include "orchestrator/store/database.h"
 
@@ -23,6 +24,9 @@ struct PhaseNote {
 
 struct LocateInputs {
   std::vector<GroupInput> groups;
+  // The same groups for Name (name.h): each recording's own curve and metadata, and the
+  // simulated bead's stored diameter and apparent modulus.
+  std::vector<NameGroup> name_groups;
   std::vector<PhaseNote> not_compared;
 };
 

@@ -15,8 +15,8 @@ namespace {
 using Json = nlohmann::json;
 
 constexpr const char* kNaming =
-    "naming the missing mechanism (issue 8 §3 step 2) is not implemented: this report only "
-    "locates where the model and the recordings differ";
+    "not named: Name (issue 8 §3 step 2) was not run on this result, which only locates where the "
+    "model and the recordings differ";
 
 Json opt(const std::optional<double>& x) { return x ? Json(*x) : Json(nullptr); }
 
@@ -49,7 +49,141 @@ std::string softer_stiffer(const std::vector<double>& ratios) {
   return "the recordings are by turns softer and stiffer than the model (by " + range + " %)";
 }
 
+constexpr const char* kAfterNote =
+    "screening level: rmsle_after is the surrogate's held-out prediction (fitted without the "
+    "held-out cell), not a solver run";
+constexpr const char* kVerification =
+    "not done: switch the winner on with model.settings[0].run_fragment in the campaign's "
+    "RUN.json, run the held-out rates, and compare with query validation (issue 8 §3 step 4)";
+
+// What is missing, in a researcher's words, when `m` wins.
+std::string verdict_of(Mechanism m) {
+  switch (m) {
+    case Mechanism::kNone:
+      return "no candidate explains it better than the model as it is on held-out data";
+    case Mechanism::kDrainage:
+      return "water drainage through the network (poroelasticity) is missing";
+    case Mechanism::kViscoelastic:
+      return "viscoelastic network bonds (a Maxwell element) are missing";
+    case Mechanism::kCompliance:
+      return "the testing machine's compliance (frame deflection counted as bead strain) is "
+             "missing from the comparison";
+    case Mechanism::kPreCompression:
+      return "a strain-origin offset (pre-compression by the approach, or the contact point) "
+             "separates the recordings from the model";
+    case Mechanism::kAging:
+      return "aging of the beads with storage time is missing";
+    case Mechanism::kSizeScatter:
+      return "the spread of bead diameters is missing from the simulated ensemble";
+  }
+  return "";
+}
+
+std::string mechanism_label(const NameResult& n) {
+  std::string s = to_string(n.mechanism);
+  for (const Mechanism m : n.tied) {
+    s += '|';
+    s += to_string(m);
+  }
+  return s;
+}
+
+Json parameters_json(const Evidence& e) {
+  Json out = Json::array();
+  for (const FittedParameter& p : e.parameters) {
+    out.push_back({{"name", p.name},
+                   {"value", p.value},
+                   {"unit", p.unit},
+                   {"prior", {p.lo, p.hi}},
+                   {"at_bound", p.at_bound}});
+  }
+  return out;
+}
+
+std::string parameters_text(const Evidence& e) {
+  std::string s;
+  for (const FittedParameter& p : e.parameters) {
+    if (!s.empty()) s += ", ";
+    s += p.name + " = " + fmt(p.value) + (p.unit == "-" ? "" : " " + p.unit);
+    if (p.at_bound) s += " (at its prior bound)";
+  }
+  return s;
+}
+
+// Mean over the rows of one RMSLE column.
+std::optional<double> mean_of(const std::vector<RmsleRow>& rows,
+                              std::optional<double> RmsleRow::*column) {
+  double sum = 0.0;
+  std::size_t n = 0;
+  for (const RmsleRow& r : rows) {
+    if (!(r.*column)) continue;
+    sum += *(r.*column);
+    ++n;
+  }
+  if (n == 0) return std::nullopt;
+  return sum / static_cast<double>(n);
+}
+
+Json rmsle_json(const std::vector<RmsleRow>& rows, bool after) {
+  Json out = Json::array();
+  for (const RmsleRow& r : rows) {
+    Json row = {{"protocol", r.protocol},
+                {"rate", r.rate_mm_s},
+                {"log1p", opt(after ? r.after_log1p : r.before_log1p)},
+                {"relative", opt(after ? r.after_relative : r.before_relative)},
+                {"points", r.points}};
+    if (!r.batch.empty()) row["batch"] = r.batch;
+    out.push_back(row);
+  }
+  return out;
+}
+
+bool named(const Diagnosis* d) { return d && d->name.possible; }
+
+// Something is missing: Locate found a difference in the rate-group means, or Name, which also
+// sees the batches and the replicates' scatter, named a candidate on held-out cells.
+bool found(const LocateResult& r, const Diagnosis* d) {
+  return r.significant() || (named(d) && d->name.mechanism != Mechanism::kNone);
+}
+
 }  // namespace
+
+std::string verdict_in_words(const LocateResult& result, const Diagnosis& d) {
+  const NameResult& n = d.name;
+  std::string s = findings_in_words(result).front();
+  if (!s.empty() && s.back() == '.') s.pop_back();
+  if (!result.significant()) {
+    if (!n.possible || n.mechanism == Mechanism::kNone) {
+      s += " → no significant missing physics";
+      if (n.possible) s += " (Name: none, weight " + fmt(n.confidence, 2) + ")";
+      return s + ".";
+    }
+    s = "Nothing is located in the rate-group means, but the held-out cells (protocol × rate × "
+        "batch, with the replicates' scatter) differ";
+  }
+  if (!n.possible) return s + " → not named: " + n.reason + ".";
+  s += " → ";
+  if (n.mechanism == Mechanism::kNone) {
+    s += verdict_of(Mechanism::kNone) + " (mechanism none, weight " + fmt(n.confidence, 2) + ")";
+    return s + ".";
+  }
+  s += verdict_of(n.mechanism);
+  for (const Mechanism m : n.tied) s += ", or " + verdict_of(m);
+  if (!n.tied.empty()) s += " — this set cannot tell them apart (tied)";
+  const std::string fit = parameters_text(n.of(n.mechanism));
+  if (!fit.empty()) s += "; screening fit " + fit;
+  const auto before = mean_of(n.rmsle, &RmsleRow::before_relative);
+  const auto after = mean_of(n.rmsle, &RmsleRow::after_relative);
+  const auto before1 = mean_of(n.rmsle, &RmsleRow::before_log1p);
+  const auto after1 = mean_of(n.rmsle, &RmsleRow::after_log1p);
+  if (before && after) {
+    s += "; held-out RMSLE " + fmt(*before, 2) + " → " + fmt(*after, 2) + " (log ratio";
+    if (before1 && after1) s += "; log1p " + fmt(*before1, 2) + " → " + fmt(*after1, 2);
+    s += ", mean over the held-out " + std::string(n.rmsle.size() == 1 ? "cell" : "cells") + ")";
+  }
+  s += "; confidence " + fmt(n.confidence, 2) + " (screening level: surrogate, no solver run).";
+  return s;
+}
 
 std::vector<std::string> findings_in_words(const LocateResult& result) {
   std::vector<std::string> out;
@@ -119,7 +253,7 @@ std::vector<std::string> findings_in_words(const LocateResult& result) {
   return out;
 }
 
-Json report_json(const LocateResult& r, const ReportContext& c) {
+Json report_json(const LocateResult& r, const ReportContext& c, const Diagnosis* d) {
   Json located = Json::array();
   for (const Located& l : r.located) {
     located.push_back({{"rate", opt(l.rate_mm_s)},
@@ -189,12 +323,87 @@ Json report_json(const LocateResult& r, const ReportContext& c) {
         {{"protocol", n.protocol}, {"phase", n.phase}, {"rate", n.rate_mm_s}, {"note", n.note}});
   }
   const LocateOptions& o = r.options;
+  const bool is_named = named(d);
+  Json mechanism = !found(r, d) ? Json("none") : Json(nullptr);
+  std::string naming = r.significant() ? kNaming : "not run: nothing was located";
+  Json confidence = nullptr, tied = Json::array(), parameters = Json::array(),
+       before = Json::array(), after = Json::array(), evidence = Json::array(), model = nullptr,
+       name_rule = nullptr, verdict = nullptr;
+  if (d) {
+    const NameResult& n = d->name;
+    naming = n.possible ? "screening level (orchestrator/diagnose/name.h): every candidate's "
+                          "surrogate fitted on training cells, scored on held-out cells"
+                        : "not named: " + n.reason;
+    verdict = verdict_in_words(r, *d);
+    if (n.possible) {
+      if (found(r, d)) mechanism = mechanism_label(n);
+      confidence = n.confidence;
+      for (const Mechanism m : n.tied) tied.push_back(to_string(m));
+      parameters = parameters_json(n.of(n.mechanism));
+      before = rmsle_json(n.rmsle, false);
+      after = rmsle_json(n.rmsle, true);
+      for (const Evidence& e : n.evidence) {
+        evidence.push_back({{"mechanism", to_string(e.mechanism)},
+                            {"physics", candidate(e.mechanism).physics},
+                            {"signature", candidate(e.mechanism).signature},
+                            {"applicable", e.applicable},
+                            {"not_applicable", e.not_applicable},
+                            {"parameters", parameters_json(e)},
+                            {"training_score", e.applicable ? Json(e.training_score) : Json()},
+                            {"heldout_score", e.applicable ? Json(e.heldout_score) : Json()},
+                            {"heldout_chi2", e.applicable ? Json(e.heldout_chi2) : Json()},
+                            {"observations", e.heldout_observations},
+                            {"penalty", e.applicable ? Json(e.penalty) : Json()},
+                            {"delta", e.applicable ? Json(e.delta) : Json()},
+                            {"weight", e.applicable ? Json(e.weight) : Json()}});
+      }
+      Json settings = Json::array();
+      for (const ModelSetting& m : d->model) settings.push_back(to_json(m));
+      model = {{"stored_in_database", false},
+               {"why_not_stored",
+                "the store has no parameter-set table (a parameter set is the hash of a job's "
+                "resolved RUN.json, docs/database.md) and no migration adds one"},
+               {"settings", settings}};
+      name_rule = {
+          {"param_set_id", d->param_set_id},
+          {"holdout", to_string(n.options.holdout)},
+          {"cells", n.cells},
+          {"observations", n.observations},
+          {"score",
+           "held-out chi2 / n: per cell the mean z^2 of ln mean F_rec - ln mean F_hat "
+           "(se^2 = cv_sim^2/n_sim + s_pool^2/n_cell) and, with n_sim >= 2, the squared "
+           "z of the scatter test"},
+          {"penalty", "k ln(n) / n (BIC-style, k fitted parameters, n held-out observations)"},
+          {"delta", "chi2_none - chi2_c - k ln(n)"},
+          {"margin", n.options.margin},
+          {"tie", n.options.tie},
+          {"weights", "exp(delta / 2), normalised over the applicable candidates"},
+          {"window", {n.options.window_lo, n.options.window_hi}},
+          {"rmsle_window", {n.options.rmsle_lo, n.options.rmsle_hi}},
+          {"reference_diameter_mm", n.reference.diameter_mm},
+          {"reference_age_days", opt(n.reference.age_days)},
+          {"notes", n.notes}};
+      for (const std::string& note : d->notes) name_rule["notes"].push_back(note);
+    }
+  }
   return {{"campaign", c.campaign},
           {"recordings", c.recordings},
-          {"step", "locate"},
-          {"mechanism", r.significant() ? Json(nullptr) : Json("none")},
-          {"named", false},
-          {"naming", kNaming},
+          {"step", d ? "name" : "locate"},
+          {"mechanism", mechanism},
+          {"named", is_named},
+          {"naming", naming},
+          {"verdict", verdict},
+          {"confidence", confidence},
+          {"tied", tied},
+          {"parameters", parameters},
+          {"rmsle_before", before},
+          {"rmsle_after", after},
+          {"after_source", "surrogate"},
+          {"after_note", kAfterNote},
+          {"verification", kVerification},
+          {"evidence", evidence},
+          {"model", model},
+          {"name_rule", name_rule},
           {"findings", findings_in_words(r)},
           {"located", located},
           {"groups", groups},
@@ -209,9 +418,103 @@ Json report_json(const LocateResult& r, const ReportContext& c) {
             {"small_strain_limit", o.small_strain_limit}}}};
 }
 
-std::string report_text(const LocateResult& r, const ReportContext& c) {
+namespace {
+
+std::string evidence_value(const Evidence& e, double x) { return e.applicable ? fmt(x) : "–"; }
+
+// The Name / Model / Show sections, as terminal text (markdown = false) or Markdown.
+void diagnosis_sections(std::ostringstream& out, const LocateResult& r, const Diagnosis& d,
+                        bool markdown) {
+  const NameResult& n = d.name;
+  const std::string verdict = verdict_in_words(r, d);
+  if (!n.possible) {
+    out << (markdown ? "\n## Name\n\n" : "\n") << verdict << '\n';
+    return;
+  }
+  if (markdown) {
+    out << "\n## Name (screening level)\n\n"
+        << verdict << "\n\nParameter set `" << d.param_set_id << "`, leave-one-"
+        << to_string(n.options.holdout) << "-out, " << n.cells << " cells, " << n.observations
+        << " held-out observations. Score: held-out χ²/n; penalty k ln(n)/n; Δ = χ²_none − χ² − "
+           "k ln(n); named when Δ ≥ "
+        << fmt(n.options.margin) << ", tied within " << fmt(n.options.tie)
+        << "; weight ∝ exp(Δ/2).\n\n| candidate | parameters | training χ²/n | held-out χ²/n "
+           "| penalty | Δ | weight |\n|---|---|---|---|---|---|---|\n";
+  } else {
+    out << "\nname (screening level): parameter set " << d.param_set_id << ", leave-one-"
+        << to_string(n.options.holdout) << "-out, " << n.cells << " cells, " << n.observations
+        << " held-out observations\n";
+    out << "candidate        training  held-out  penalty     delta   weight  parameters\n";
+  }
+  for (const Evidence& e : n.evidence) {
+    const std::string params = e.applicable ? parameters_text(e) : "n/a: " + e.not_applicable;
+    if (markdown) {
+      out << "| " << to_string(e.mechanism) << " | " << (params.empty() ? "–" : params) << " | "
+          << evidence_value(e, e.training_score) << " | " << evidence_value(e, e.heldout_score)
+          << " | " << evidence_value(e, e.penalty) << " | " << evidence_value(e, e.delta) << " | "
+          << evidence_value(e, e.weight) << " |\n";
+    } else {
+      char line[160];
+      std::snprintf(line, sizeof line, "%-15s %9s %9s %8s %9s %8s  ",
+                    to_string(e.mechanism).c_str(), evidence_value(e, e.training_score).c_str(),
+                    evidence_value(e, e.heldout_score).c_str(),
+                    evidence_value(e, e.penalty).c_str(), evidence_value(e, e.delta).c_str(),
+                    evidence_value(e, e.weight).c_str());
+      out << line << params << '\n';
+    }
+  }
+  for (const std::string& note : n.notes) out << (markdown ? "\n- " : "note: ") << note << '\n';
+  for (const std::string& note : d.notes) out << (markdown ? "\n- " : "note: ") << note << '\n';
+  if (!markdown) out << '\n' << verdict << '\n';
+
+  out << (markdown ? "\n## Show: held-out RMSLE " : "\nheld-out RMSLE ") << fmt(n.options.rmsle_lo)
+      << "–" << fmt(n.options.rmsle_hi) << " strain, before (baseline) and after ("
+      << to_string(n.mechanism) << " surrogate; " << kAfterNote << ")\n";
+  if (markdown) {
+    out << "\n| protocol | rate [mm/s] | batch | before (log ratio) | after (log ratio) | before "
+           "(log1p) | after (log1p) |\n|---|---|---|---|---|---|---|\n";
+  } else {
+    out << "protocol    rate[mm/s]  batch     before  after (log ratio)   before  after (log1p)\n";
+  }
+  auto cell = [](const std::optional<double>& x) { return x ? fmt(*x, 3) : std::string("–"); };
+  for (const RmsleRow& row : n.rmsle) {
+    if (markdown) {
+      out << "| " << row.protocol << " | " << fmt(row.rate_mm_s, 4) << " | "
+          << (row.batch.empty() ? "–" : row.batch) << " | " << cell(row.before_relative) << " | "
+          << cell(row.after_relative) << " | " << cell(row.before_log1p) << " | "
+          << cell(row.after_log1p) << " |\n";
+    } else {
+      char line[160];
+      std::snprintf(line, sizeof line, "%-11s %10.4g  %-8s %7s %7s             %7s %7s\n",
+                    row.protocol.c_str(), row.rate_mm_s,
+                    row.batch.empty() ? "-" : row.batch.c_str(), cell(row.before_relative).c_str(),
+                    cell(row.after_relative).c_str(), cell(row.before_log1p).c_str(),
+                    cell(row.after_log1p).c_str());
+      out << line;
+    }
+  }
+  out << (markdown ? "\n## Model\n\n"
+                   : "\nmodel (written to report.json, not stored: the "
+                     "database has no parameter-set table)\n");
+  if (d.model.empty()) out << (markdown ? "Nothing to switch on (mechanism none).\n" : "  none\n");
+  for (const ModelSetting& m : d.model) {
+    out << (markdown ? "- **" : "  ") << to_string(m.mechanism) << (markdown ? "** (" : " (")
+        << m.where << "): " << m.settings.dump();
+    if (!m.run_fragment.is_null())
+      out << (markdown ? "; RUN.json: `" : "; RUN.json: ") << m.run_fragment.dump()
+          << (markdown ? "`" : "");
+    out << '\n';
+    for (const std::string& note : m.notes)
+      out << (markdown ? "  - " : "    note: ") << note << '\n';
+  }
+  out << (markdown ? "\n**Verification:** " : "verification: ") << kVerification << ".\n";
+}
+
+}  // namespace
+
+std::string report_text(const LocateResult& r, const ReportContext& c, const Diagnosis* d) {
   std::ostringstream out;
-  out << "diagnose (locate): campaign '" << c.campaign << "' against recordings '" << c.recordings
+  out << "diagnose: campaign '" << c.campaign << "' against recordings '" << c.recordings
       << "'\n\n";
   out << "protocol    phase    rate[mm/s]  n_sim n_rec  points  z_crit  mean F_sim/F_rec  max|z|  "
          "significant windows\n";
@@ -236,20 +539,40 @@ std::string report_text(const LocateResult& r, const ReportContext& c) {
     out << "not compared: " << n.protocol << " " << n.phase << " at " << fmt(n.rate_mm_s)
         << " mm/s: " << n.note << '\n';
   }
-  out << "\nmechanism: " << (r.significant() ? "not named" : "none") << " (" << kNaming << ")\n";
+  if (d) diagnosis_sections(out, r, *d, false);
+  if (!found(r, d)) {
+    out << "\nmechanism: none — no significant missing physics\n";
+  } else if (!d) {
+    out << "\nmechanism: not named (" << kNaming << ")\n";
+  } else {
+    out << "\nmechanism: " << (d->name.possible ? mechanism_label(d->name) : "not named") << '\n';
+  }
   out << "rule: |z| beyond Student's t at 1 - " << r.options.alpha << "/(2 x " << r.blocks
       << " blocks) over at least " << r.options.min_run << " consecutive grid points of "
       << r.options.window_lo << "–" << r.options.window_hi << " strain (docs/diagnose.md)\n";
   return out.str();
 }
 
-std::string report_markdown(const LocateResult& r, const ReportContext& c) {
+std::string report_markdown(const LocateResult& r, const ReportContext& c, const Diagnosis* d) {
   std::ostringstream out;
-  out << "# Diagnosis, step 1 (Locate)\n\nCampaign `" << c.campaign << "` against recording set `"
-      << c.recordings << "`.\n\n## Findings\n\n";
+  out << "# Diagnosis\n\nCampaign `" << c.campaign << "` against recording set `" << c.recordings
+      << "`.\n\n## Findings\n\n";
   for (const std::string& s : findings_in_words(r)) out << "- " << s << '\n';
-  out << "\n**Mechanism:** " << (r.significant() ? "not named" : "none") << ". " << kNaming
-      << ".\n\n## Per rate\n\n| protocol | phase | rate [mm/s] | n sim | n rec | points | z crit | "
+  if (!found(r, d)) {
+    out << "\n**Mechanism:** none — no significant missing physics.\n";
+  } else if (!d) {
+    out << "\n**Mechanism:** not named. " << kNaming << ".\n";
+  } else {
+    out << "\n**Mechanism:** ";
+    if (d->name.possible) {
+      out << '`' << mechanism_label(d->name) << '`';
+    } else {
+      out << "not named";
+    }
+    out << ".\n";
+  }
+  if (d) diagnosis_sections(out, r, *d, true);
+  out << "\n## Per rate\n\n| protocol | phase | rate [mm/s] | n sim | n rec | points | z crit | "
          "mean F_sim/F_rec | max abs z | significant windows "
          "|\n|---|---|---|---|---|---|---|---|---|---|\n";
   for (const GroupResult& g : r.groups) {
@@ -288,7 +611,7 @@ std::string report_markdown(const LocateResult& r, const ReportContext& c) {
 }
 
 void write_report(const std::filesystem::path& dir, const LocateResult& result,
-                  const ReportContext& context) {
+                  const ReportContext& context, const Diagnosis* diagnosis) {
   std::filesystem::create_directories(dir);
   auto write = [&](const std::string& name, const std::string& text) {
     const std::filesystem::path final_path = dir / name;
@@ -301,8 +624,8 @@ void write_report(const std::filesystem::path& dir, const LocateResult& result,
     }
     std::filesystem::rename(temp, final_path);
   };
-  write("report.json", report_json(result, context).dump(2) + "\n");
-  write("report.md", report_markdown(result, context));
+  write("report.json", report_json(result, context, diagnosis).dump(2) + "\n");
+  write("report.md", report_markdown(result, context, diagnosis));
 }
 
 }  // namespace tetragel::diagnose

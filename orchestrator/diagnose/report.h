@@ -1,6 +1,7 @@
 #pragma once
-// What `tetragel diagnose` prints and writes: the Locate result as JSON (the fields of issue 8
-// §3 that step 1 can fill) and as plain words (terminal text; Markdown for report.md).
+// What `tetragel diagnose` prints and writes: the Locate result and, when something was located,
+// the screening-level Name / Model / Show (name.h, model.h) as JSON (the fields of issue 8 §3)
+// and as plain words (terminal text; Markdown for report.md).
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -8,6 +9,8 @@
 
 #include "orchestrator/diagnose/locate.h"
 #include "orchestrator/diagnose/locate_inputs.h"
+#include "orchestrator/diagnose/model.h"
+#include "orchestrator/diagnose/name.h"
 
 namespace tetragel::diagnose {
 
@@ -16,17 +19,38 @@ struct ReportContext {
   std::vector<PhaseNote> not_compared;
 };
 
-// {"campaign", "recordings", "step": "locate", "mechanism": "none" | null, "named": false,
-//  "naming": "not implemented ...", "located": [...], "groups": [...], "families": [...],
-//  "not_compared": [...], "rule": {...}}
-nlohmann::json report_json(const LocateResult& result, const ReportContext& context);
+// Steps 2-4: Name's result on one parameter set's groups and the Model settings of the named
+// mechanism. The command runs them on every diagnosis: Locate compares rate-group means, Name
+// also sees the batches and the replicates' scatter (aging and size scatter can hide from
+// Locate). "No significant missing physics" is said when neither finds anything.
+struct Diagnosis {
+  std::string param_set_id;
+  NameResult name;
+  std::vector<ModelSetting> model;
+  std::vector<std::string> notes;
+};
+
+// {"campaign", "recordings", "step": "locate" | "name", "mechanism": "none" | null | a name
+//  (tied names joined by "|"), "named", "naming", "confidence", "tied", "located": [...],
+//  "parameters", "rmsle_before", "rmsle_after", "after_source", "verification", "evidence",
+//  "model", "name_rule", "groups": [...], "families": [...], "not_compared": [...],
+//  "rule": {...}}. "mechanism" is "none" when neither Locate nor Name finds anything, null when
+//  something is located but naming was not possible. Without a diagnosis the naming fields say
+//  why there is none.
+nlohmann::json report_json(const LocateResult& result, const ReportContext& context,
+                           const Diagnosis* diagnosis = nullptr);
+// The plain-words verdict of a diagnosis: the first finding, then what is missing, the
+// screening fit and the held-out RMSLE before and after.
+std::string verdict_in_words(const LocateResult& result, const Diagnosis& diagnosis);
 // One sentence per family with a finding ("between 0.1 and 3 mm/s the recordings are 12-25 %
 // softer than the model at every strain, more so as the rate falls").
 std::vector<std::string> findings_in_words(const LocateResult& result);
-std::string report_text(const LocateResult& result, const ReportContext& context);
-std::string report_markdown(const LocateResult& result, const ReportContext& context);
+std::string report_text(const LocateResult& result, const ReportContext& context,
+                        const Diagnosis* diagnosis = nullptr);
+std::string report_markdown(const LocateResult& result, const ReportContext& context,
+                            const Diagnosis* diagnosis = nullptr);
 // report.json and report.md in `dir` (created), each written under a temporary name and renamed.
 void write_report(const std::filesystem::path& dir, const LocateResult& result,
-                  const ReportContext& context);
+                  const ReportContext& context, const Diagnosis* diagnosis = nullptr);
 
 }  // namespace tetragel::diagnose

@@ -2,12 +2,16 @@
 // recordings synthesised (tetragel synth --truth csv) from that campaign's own result:
 //   (a) recordings of the same curve -> "mechanism": "none", nothing located;
 //   (b) recordings of the curve with every force x 1.3 -> located over the strain range,
-//       pattern "uniform factor", F_sim / F_rec ~ 1/1.3, report.json and report.md written.
+//       pattern "uniform factor", F_sim / F_rec ~ 1/1.3, report.json and report.md written; not
+//       named, since one rate leaves nothing to hold out (leave-one-rate-out);
+//   (c) the same with --holdout none: named in sample, every candidate in the evidence table,
+//       RMSLE before and after for the one rate, "after_source": "surrogate".
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -119,6 +123,8 @@ TEST_F(DiagnoseCli, ScaledRecordingsAreLocatedAsAUniformFactor) {
   const Json j = Json::parse(e.out);
   EXPECT_TRUE(j.at("mechanism").is_null());
   EXPECT_FALSE(j.at("named").get<bool>());
+  EXPECT_NE(j.at("naming").get<std::string>().find("two or more rates"), std::string::npos)
+      << j.at("naming");
   ASSERT_FALSE(j.at("located").empty()) << j.at("groups").dump();
   double covered = 0.0;
   for (const Json& l : j.at("located")) {
@@ -138,7 +144,8 @@ TEST_F(DiagnoseCli, ScaledRecordingsAreLocatedAsAUniformFactor) {
   EXPECT_EQ(Json::parse(read_text(report / "report.json")), j);
   const std::string md = read_text(report / "report.md");
   EXPECT_NE(md.find("stiffer than the model"), std::string::npos) << md;
-  EXPECT_NE(md.find("not implemented"), std::string::npos);
+  EXPECT_NE(md.find("not named: leave-one-rate-out needs two or more rates"), std::string::npos)
+      << md;
   std::size_t files = 0;
   for ([[maybe_unused]] const auto& f : fs::directory_iterator(report)) ++files;
   EXPECT_EQ(files, 2u);
@@ -147,6 +154,26 @@ TEST_F(DiagnoseCli, ScaledRecordingsAreLocatedAsAUniformFactor) {
   ASSERT_EQ(e.code, 0) << e.err;
   EXPECT_NE(e.out.find("% stiffer than the model at every strain"), std::string::npos) << e.out;
   EXPECT_NE(e.out.find("[uniform factor]"), std::string::npos) << e.out;
+}
+
+TEST_F(DiagnoseCli, HoldoutNoneNamesInSample) {
+  const Exit e = tetragel({"diagnose", "--campaign", "sim", "--recordings", "scaled", "--format",
+                           "json", "--holdout", "none"});
+  ASSERT_EQ(e.code, 0) << e.out << e.err;
+  const Json j = Json::parse(e.out);
+  EXPECT_TRUE(j.at("named").get<bool>()) << j.at("naming");
+  EXPECT_TRUE(j.at("mechanism").is_string());
+  EXPECT_EQ(j.at("evidence").size(), 7u);
+  ASSERT_EQ(j.at("rmsle_before").size(), 1u);
+  ASSERT_EQ(j.at("rmsle_after").size(), 1u);
+  EXPECT_NEAR(j.at("rmsle_before").at(0).at("rate").get<double>(), 100.0, 1e-9);
+  // Before: the model against recordings 1.3 x its force, |ln 1.3| = 0.26 on average.
+  EXPECT_NEAR(j.at("rmsle_before").at(0).at("relative").get<double>(), std::log(1.3), 0.08);
+  EXPECT_EQ(j.at("after_source"), "surrogate");
+  EXPECT_EQ(j.at("name_rule").at("holdout"), "none");
+  const Exit bad =
+      tetragel({"diagnose", "--campaign", "sim", "--recordings", "scaled", "--holdout", "batch"});
+  EXPECT_EQ(bad.code, 2) << bad.out << bad.err;
 }
 
 TEST_F(DiagnoseCli, UnknownRecordingSetIsAUsageError) {

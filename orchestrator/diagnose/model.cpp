@@ -1,0 +1,232 @@
+#include "orchestrator/diagnose/model.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+namespace tetragel::diagnose {
+
+namespace {
+
+using Json = nlohmann::json;
+
+// The explicit drag is stable on the lambda = 2 bead only above this permeability
+// (docs/mechanisms.md §2, measured drag step numbers); gel values need a time scale.
+constexpr double kStablePermeabilityLambda2 = 4e-12;  // m^2
+// The solver's drainage default drag range (docs/mechanisms.md §2).
+constexpr double kDrainageRangeFactor = 2.0;
+
+double value_of(const Evidence& e, const std::string& name) {
+  for (const FittedParameter& p : e.parameters) {
+    if (p.name == name) return p.value;
+  }
+  throw std::out_of_range("no parameter " + name);
+}
+
+std::string number(double x) {
+  std::ostringstream out;
+  out.precision(3);
+  out << x;
+  return out.str();
+}
+
+ModelSetting rate_stiffening(const Evidence& e, const NameResult& r, const ModelInputs& in) {
+  ModelSetting s;
+  s.mechanism = e.mechanism;
+  s.where = "solver";
+  const double amplitude = value_of(e, "A");
+  const bool baseline_is_fast_limit = amplitude < 0.0;
+  if (e.mechanism == Mechanism::kViscoelastic) {
+    const double tau = value_of(e, "tau");
+    const double ratio = baseline_is_fast_limit ? -amplitude / (1.0 + amplitude) : amplitude;
+    s.run_fragment = {
+        {"mechanisms", {{"maxwell", {{"stiffness_ratio", ratio}, {"relaxation_time_s", tau}}}}}};
+    s.settings = {
+        {"relaxation_time_s", tau}, {"stiffness_ratio", ratio}, {"amplitude_A", amplitude}};
+    s.notes.push_back(
+        "the surrogate's bead-level stiffening 1 + A is mapped one to one onto the bond-level "
+        "ratio k_m / (2 h11); a bead's stiffness is not all tetrapod-tetrapod bonds, so the "
+        "solver run will stiffen less than the surrogate (screening level: verify with a run)");
+  } else {
+    const double t_ref = value_of(e, "t_d_ref");
+    const double d_sim = in.sim_diameter_mm.value_or(r.reference.diameter_mm);
+    const double t_d =
+        t_ref * (d_sim / r.reference.diameter_mm) * (d_sim / r.reference.diameter_mm);
+    const double length_m = 0.5 * d_sim * 1e-3;
+    s.settings = {{"t_d_ref_s", t_ref},
+                  {"reference_diameter_mm", r.reference.diameter_mm},
+                  {"simulated_diameter_mm", d_sim},
+                  {"t_d_simulated_bead_s", t_d},
+                  {"drainage_length_m", length_m},
+                  {"viscosity_pa_s", in.viscosity_pa_s},
+                  {"amplitude_A", amplitude}};
+    if (!in.sim_diameter_mm)
+      s.notes.push_back(
+          "the simulated bead's diameter is not stored: L uses the recordings' "
+          "mean diameter");
+    if (in.sim_reduced_modulus_pa && *in.sim_reduced_modulus_pa > 0.0) {
+      const double k = permeability_for_drainage_time(t_d, length_m, *in.sim_reduced_modulus_pa,
+                                                      in.viscosity_pa_s);
+      s.settings["modulus_m_pa"] = *in.sim_reduced_modulus_pa;
+      s.settings["permeability_m2"] = k;
+      s.settings["time_scale_for_stable_drag_lambda_2"] = kStablePermeabilityLambda2 / k;
+      s.run_fragment = {{"mechanisms",
+                         {{"drainage",
+                           {{"permeability_m2", k},
+                            {"viscosity_pa_s", in.viscosity_pa_s},
+                            {"range_factor", kDrainageRangeFactor}}}}}};
+      s.notes.push_back("M is taken as the baseline's apparent reduced modulus Y*_app (" +
+                        number(*in.sim_reduced_modulus_pa) +
+                        " Pa; for nu ~ 0.1 the drained constrained modulus differs by ~3 %)");
+      if (k < kStablePermeabilityLambda2) {
+        s.notes.push_back("k = " + number(k) +
+                          " m^2 is below the explicit drag's stability limit "
+                          "(~4e-12 m^2 at lambda = 2): run with \"time_scale\" >= " +
+                          number(kStablePermeabilityLambda2 / k) +
+                          " where the baseline is quasi-static (docs/mechanisms.md §3)");
+      }
+    } else {
+      s.run_fragment = nullptr;
+      s.notes.push_back(
+          "no apparent modulus of the simulated bead is stored: the permeability "
+          "cannot be derived from t_d (k = L^2 mu / (t_d M))");
+    }
+    s.notes.push_back(
+        "the solver's drainage has no pore pressure yet and shows no poroelastic "
+        "signature (docs/mechanisms.md §2): this setting is where the fit belongs, "
+        "not yet a model that reproduces it");
+  }
+  if (baseline_is_fast_limit) {
+    s.settings["cohesion_scale"] = 1.0 + amplitude;
+    s.notes.push_back(
+        "A < 0: the baseline is the fast (unrelaxed) limit, so the elastic network "
+        "must be softened to " +
+        number(1.0 + amplitude) +
+        " x (cohesion h11, h12, h22) when the mechanism is switched on; that "
+        "recalibration is not done here");
+  }
+  return s;
+}
+
+ModelSetting setting_for(const Evidence& e, const NameResult& r, const ModelInputs& in) {
+  switch (e.mechanism) {
+    case Mechanism::kDrainage:
+    case Mechanism::kViscoelastic:
+      return rate_stiffening(e, r, in);
+    case Mechanism::kCompliance: {
+      ModelSetting s;
+      s.mechanism = e.mechanism;
+      s.where = "comparison";
+      const double k_c = value_of(e, "k_c");
+      s.settings = {{"frame_stiffness_n_per_m", k_c},
+                    {"compliance_m_per_n", 1.0 / k_c},
+                    {"rule", "eps_measured = eps + F / (k_c d)"}};
+      s.notes.push_back(
+          "an instrument effect, not material physics: correct the recordings' "
+          "displacement by F / k_c (or the simulated strain before comparing); no "
+          "solver setting");
+      return s;
+    }
+    case Mechanism::kPreCompression: {
+      ModelSetting s;
+      s.mechanism = e.mechanism;
+      s.where = "protocol";
+      const double eps0 = value_of(e, "eps0");
+      s.settings = {{"strain_origin_shift", eps0},
+                    {"rule", "F_recorded(eps) = F_model(eps + eps0)"}};
+      s.notes.push_back(
+          "an instrument or analysis effect: run the protocol with the recordings' "
+          "two-stage approach (protocol.pre_compression_mm_s, e.g. 0.20) if they "
+          "had one, or correct the contact point of the analysis by eps0");
+      return s;
+    }
+    case Mechanism::kAging: {
+      ModelSetting s;
+      s.mechanism = e.mechanism;
+      s.where = "parameter set";
+      s.settings = {{"beta_per_day", value_of(e, "beta")},
+                    {"reference_age_days",
+                     r.reference.age_days ? Json(*r.reference.age_days) : Json(nullptr)},
+                    {"rule", "stiffness x exp(beta (age - reference_age))"}};
+      s.notes.push_back(
+          "no aging switch exists in the solver: one parameter set per batch age, "
+          "with the cohesion (h11, h12, h22) scaled by the factor (F scales about "
+          "linearly with h at fixed strain only approximately; verify with a run)");
+      return s;
+    }
+    case Mechanism::kSizeScatter: {
+      ModelSetting s;
+      s.mechanism = e.mechanism;
+      s.where = "ensemble";
+      s.settings = {{"diameter_mean_mm", in.diameter_mean_mm},
+                    {"diameter_sd_mm", in.diameter_sd_mm},
+                    {"force_exponent_p", value_of(e, "p")}};
+      s.notes.push_back(
+          "run the ensemble over the recordings' diameter distribution (a campaign "
+          "over run.diameter_ratio), not over packing seeds only");
+      return s;
+    }
+    case Mechanism::kNone:
+      break;
+  }
+  return {};
+}
+
+}  // namespace
+
+double permeability_for_drainage_time(double t_d_s, double length_m, double modulus_pa,
+                                      double viscosity_pa_s) {
+  return length_m * length_m * viscosity_pa_s / (t_d_s * modulus_pa);
+}
+
+ModelInputs model_inputs(const std::vector<NameGroup>& groups) {
+  ModelInputs in;
+  double sum_d = 0.0, sum_d2 = 0.0, sim_d = 0.0, sim_m = 0.0;
+  std::size_t n = 0, nd = 0, nm = 0;
+  for (const NameGroup& g : groups) {
+    for (const ReplicateCurve& r : g.replicates) {
+      if (!(r.diameter_mm > 0.0)) continue;
+      sum_d += r.diameter_mm;
+      sum_d2 += r.diameter_mm * r.diameter_mm;
+      ++n;
+    }
+    if (g.sim_diameter_mm) {
+      sim_d += *g.sim_diameter_mm;
+      ++nd;
+    }
+    if (g.sim_reduced_modulus_pa) {
+      sim_m += *g.sim_reduced_modulus_pa;
+      ++nm;
+    }
+  }
+  if (n > 0) {
+    in.diameter_mean_mm = sum_d / static_cast<double>(n);
+    if (n > 1) {
+      const double var =
+          (sum_d2 - sum_d * sum_d / static_cast<double>(n)) / static_cast<double>(n - 1);
+      in.diameter_sd_mm = std::sqrt(std::max(0.0, var));
+    }
+  }
+  if (nd > 0) in.sim_diameter_mm = sim_d / static_cast<double>(nd);
+  if (nm > 0) in.sim_reduced_modulus_pa = sim_m / static_cast<double>(nm);
+  return in;
+}
+
+std::vector<ModelSetting> model_settings(const NameResult& r, const ModelInputs& in) {
+  std::vector<ModelSetting> out;
+  if (!r.possible || r.mechanism == Mechanism::kNone) return out;
+  out.push_back(setting_for(r.of(r.mechanism), r, in));
+  for (const Mechanism m : r.tied) out.push_back(setting_for(r.of(m), r, in));
+  return out;
+}
+
+nlohmann::json to_json(const ModelSetting& s) {
+  return {{"mechanism", to_string(s.mechanism)},
+          {"where", s.where},
+          {"run_fragment", s.run_fragment},
+          {"settings", s.settings},
+          {"notes", s.notes}};
+}
+
+}  // namespace tetragel::diagnose

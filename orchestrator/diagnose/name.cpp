@@ -1,0 +1,819 @@
+#include "orchestrator/diagnose/name.h"
+
+#include <nlopt.h>
+
+#include <algorithm>
+#include <boost/math/distributions/fisher_f.hpp>
+#include <boost/math/distributions/normal.hpp>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <stdexcept>
+#include <tuple>
+
+#include "orchestrator/calibrate/objective.h"
+
+namespace tetragel::diagnose {
+
+std::string to_string(Mechanism mechanism) {
+  switch (mechanism) {
+    case Mechanism::kNone:
+      return "none";
+    case Mechanism::kDrainage:
+      return "drainage";
+    case Mechanism::kViscoelastic:
+      return "viscoelastic";
+    case Mechanism::kCompliance:
+      return "compliance";
+    case Mechanism::kPreCompression:
+      return "pre_compression";
+    case Mechanism::kAging:
+      return "aging";
+    case Mechanism::kSizeScatter:
+      return "size_scatter";
+  }
+  return "none";
+}
+
+std::string to_string(Holdout holdout) {
+  switch (holdout) {
+    case Holdout::kRate:
+      return "rate";
+    case Holdout::kProtocol:
+      return "protocol";
+    case Holdout::kNone:
+      return "none";
+  }
+  return "rate";
+}
+
+const std::vector<Candidate>& candidates() {
+  // The rate-stiffening amplitude A of drainage and viscoelastic: A > 0, the baseline is the
+  // slow (relaxed) limit and the recordings stiffen by up to 1 + A at fast rates; A < 0, the
+  // baseline is the fast limit (a model calibrated at the fastest rate) and the recordings are
+  // softer by up to |A| at slow rates.
+  static const ParameterSpec kAmplitude{
+      "A", "-", -0.8, 3.0, false, {-0.3, 0.3}, "rate-stiffening amplitude (fast / slow - 1)"};
+  static const std::vector<Candidate> kRegistry{
+      {Mechanism::kNone, "nothing is missing: the model as it is", "-", {}},
+      {Mechanism::kDrainage,
+       "water drainage through the network (poroelasticity)",
+       "stiffening with rate that saturates once the loading time eps d / v falls below the "
+       "drainage time; t_d grows as d^2",
+       {kAmplitude,
+        {"t_d_ref",
+         "s",
+         1e-3,
+         1e3,
+         true,
+         {0.1, 3.0},
+         "drainage time at the set's mean diameter d_ref (t_d = t_d_ref (d / d_ref)^2)"}}},
+      {Mechanism::kViscoelastic,
+       "viscoelastic network bonds (a Maxwell element beside the cohesion)",
+       "stiffening with rate that saturates once the loading time eps d / v falls below tau; "
+       "tau independent of the bead size",
+       {kAmplitude, {"tau", "s", 1e-3, 1e3, true, {0.1, 3.0}, "relaxation time"}}},
+      {Mechanism::kCompliance,
+       "the testing machine's compliance (frame deflection counted as bead strain)",
+       "recordings softer at large force, the same at every rate: eps_meas = eps + F / (k_c d)",
+       {{"k_c", "N/m", 1e3, 1e7, true, {1e4, 1e5, 1e6}, "frame stiffness"}}},
+      {Mechanism::kPreCompression,
+       "a strain-origin offset (pre-compression by the approach, or the contact point)",
+       "a shift of the strain axis: large at small strain (the Hertz onset), small at large "
+       "strain, the same at every rate",
+       {{"eps0",
+         "-",
+         -0.03,
+         0.03,
+         false,
+         {-0.01, 0.0, 0.01},
+         "strain already applied at the recordings' strain origin"}}},
+      {Mechanism::kAging,
+       "aging of the beads with storage time",
+       "ln F shifted by beta (age - mean age): differences between batches of different age, "
+       "at every rate and strain",
+       {{"beta",
+         "1/day",
+         -0.02,
+         0.02,
+         false,
+         {-0.002, 0.0, 0.002},
+         "change of ln F per day of storage"}}},
+      {Mechanism::kSizeScatter,
+       "the spread of bead diameters (the simulated ensemble covers packing seeds only)",
+       "replicate scatter beyond the simulation's, correlated with diameter: F ~ d^p at fixed "
+       "strain",
+       {{"p",
+         "-",
+         0.0,
+         4.0,
+         false,
+         {0.5, 2.0},
+         "exponent of the diameter at fixed strain (Hertz scaling: 2)"}}},
+  };
+  return kRegistry;
+}
+
+const Candidate& candidate(Mechanism mechanism) {
+  for (const Candidate& c : candidates()) {
+    if (c.mechanism == mechanism) return c;
+  }
+  throw std::logic_error("mechanism missing from the registry");
+}
+
+const Evidence& NameResult::of(Mechanism m) const {
+  for (const Evidence& e : evidence) {
+    if (e.mechanism == m) return e;
+  }
+  throw std::out_of_range("no evidence for " + to_string(m));
+}
+
+namespace {
+
+constexpr double kMmToM = 1e-3;
+// Observations beyond this z^2 carry no more information than "clearly wrong"; it keeps a
+// candidate that cannot predict a cell (eps0 pushing the curve off the grid) finite.
+constexpr double kUnpredictableCell = 1e4;
+// The scatter test's z is taken no further than this (p-values beyond 1e-15 are roundoff).
+constexpr double kMaxScatterZ = 8.0;
+// Diameter ratio (largest / smallest cell mean) under which the set has "one bead size".
+constexpr double kOneSizeRatio = 1.15;
+
+double normal_quantile(double p) { return boost::math::quantile(boost::math::normal(), p); }
+
+// Linear interpolation of ln F between grid points; nullopt off the grid or next to a gap.
+std::optional<double> log_force_at(const std::vector<std::optional<double>>& log_f,
+                                   const stats::StrainGrid& grid, double strain) {
+  const double position = (strain - grid.start) / grid.step;
+  if (position < 0.0) return std::nullopt;
+  const auto i = static_cast<std::size_t>(std::floor(position));
+  if (i >= log_f.size() || !log_f[i]) return std::nullopt;
+  const double t = position - static_cast<double>(i);
+  if (t < 1e-12) return log_f[i];
+  if (i + 1 >= log_f.size() || !log_f[i + 1]) return std::nullopt;
+  return *log_f[i] + t * (*log_f[i + 1] - *log_f[i]);
+}
+
+// ln of the rate-stiffening factor with y = t_load / t_relax (0 at the onset of loading).
+double log_rate_factor(double amplitude, double y) {
+  const double m = amplitude >= 0.0 ? 1.0 + amplitude / (1.0 + y) : 1.0 + amplitude * y / (1.0 + y);
+  return std::log(m);
+}
+
+}  // namespace
+
+std::vector<std::optional<double>> predict_log_force(
+    Mechanism mechanism, const std::vector<double>& theta,
+    const std::vector<std::optional<double>>& log_baseline, const stats::StrainGrid& grid,
+    const ReplicateContext& c, const SetReference& ref) {
+  std::vector<std::optional<double>> out(log_baseline.size());
+  const double d = c.diameter_mm > 0.0 ? c.diameter_mm : ref.diameter_mm;
+  switch (mechanism) {
+    case Mechanism::kNone:
+      return log_baseline;
+    case Mechanism::kDrainage:
+    case Mechanism::kViscoelastic: {
+      double t_relax = theta.at(1);
+      if (mechanism == Mechanism::kDrainage)
+        t_relax *= (d / ref.diameter_mm) * (d / ref.diameter_mm);
+      for (std::size_t i = 0; i < out.size(); ++i) {
+        if (!log_baseline[i]) continue;
+        const double t_load = grid.strain(i) * d / c.rate_mm_s;  // mm / (mm/s)
+        out[i] = *log_baseline[i] + log_rate_factor(theta.at(0), t_load / t_relax);
+      }
+      return out;
+    }
+    case Mechanism::kCompliance: {
+      // The recorded strain includes the frame's deflection F / k_c over the diameter: the
+      // recording at eps_meas is the baseline at the eps solving eps + F(eps) / (k_c d) = eps_meas.
+      // Walk both axes at once (eps_meas(eps) increases with eps wherever F does).
+      const double scale = 1.0 / (theta.at(0) * d * kMmToM);
+      std::vector<double> measured, log_f;
+      for (std::size_t i = 0; i < log_baseline.size(); ++i) {
+        if (!log_baseline[i]) continue;
+        const double e = grid.strain(i) + std::exp(*log_baseline[i]) * scale;
+        if (!measured.empty() && e <= measured.back()) continue;
+        measured.push_back(e);
+        log_f.push_back(*log_baseline[i]);
+      }
+      std::size_t k = 0;
+      for (std::size_t i = 0; i < out.size() && measured.size() >= 2; ++i) {
+        const double e = grid.strain(i);
+        if (e < measured.front()) continue;
+        while (k + 2 < measured.size() && measured[k + 1] < e) ++k;
+        if (e > measured[k + 1]) break;
+        const double t = (e - measured[k]) / (measured[k + 1] - measured[k]);
+        out[i] = log_f[k] + t * (log_f[k + 1] - log_f[k]);
+      }
+      return out;
+    }
+    case Mechanism::kPreCompression:
+      for (std::size_t i = 0; i < out.size(); ++i)
+        out[i] = log_force_at(log_baseline, grid, grid.strain(i) + theta.at(0));
+      return out;
+    case Mechanism::kAging: {
+      const double shift =
+          c.age_days && ref.age_days ? theta.at(0) * (*c.age_days - *ref.age_days) : 0.0;
+      for (std::size_t i = 0; i < out.size(); ++i) {
+        if (log_baseline[i]) out[i] = *log_baseline[i] + shift;
+      }
+      return out;
+    }
+    case Mechanism::kSizeScatter: {
+      const double shift = theta.at(0) * std::log(d / ref.diameter_mm);
+      for (std::size_t i = 0; i < out.size(); ++i) {
+        if (log_baseline[i]) out[i] = *log_baseline[i] + shift;
+      }
+      return out;
+    }
+  }
+  return out;
+}
+
+namespace {
+
+// A cell: one protocol, rate and batch; what the score needs, computed once.
+struct Cell {
+  std::size_t group = 0;
+  std::string protocol, batch;
+  double rate_mm_s = 0.0;
+  std::vector<std::optional<double>> log_baseline;
+  std::vector<std::size_t> members;  // indices into the group's replicates
+  std::vector<ReplicateContext> contexts;
+  std::vector<std::vector<std::optional<double>>> log_rec;  // per member
+  std::vector<std::size_t> points;                          // scored grid indices
+  std::vector<double> rec_log_mean, se, sim_variance;       // per scored point
+  std::size_t n_sim = 0;
+  bool scatter = false;  // the scatter test applies (n_sim >= 2, n_cell >= 2)
+  double mean_diameter_mm = 0.0;
+};
+
+struct CellScore {
+  double chi2 = 0.0;
+  std::size_t observations = 0;
+};
+
+std::vector<Cell> make_cells(const std::vector<NameGroup>& groups, const SetReference& ref) {
+  std::vector<Cell> cells;
+  for (std::size_t g = 0; g < groups.size(); ++g) {
+    const NameGroup& in = groups[g];
+    std::map<std::string, std::vector<std::size_t>> by_batch;
+    for (std::size_t i = 0; i < in.replicates.size(); ++i)
+      by_batch[in.replicates[i].batch].push_back(i);
+    for (const auto& [batch, members] : by_batch) {
+      Cell c;
+      c.group = g;
+      c.protocol = in.protocol;
+      c.batch = batch;
+      c.rate_mm_s = in.rate_mm_s;
+      c.members = members;
+      c.log_baseline.resize(in.simulated.size());
+      for (std::size_t i = 0; i < in.simulated.size(); ++i) {
+        if (in.simulated[i] && in.simulated[i]->mean_n > 0.0)
+          c.log_baseline[i] = std::log(in.simulated[i]->mean_n);
+      }
+      double log_d = 0.0;
+      for (const std::size_t m : members) {
+        const ReplicateCurve& r = in.replicates[m];
+        c.contexts.push_back(
+            {in.rate_mm_s, r.diameter_mm > 0.0 ? r.diameter_mm : ref.diameter_mm, r.age_days});
+        log_d += std::log(c.contexts.back().diameter_mm);
+        std::vector<std::optional<double>> l(in.simulated.size());
+        for (std::size_t i = 0; i < l.size() && i < r.force_n.size(); ++i) {
+          if (r.force_n[i] && *r.force_n[i] > 0.0) l[i] = std::log(*r.force_n[i]);
+        }
+        c.log_rec.push_back(std::move(l));
+      }
+      c.mean_diameter_mm = std::exp(log_d / static_cast<double>(members.size()));
+      cells.push_back(std::move(c));
+    }
+  }
+  return cells;
+}
+
+// Where every member of the cell has a value: the mean ln F and the sum of squared deviations.
+bool member_values(const Cell& c, std::size_t i, double& log_mean, double& ss) {
+  double sum = 0.0, sum_log = 0.0;
+  for (const auto& l : c.log_rec) {
+    if (!l[i]) return false;
+    sum += std::exp(*l[i]);
+    sum_log += *l[i];
+  }
+  const double n = static_cast<double>(c.log_rec.size());
+  log_mean = std::log(sum / n);
+  ss = 0.0;
+  for (const auto& l : c.log_rec) ss += (*l[i] - sum_log / n) * (*l[i] - sum_log / n);
+  return true;
+}
+
+// The pooled within-cell scatter of ln F per grid point, then each cell's scored points.
+void finish_cells(std::vector<Cell>& cells, const std::vector<NameGroup>& groups,
+                  const NameOptions& o) {
+  std::size_t points = 0;
+  for (const Cell& c : cells) points = std::max(points, c.log_baseline.size());
+  std::vector<double> ss(points, 0.0), df(points, 0.0);
+  for (const Cell& c : cells) {
+    if (c.log_rec.size() < 2) continue;
+    for (std::size_t i = 0; i < c.log_baseline.size(); ++i) {
+      double mean = 0.0, s = 0.0;
+      if (!member_values(c, i, mean, s)) continue;
+      ss[i] += s;
+      df[i] += static_cast<double>(c.log_rec.size() - 1);
+    }
+  }
+  for (Cell& c : cells) {
+    const NameGroup& g = groups[c.group];
+    std::size_t n_sim = 0;
+    bool sim_scatter = true;
+    for (std::size_t i = 0; i < c.log_baseline.size(); ++i) {
+      const double strain = o.grid.strain(i);
+      if (strain < o.window_lo - 1e-9 || strain > o.window_hi + 1e-9 || !c.log_baseline[i])
+        continue;
+      double log_mean = 0.0, s = 0.0;
+      if (!member_values(c, i, log_mean, s)) continue;
+      const PointStats& sim = *g.simulated[i];
+      const bool has_sim = sim.n >= 2 && sim.cv;
+      const double v_sim = has_sim ? *sim.cv * *sim.cv / static_cast<double>(sim.n) : 0.0;
+      const double v_rec =
+          df[i] > 0.0 ? ss[i] / df[i] / static_cast<double>(c.log_rec.size()) : 0.0;
+      if (v_sim + v_rec <= 0.0) continue;
+      c.points.push_back(i);
+      c.rec_log_mean.push_back(log_mean);
+      c.se.push_back(std::sqrt(v_sim + v_rec));
+      c.sim_variance.push_back(has_sim ? *sim.cv * *sim.cv : 0.0);
+      sim_scatter = sim_scatter && has_sim;
+      n_sim = n_sim == 0 ? sim.n : std::min(n_sim, sim.n);
+    }
+    c.n_sim = n_sim;
+    c.scatter = !c.points.empty() && sim_scatter && n_sim >= 2 && c.log_rec.size() >= 2;
+  }
+  cells.erase(
+      std::remove_if(cells.begin(), cells.end(), [](const Cell& c) { return c.points.empty(); }),
+      cells.end());
+}
+
+// The cell's observations under a candidate: the mean z^2 of its log residuals and, where it
+// applies, the squared z of its scatter test. `stride` thins the points (the fit).
+CellScore score_cell(const Cell& c, Mechanism m, const std::vector<double>& theta,
+                     const NameOptions& o, const SetReference& ref, std::size_t stride) {
+  std::vector<std::vector<std::optional<double>>> pred;
+  pred.reserve(c.contexts.size());
+  for (const ReplicateContext& ctx : c.contexts)
+    pred.push_back(predict_log_force(m, theta, c.log_baseline, o.grid, ctx, ref));
+  double sum_z2 = 0.0, residual_variance = 0.0, sim_variance = 0.0;
+  std::size_t counted = 0, wanted = 0;
+  const double n = static_cast<double>(c.contexts.size());
+  for (std::size_t k = 0; k < c.points.size(); k += stride) {
+    ++wanted;
+    const std::size_t i = c.points[k];
+    double sum = 0.0, sum_u = 0.0, sum_u2 = 0.0;
+    bool all = true;
+    for (std::size_t r = 0; r < pred.size() && all; ++r) {
+      if (!pred[r][i]) {
+        all = false;
+        break;
+      }
+      sum += std::exp(*pred[r][i]);
+      const double u = *c.log_rec[r][i] - *pred[r][i];
+      sum_u += u;
+      sum_u2 += u * u;
+    }
+    if (!all) continue;
+    const double z = (c.rec_log_mean[k] - std::log(sum / n)) / c.se[k];
+    sum_z2 += z * z;
+    ++counted;
+    if (c.scatter) {
+      residual_variance += (sum_u2 - sum_u * sum_u / n) / (n - 1.0);
+      sim_variance += c.sim_variance[k];
+    }
+  }
+  CellScore s;
+  s.observations = c.scatter ? 2 : 1;
+  // A cell the candidate cannot predict on most of its points scores as clearly wrong.
+  if (counted == 0 || 2 * counted < wanted) {
+    s.chi2 = kUnpredictableCell * static_cast<double>(s.observations);
+    return s;
+  }
+  s.chi2 = sum_z2 / static_cast<double>(counted);
+  if (c.scatter && sim_variance > 0.0) {
+    const double ratio = std::max(0.0, residual_variance / sim_variance);
+    const boost::math::fisher_f f(n - 1.0, static_cast<double>(c.n_sim - 1));
+    const double p = std::clamp(boost::math::cdf(f, ratio), 1e-15, 1.0 - 1e-15);
+    const double z = std::clamp(normal_quantile(p), -kMaxScatterZ, kMaxScatterZ);
+    s.chi2 += z * z;
+  }
+  return s;
+}
+
+CellScore score_cells(const std::vector<const Cell*>& cells, Mechanism m,
+                      const std::vector<double>& theta, const NameOptions& o,
+                      const SetReference& ref, std::size_t stride) {
+  CellScore total;
+  for (const Cell* c : cells) {
+    const CellScore s = score_cell(*c, m, theta, o, ref, stride);
+    total.chi2 += s.chi2;
+    total.observations += s.observations;
+  }
+  return total;
+}
+
+double from_unit(const ParameterSpec& p, double u) {
+  u = std::clamp(u, 0.0, 1.0);
+  if (p.log_scale) return std::exp(std::log(p.lo) + u * (std::log(p.hi) - std::log(p.lo)));
+  return p.lo + u * (p.hi - p.lo);
+}
+
+double to_unit(const ParameterSpec& p, double x) {
+  if (p.log_scale) return (std::log(x) - std::log(p.lo)) / (std::log(p.hi) - std::log(p.lo));
+  return (x - p.lo) / (p.hi - p.lo);
+}
+
+struct FitProblem {
+  const Candidate* candidate;
+  const std::vector<const Cell*>* cells;
+  const NameOptions* options;
+  const SetReference* reference;
+};
+
+std::vector<double> physical(const Candidate& c, const double* u) {
+  std::vector<double> theta(c.parameters.size());
+  for (std::size_t k = 0; k < theta.size(); ++k) theta[k] = from_unit(c.parameters[k], u[k]);
+  return theta;
+}
+
+double fit_objective(unsigned n, const double* u, double* gradient, void* data) {
+  (void)n;
+  (void)gradient;  // derivative-free (BOBYQA)
+  const auto* p = static_cast<const FitProblem*>(data);
+  return score_cells(*p->cells, p->candidate->mechanism, physical(*p->candidate, u), *p->options,
+                     *p->reference, p->options->fit_stride)
+      .chi2;
+}
+
+struct Fit {
+  std::vector<double> theta;
+  CellScore score;
+};
+
+// Weighted least squares within the prior box, from every start of the candidate's start grid;
+// the best end point wins (ties: the first start), so the fit is deterministic.
+Fit fit(const Candidate& c, const std::vector<const Cell*>& cells, const NameOptions& o,
+        const SetReference& ref) {
+  Fit best;
+  if (c.parameters.empty()) {
+    best.score = score_cells(cells, c.mechanism, {}, o, ref, o.fit_stride);
+    return best;
+  }
+  const std::size_t k = c.parameters.size();
+  std::vector<std::vector<double>> starts{{}};
+  for (const ParameterSpec& p : c.parameters) {
+    std::vector<std::vector<double>> next;
+    for (const auto& s : starts) {
+      for (const double x : p.starts) {
+        auto t = s;
+        t.push_back(to_unit(p, x));
+        next.push_back(std::move(t));
+      }
+    }
+    starts = std::move(next);
+  }
+  FitProblem problem{&c, &cells, &o, &ref};
+  const std::vector<double> lo(k, 0.0), hi(k, 1.0), step(k, 0.1);
+  double best_value = std::numeric_limits<double>::infinity();
+  std::vector<double> best_u;
+  for (std::vector<double> u : starts) {
+    nlopt_opt opt = nlopt_create(NLOPT_LN_BOBYQA, static_cast<unsigned>(k));
+    nlopt_set_lower_bounds(opt, lo.data());
+    nlopt_set_upper_bounds(opt, hi.data());
+    nlopt_set_min_objective(opt, fit_objective, &problem);
+    nlopt_set_maxeval(opt, o.max_evaluations);
+    nlopt_set_xtol_abs1(opt, 1e-4);
+    nlopt_set_initial_step(opt, step.data());
+    double value = std::numeric_limits<double>::infinity();
+    const nlopt_result rc = nlopt_optimize(opt, u.data(), &value);
+    nlopt_destroy(opt);
+    if (rc < 0 && rc != NLOPT_ROUNDOFF_LIMITED) continue;
+    // Re-evaluated rather than taken from the optimiser.
+    value = fit_objective(static_cast<unsigned>(k), u.data(), nullptr, &problem);
+    if (value < best_value) {
+      best_value = value;
+      best_u = u;
+    }
+  }
+  if (best_u.empty()) best_u = starts.front();
+  best.theta = physical(c, best_u.data());
+  best.score = score_cells(cells, c.mechanism, best.theta, o, ref, o.fit_stride);
+  return best;
+}
+
+bool same_rate(double a, double b) { return std::abs(a - b) <= 1e-9 * std::max(1.0, std::abs(b)); }
+
+// The folds: which cells are held out in each.
+std::vector<std::vector<bool>> folds(const std::vector<Cell>& cells, Holdout h) {
+  std::vector<std::vector<bool>> out;
+  if (h == Holdout::kNone) {
+    out.emplace_back(cells.size(), true);
+    return out;
+  }
+  if (h == Holdout::kRate) {
+    std::vector<double> rates;
+    for (const Cell& c : cells) {
+      if (std::none_of(rates.begin(), rates.end(),
+                       [&](double r) { return same_rate(r, c.rate_mm_s); }))
+        rates.push_back(c.rate_mm_s);
+    }
+    std::sort(rates.begin(), rates.end());
+    for (const double r : rates) {
+      std::vector<bool> held(cells.size());
+      for (std::size_t i = 0; i < cells.size(); ++i) held[i] = same_rate(cells[i].rate_mm_s, r);
+      out.push_back(std::move(held));
+    }
+    return out;
+  }
+  std::vector<std::string> protocols;
+  for (const Cell& c : cells) {
+    if (std::find(protocols.begin(), protocols.end(), c.protocol) == protocols.end())
+      protocols.push_back(c.protocol);
+  }
+  std::sort(protocols.begin(), protocols.end());
+  for (const std::string& p : protocols) {
+    std::vector<bool> held(cells.size());
+    for (std::size_t i = 0; i < cells.size(); ++i) held[i] = cells[i].protocol == p;
+    out.push_back(std::move(held));
+  }
+  return out;
+}
+
+SetReference set_reference(const std::vector<NameGroup>& groups) {
+  SetReference ref;
+  double log_d = 0.0, age = 0.0;
+  std::size_t nd = 0, na = 0;
+  for (const NameGroup& g : groups) {
+    for (const ReplicateCurve& r : g.replicates) {
+      if (r.diameter_mm > 0.0) {
+        log_d += std::log(r.diameter_mm);
+        ++nd;
+      }
+      if (r.age_days) {
+        age += *r.age_days;
+        ++na;
+      }
+    }
+  }
+  ref.diameter_mm = nd > 0 ? std::exp(log_d / static_cast<double>(nd)) : 1.0;
+  if (na > 0) ref.age_days = age / static_cast<double>(na);
+  return ref;
+}
+
+// Why a candidate cannot be judged on this set (empty: it can).
+std::string applicability(Mechanism m, const std::vector<NameGroup>& groups,
+                          const std::vector<Cell>& cells) {
+  if (m == Mechanism::kAging) {
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    std::size_t n = 0;
+    for (const NameGroup& g : groups) {
+      for (const ReplicateCurve& r : g.replicates) {
+        if (!r.age_days) continue;
+        lo = std::min(lo, *r.age_days);
+        hi = std::max(hi, *r.age_days);
+        ++n;
+      }
+    }
+    if (n < 2 || hi - lo < 1.0) return "needs recordings of different storage ages (age_days)";
+  }
+  if (m == Mechanism::kSizeScatter) {
+    if (std::none_of(cells.begin(), cells.end(), [](const Cell& c) { return c.scatter; }))
+      return "needs the simulation's scatter (two or more realisations per rate) to compare the "
+             "recordings' scatter with";
+    double lo = std::numeric_limits<double>::infinity(), hi = 0.0;
+    for (const Cell& c : cells) {
+      for (const ReplicateContext& x : c.contexts) {
+        lo = std::min(lo, x.diameter_mm);
+        hi = std::max(hi, x.diameter_mm);
+      }
+    }
+    if (!(hi > 1.01 * lo)) return "needs recordings of different diameters";
+  }
+  return "";
+}
+
+// The mean over a cell's replicates of the surrogate's force, where every replicate has a
+// prediction; the recordings' mean where every replicate has a value; the baseline.
+void cell_curves(const NameGroup& g, const std::vector<std::size_t>& members, Mechanism m,
+                 const std::vector<double>& theta, const NameOptions& o, const SetReference& ref,
+                 calibrate::Curve& predicted, calibrate::Curve& recorded,
+                 calibrate::Curve& baseline) {
+  const std::size_t n = g.simulated.size();
+  std::vector<std::optional<double>> log_baseline(n);
+  baseline.force_n.assign(n, std::nullopt);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (g.simulated[i] && g.simulated[i]->mean_n > 0.0) {
+      log_baseline[i] = std::log(g.simulated[i]->mean_n);
+      baseline.force_n[i] = g.simulated[i]->mean_n;
+    }
+  }
+  std::vector<double> sum_pred(n, 0.0), sum_rec(n, 0.0);
+  std::vector<bool> has_pred(n, true), has_rec(n, true);
+  for (const std::size_t k : members) {
+    const ReplicateCurve& r = g.replicates[k];
+    const ReplicateContext ctx{g.rate_mm_s, r.diameter_mm > 0.0 ? r.diameter_mm : ref.diameter_mm,
+                               r.age_days};
+    const auto pred = predict_log_force(m, theta, log_baseline, o.grid, ctx, ref);
+    for (std::size_t i = 0; i < n; ++i) {
+      if (pred[i]) {
+        sum_pred[i] += std::exp(*pred[i]);
+      } else {
+        has_pred[i] = false;
+      }
+      if (i < r.force_n.size() && r.force_n[i]) {
+        sum_rec[i] += *r.force_n[i];
+      } else {
+        has_rec[i] = false;
+      }
+    }
+  }
+  const double count = static_cast<double>(members.size());
+  predicted.force_n.assign(n, std::nullopt);
+  recorded.force_n.assign(n, std::nullopt);
+  for (std::size_t i = 0; i < n && count > 0; ++i) {
+    if (has_pred[i]) predicted.force_n[i] = sum_pred[i] / count;
+    if (has_rec[i]) recorded.force_n[i] = sum_rec[i] / count;
+  }
+}
+
+// One candidate's evidence: the per-fold fits scored on their held-out cells (kept in
+// `fold_theta` for the before/after table) and the fit on every cell for its parameters.
+Evidence evaluate(const Candidate& cand, const std::vector<NameGroup>& groups,
+                  const std::vector<Cell>& cells, const std::vector<std::vector<bool>>& held,
+                  const NameOptions& o, const SetReference& ref,
+                  std::vector<std::vector<double>>& fold_theta) {
+  Evidence e;
+  e.mechanism = cand.mechanism;
+  e.not_applicable = applicability(cand.mechanism, groups, cells);
+  e.applicable = e.not_applicable.empty();
+  if (!e.applicable) return e;
+  CellScore heldout;
+  double training = 0.0;
+  for (const std::vector<bool>& fold : held) {
+    std::vector<const Cell*> train, test;
+    for (std::size_t i = 0; i < cells.size(); ++i) {
+      if (fold[i]) test.push_back(&cells[i]);
+      if (!fold[i] || o.holdout == Holdout::kNone) train.push_back(&cells[i]);
+    }
+    const Fit f = fit(cand, train, o, ref);
+    training += f.score.chi2 / static_cast<double>(std::max<std::size_t>(1, f.score.observations));
+    const CellScore s = score_cells(test, cand.mechanism, f.theta, o, ref, 1);
+    heldout.chi2 += s.chi2;
+    heldout.observations += s.observations;
+    fold_theta.push_back(f.theta);
+  }
+  std::vector<double> theta = fold_theta.front();  // in sample: the one fold is every cell
+  if (o.holdout != Holdout::kNone) {
+    std::vector<const Cell*> all;
+    for (const Cell& c : cells) all.push_back(&c);
+    theta = fit(cand, all, o, ref).theta;
+  }
+  for (std::size_t k = 0; k < cand.parameters.size(); ++k) {
+    const ParameterSpec& p = cand.parameters[k];
+    const double u = to_unit(p, theta[k]);
+    e.parameters.push_back({p.name, p.unit, theta[k], p.lo, p.hi, u < 1e-3 || u > 1.0 - 1e-3});
+  }
+  const double n = static_cast<double>(heldout.observations);
+  e.training_score = training / static_cast<double>(held.size());
+  e.heldout_chi2 = heldout.chi2;
+  e.heldout_observations = heldout.observations;
+  e.heldout_score = heldout.chi2 / n;
+  e.penalty = static_cast<double>(cand.parameters.size()) * std::log(n) / n;
+  return e;
+}
+
+// Evidence against "none", the Schwarz weights, the winner and its ties (the rule in name.h).
+void decide(NameResult& out, const NameOptions& o) {
+  const double chi2_none = out.of(Mechanism::kNone).heldout_chi2;
+  double top = 0.0;
+  for (Evidence& e : out.evidence) {
+    if (!e.applicable) continue;
+    const double n = static_cast<double>(e.heldout_observations);
+    e.delta = (chi2_none - e.heldout_chi2) - e.penalty * n;
+    top = std::max(top, e.delta);
+  }
+  double total = 0.0;
+  for (Evidence& e : out.evidence) {
+    if (!e.applicable) continue;
+    e.weight = std::exp(0.5 * (e.delta - top));
+    total += e.weight;
+  }
+  const Evidence* best = nullptr;
+  for (Evidence& e : out.evidence) {
+    if (!e.applicable) continue;
+    e.weight /= total;
+    if (e.mechanism != Mechanism::kNone && (!best || e.delta > best->delta)) best = &e;
+  }
+  out.mechanism = Mechanism::kNone;
+  out.confidence = out.of(Mechanism::kNone).weight;
+  if (!best || best->delta < o.margin) return;
+  out.mechanism = best->mechanism;
+  out.confidence = best->weight;
+  for (const Evidence& e : out.evidence) {
+    if (!e.applicable || &e == best || e.mechanism == Mechanism::kNone) continue;
+    if (e.delta >= o.margin && best->delta - e.delta < o.tie) {
+      out.tied.push_back(e.mechanism);
+      out.confidence += e.weight;
+    }
+  }
+}
+
+// The before/after table: every held-out cell under its fold's fit of the winner.
+std::vector<RmsleRow> before_after(const std::vector<NameGroup>& groups,
+                                   const std::vector<Cell>& cells,
+                                   const std::vector<std::vector<bool>>& held, Mechanism shown,
+                                   const std::vector<std::vector<double>>& fold_theta,
+                                   const NameOptions& o, const SetReference& ref) {
+  std::vector<RmsleRow> rows;
+  const recordings::StrainWindow window{o.rmsle_lo, o.rmsle_hi};
+  for (std::size_t f = 0; f < held.size(); ++f) {
+    for (std::size_t i = 0; i < cells.size(); ++i) {
+      if (!held[f][i]) continue;
+      const Cell& c = cells[i];
+      const NameGroup& g = groups[c.group];
+      calibrate::Curve predicted, recorded, baseline;
+      cell_curves(g, c.members, shown, fold_theta[f], o, ref, predicted, recorded, baseline);
+      stats::StrainGrid grid = o.grid;
+      grid.points = g.simulated.size();
+      const calibrate::Comparison before = calibrate::compare(baseline, recorded, grid, window);
+      const calibrate::Comparison after = calibrate::compare(predicted, recorded, grid, window);
+      rows.push_back({c.protocol, c.rate_mm_s, c.batch, before.rmsle_log1p, before.rmsle_relative,
+                      after.rmsle_log1p, after.rmsle_relative, after.points});
+    }
+  }
+  std::sort(rows.begin(), rows.end(), [](const RmsleRow& a, const RmsleRow& b) {
+    return std::tie(a.protocol, a.rate_mm_s, a.batch) < std::tie(b.protocol, b.rate_mm_s, b.batch);
+  });
+  return rows;
+}
+
+// What the set can and cannot tell apart.
+std::vector<std::string> notes_on(const std::vector<Cell>& cells, const NameOptions& o) {
+  std::vector<std::string> notes;
+  double d_lo = std::numeric_limits<double>::infinity(), d_hi = 0.0;
+  for (const Cell& c : cells) {
+    d_lo = std::min(d_lo, c.mean_diameter_mm);
+    d_hi = std::max(d_hi, c.mean_diameter_mm);
+  }
+  if (d_hi < kOneSizeRatio * d_lo) {
+    notes.push_back(
+        "one bead size (cell mean diameters within " +
+        std::to_string(static_cast<int>(std::lround((kOneSizeRatio - 1.0) * 100))) +
+        " %): drainage (t_d grows as d^2) and viscoelastic bonds (tau independent of d) predict "
+        "the same monotonic curves; bead batches of different diameters, or holds, tell them "
+        "apart");
+  }
+  if (std::none_of(cells.begin(), cells.end(), [](const Cell& c) { return c.scatter; })) {
+    notes.push_back(
+        "the simulation's scatter is unknown (one realisation per rate): no scatter test, and "
+        "the residuals use the recordings' scatter only");
+  }
+  if (o.holdout == Holdout::kNone) {
+    notes.push_back(
+        "--holdout none: every score is in sample (the penalty is the only guard against "
+        "over-fitting)");
+  }
+  return notes;
+}
+
+}  // namespace
+
+NameResult name_mechanism(const std::vector<NameGroup>& groups, const NameOptions& o) {
+  NameResult out;
+  out.options = o;
+  out.reference = set_reference(groups);
+  std::vector<Cell> cells = make_cells(groups, out.reference);
+  finish_cells(cells, groups, o);
+  out.cells = cells.size();
+  const std::vector<std::vector<bool>> held = folds(cells, o.holdout);
+  if (cells.empty()) {
+    out.reason = "no cell (protocol x rate x batch) has a scored point";
+    return out;
+  }
+  if (o.holdout != Holdout::kNone && held.size() < 2) {
+    out.reason = "leave-one-" + to_string(o.holdout) + "-out needs two or more " +
+                 (o.holdout == Holdout::kRate ? "rates" : "protocols") +
+                 " (this set has one); use --holdout " +
+                 (o.holdout == Holdout::kRate ? "protocol or none" : "rate or none");
+    return out;
+  }
+  out.possible = true;
+  std::map<Mechanism, std::vector<std::vector<double>>> fold_theta;
+  for (const Candidate& c : candidates()) {
+    out.evidence.push_back(
+        evaluate(c, groups, cells, held, o, out.reference, fold_theta[c.mechanism]));
+  }
+  out.observations = out.of(Mechanism::kNone).heldout_observations;
+  decide(out, o);
+  out.rmsle =
+      before_after(groups, cells, held, out.mechanism, fold_theta[out.mechanism], o, out.reference);
+  out.notes = notes_on(cells, o);
+  return out;
+}
+
+}  // namespace tetragel::diagnose

@@ -1,0 +1,166 @@
+#pragma once
+// `tetragel diagnose`, step 2 (Name) at the screening level: which missing physics, if any,
+// explains how the recordings differ from the model? Pure functions on curves already on the
+// aggregation grid (no database; locate_inputs.h gathers them). docs/diagnose.md states the rules
+// and why.
+//
+// The registry holds candidate explanations (none, drainage, viscoelastic, compliance,
+// pre_compression, aging, size_scatter). Each is a cheap surrogate: a map from the baseline's
+// simulated log-force curve ln F_sim(eps) and a recording's metadata (rate, diameter, age) to a
+// predicted recording curve, with named parameters in physical units and prior ranges.
+//
+// Data: cells = protocol x rate x batch (one cell per rate without batches). Per cell and grid
+// point of the window
+//   r = ln mean_i F_rec,i - ln mean_i F_hat,i,   se^2 = cv_sim^2 / n_sim + s_pool^2 / n_cell,
+// z = r / se, with s_pool the within-cell scatter of ln F pooled over all cells (a per-cell
+// scatter from three replicates would make z heavy-tailed). A cell's mean z^2 over its points is
+// ONE observation (the residuals along a curve are mostly one per-bead factor, as in locate.h).
+// With the simulation's scatter known (n_sim >= 2) each cell adds a second observation, the
+// scatter test: the replicates' residual variance around their own predictions against the
+// simulation's, z_scat = Phi^-1(F_{n_cell-1, n_sim-1}(ratio)).
+//
+// Fit: weighted least squares of the log residuals (the sum of the observations' z^2) on the
+// training cells, within the prior ranges (NLopt BOBYQA from a fixed grid of starts).
+// Score: the same sum on held-out cells (leave-one-rate-out, leave-one-protocol-out, or in
+// sample), chi2_c over n observations; BIC-style penalty k ln(n); evidence against "none"
+//   Delta_c = chi2_none - chi2_c - k_c ln(n);
+// weights w_c ~ exp(Delta_c / 2) over the applicable candidates (Schwarz weights). The best
+// candidate is named when Delta >= margin (6: "strong" on the Kass-Raftery scale); any other
+// candidate within `tie` (2) of it is reported as tied with it.
+#include <cstddef>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "orchestrator/diagnose/locate.h"
+#include "orchestrator/stats/statistics.h"
+
+namespace tetragel::diagnose {
+
+enum class Mechanism {
+  kNone,
+  kDrainage,
+  kViscoelastic,
+  kCompliance,
+  kPreCompression,
+  kAging,
+  kSizeScatter,
+};
+std::string to_string(Mechanism mechanism);
+
+struct ParameterSpec {
+  std::string name, unit;
+  double lo = 0.0, hi = 0.0;  // prior range (the fit's bounds)
+  bool log_scale = false;     // searched on ln(value)
+  std::vector<double> starts;
+  std::string meaning;
+};
+
+struct Candidate {
+  Mechanism mechanism = Mechanism::kNone;
+  std::string physics;  // plain words: what is missing when it wins
+  std::string signature;
+  std::vector<ParameterSpec> parameters;
+};
+// The registry, in a fixed order (none first).
+const std::vector<Candidate>& candidates();
+const Candidate& candidate(Mechanism mechanism);
+
+// One analysed recording: its loading curve on the grid and its metadata.
+struct ReplicateCurve {
+  std::vector<std::optional<double>> force_n;  // [N] per grid point
+  double diameter_mm = 0.0;
+  std::optional<double> age_days;
+  std::string batch;  // empty: the set gives none
+};
+
+// A rate group of one protocol: the baseline envelope and the recordings.
+struct NameGroup {
+  std::string param_set_id, protocol;
+  double rate_mm_s = 0.0;
+  std::vector<std::optional<PointStats>> simulated;
+  std::vector<ReplicateCurve> replicates;
+  // The simulated bead (stored scalars), for Model; nullopt when not stored.
+  std::optional<double> sim_diameter_mm, sim_reduced_modulus_pa;
+};
+
+// What a surrogate reads besides the baseline: the recording's test and the set's references.
+struct ReplicateContext {
+  double rate_mm_s = 0.0, diameter_mm = 0.0;
+  std::optional<double> age_days;
+};
+struct SetReference {
+  double diameter_mm = 0.0;        // geometric mean diameter of the set's replicates
+  std::optional<double> age_days;  // mean age, when ages are given
+};
+
+// The surrogate's prediction ln F_hat on every grid point of `log_baseline` (ln F_sim, nullopt
+// where the baseline has no positive value); nullopt where it cannot predict.
+std::vector<std::optional<double>> predict_log_force(
+    Mechanism mechanism, const std::vector<double>& parameters,
+    const std::vector<std::optional<double>>& log_baseline, const stats::StrainGrid& grid,
+    const ReplicateContext& context, const SetReference& reference);
+
+enum class Holdout { kRate, kProtocol, kNone };
+std::string to_string(Holdout holdout);
+
+struct NameOptions {
+  stats::StrainGrid grid;                     // the aggregation grid
+  double window_lo = 0.02, window_hi = 0.60;  // strains scored
+  std::size_t fit_stride = 2;                 // every 2nd scored point in the fit (0.01 strain)
+  Holdout holdout = Holdout::kRate;
+  double margin = 6.0;                      // Delta over "none" that names a candidate
+  double tie = 2.0;                         // candidates within this of the best are tied with it
+  int max_evaluations = 200;                // per start
+  double rmsle_lo = 0.10, rmsle_hi = 0.50;  // the validation table's window
+};
+
+struct FittedParameter {
+  std::string name, unit;
+  double value = 0.0, lo = 0.0, hi = 0.0;
+  bool at_bound = false;
+};
+
+struct Evidence {
+  Mechanism mechanism = Mechanism::kNone;
+  bool applicable = true;
+  std::string not_applicable;               // why, when not
+  std::vector<FittedParameter> parameters;  // fitted on every cell
+  double training_score = 0.0;  // chi2 / n on the training cells, averaged over the folds
+  double heldout_chi2 = 0.0;
+  std::size_t heldout_observations = 0;
+  double heldout_score = 0.0;  // chi2 / n
+  double penalty = 0.0;        // k ln(n) / n
+  double delta = 0.0;          // against none (0 for none)
+  double weight = 0.0;
+};
+
+// Before and after on one held-out cell (protocol x rate, and batch where the set has batches):
+// RMSLE (calibrate/objective.h) of the baseline and of the surrogate's held-out prediction
+// against the cell's mean recorded curve.
+struct RmsleRow {
+  std::string protocol;
+  double rate_mm_s = 0.0;
+  std::string batch;
+  std::optional<double> before_log1p, before_relative, after_log1p, after_relative;
+  std::size_t points = 0;
+};
+
+struct NameResult {
+  NameOptions options;
+  bool possible = false;  // false: too few rates/protocols to hold any out
+  std::string reason;     // why not possible
+  Mechanism mechanism = Mechanism::kNone;
+  std::vector<Mechanism> tied;     // others within `tie` of the named one
+  double confidence = 0.0;         // weight of the named mechanism (with its ties)
+  std::vector<Evidence> evidence;  // every candidate, registry order
+  std::vector<RmsleRow> rmsle;     // the winner's (or, for none, the baseline's) held-out table
+  std::size_t cells = 0, observations = 0;
+  SetReference reference;
+  std::vector<std::string> notes;
+  const Evidence& of(Mechanism m) const;
+};
+
+NameResult name_mechanism(const std::vector<NameGroup>& groups, const NameOptions& options = {});
+
+}  // namespace tetragel::diagnose

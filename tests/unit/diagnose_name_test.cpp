@@ -1,0 +1,523 @@
+// Name (orchestrator/diagnose/name.h) on synthetic recording sets made from a baseline curve
+// with one effect hidden in them, written here in closed form independently of the surrogates:
+// every candidate is named on its own sets, sets without an effect give "none", a fitted
+// parameter comes back, the held-out RMSLE falls; with one bead size drainage and viscoelastic
+// bonds are reported as tied; a confusion matrix over candidates x seeds; the Model mapping and
+// the report fields, through Locate on the same sets.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <iostream>
+#include <map>
+#include <random>
+#include <sstream>
+
+#include "orchestrator/diagnose/model.h"
+#include "orchestrator/diagnose/name.h"
+#include "orchestrator/diagnose/report.h"
+
+namespace tetragel::diagnose {
+namespace {
+
+constexpr std::size_t kPoints = 121;  // 0.000-0.600 by 0.005
+const std::vector<double> kRates{0.1, 0.15, 0.3, 0.5, 1.0, 3.0};
+constexpr double kDiameterRef = 2.2;  // mm
+
+double strain(std::size_t i) { return 0.005 * static_cast<double>(i); }
+
+// The baseline: a Hertz onset times an exponential stiffening, ~0.27 N at eps = 0.3.
+double baseline(double eps) {
+  return eps > 0.0 ? 0.5 * std::pow(eps, 1.5) * std::exp(4.0 * eps) : 0.0;
+}
+
+struct Batch {
+  std::string name;
+  double diameter_mm = kDiameterRef, age_days = 30.0;
+};
+
+struct Design {
+  std::vector<Batch> batches;
+  std::size_t replicates_per_batch = 3;
+  double bead_cv = 0.08;      // per-bead stiffness factor (the replicate scatter)
+  double point_cv = 0.01;     // noise along one curve
+  double diameter_cv = 0.04;  // within a batch
+  std::size_t n_sim = 10;
+  double sim_cv = 0.08;
+  bool batch_labels = true;
+};
+
+// Three batches of different diameters and ages (ages not in the order of the diameters, so
+// that aging and size are not the same pattern).
+Design three_batches() { return {{{"A", 1.6, 150.0}, {"B", 2.2, 320.0}, {"C", 2.9, 20.0}}, 3}; }
+// One bead size, one age, no batch labels: 9 replicates per rate.
+Design one_size() {
+  Design d{{{"", kDiameterRef, 30.0}}, 9};
+  d.batch_labels = false;
+  return d;
+}
+
+struct Hidden {
+  Mechanism mechanism = Mechanism::kNone;
+  double a = 0.0, b = 0.0;  // the effect's parameters (see truth_force)
+};
+
+// The recording's true force at recorded strain eps: the baseline with the hidden effect, in
+// closed form (not through predict_log_force).
+double truth_force(const Hidden& h, double eps, double rate, double d, double age,
+                   double mean_age) {
+  switch (h.mechanism) {
+    case Mechanism::kNone:
+      return baseline(eps);
+    case Mechanism::kDrainage:
+    case Mechanism::kViscoelastic: {
+      // a = A, b = t_d at 2.2 mm (drainage, ~d^2) or tau.
+      const double t =
+          h.mechanism == Mechanism::kDrainage ? h.b * (d / kDiameterRef) * (d / kDiameterRef) : h.b;
+      const double x = t / (eps * d / rate);
+      const double m = h.a >= 0 ? 1.0 + h.a * x / (1.0 + x) : 1.0 + h.a / (1.0 + x);
+      return baseline(eps) * m;
+    }
+    case Mechanism::kCompliance: {
+      // a = k_c [N/m]: solve e + F(e) / (k_c d) = eps for the bead's own strain e by bisection.
+      double lo = 0.0, hi = eps;
+      for (int k = 0; k < 100; ++k) {
+        const double mid = 0.5 * (lo + hi);
+        (mid + baseline(mid) / (h.a * d * 1e-3) < eps ? lo : hi) = mid;
+      }
+      return baseline(0.5 * (lo + hi));
+    }
+    case Mechanism::kPreCompression:
+      return baseline(eps + h.a);  // a = eps0
+    case Mechanism::kAging:
+      return baseline(eps) * std::exp(h.a * (age - mean_age));  // a = beta [1/day]
+    case Mechanism::kSizeScatter:
+      return baseline(eps) * std::pow(d / kDiameterRef, h.a);  // a = exponent
+  }
+  return baseline(eps);
+}
+
+std::vector<NameGroup> make_set(const Hidden& h, const Design& design, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  double mean_age = 0.0;
+  for (const Batch& b : design.batches) mean_age += b.age_days;
+  mean_age /= static_cast<double>(design.batches.size());
+  std::vector<NameGroup> out;
+  for (const double rate : kRates) {
+    NameGroup g;
+    g.param_set_id = "p";
+    g.protocol = "monotonic";
+    g.rate_mm_s = rate;
+    // The simulated ensemble's mean is off the baseline by its own standard error.
+    const double sim_error =
+        std::exp(design.sim_cv / std::sqrt(static_cast<double>(design.n_sim)) * normal(rng));
+    for (std::size_t i = 0; i < kPoints; ++i) {
+      g.simulated.push_back(
+          PointStats{design.n_sim, baseline(strain(i)) * sim_error, design.sim_cv});
+    }
+    for (const Batch& b : design.batches) {
+      for (std::size_t k = 0; k < design.replicates_per_batch; ++k) {
+        ReplicateCurve r;
+        r.diameter_mm = b.diameter_mm * (1.0 + design.diameter_cv * normal(rng));
+        r.age_days = b.age_days;
+        if (design.batch_labels) r.batch = b.name;
+        const double bead = std::exp(design.bead_cv * normal(rng));
+        for (std::size_t i = 0; i < kPoints; ++i) {
+          const double f = truth_force(h, strain(i), rate, r.diameter_mm, b.age_days, mean_age);
+          r.force_n.push_back(i == 0 ? std::optional<double>(0.0)
+                                     : f * bead * (1.0 + design.point_cv * normal(rng)));
+        }
+        g.replicates.push_back(std::move(r));
+      }
+    }
+    out.push_back(std::move(g));
+  }
+  return out;
+}
+
+// Moderate amplitudes, one per seed index (the sign of A alternates).
+Hidden hidden(Mechanism m, std::size_t k) {
+  switch (m) {
+    case Mechanism::kNone:
+      return {m, 0.0, 0.0};
+    case Mechanism::kDrainage:
+      return {m, std::vector<double>{-0.3, 0.35, -0.25}[k % 3],
+              std::vector<double>{1.0, 0.5, 2.0}[k % 3]};
+    case Mechanism::kViscoelastic:
+      return {m, std::vector<double>{-0.3, 0.3, -0.25}[k % 3],
+              std::vector<double>{0.5, 1.0, 2.0}[k % 3]};
+    case Mechanism::kCompliance:
+      return {m, std::vector<double>{3e4, 2e4, 5e4}[k % 3], 0.0};
+    case Mechanism::kPreCompression:
+      return {m, std::vector<double>{0.01, -0.008, 0.012}[k % 3], 0.0};
+    case Mechanism::kAging:
+      return {m, std::vector<double>{0.0015, -0.0012, 0.002}[k % 3], 0.0};
+    case Mechanism::kSizeScatter:
+      return {m, 2.0, 0.0};
+  }
+  return {m, 0.0, 0.0};
+}
+
+std::string evidence_table(const NameResult& r) {
+  std::ostringstream out;
+  for (const Evidence& e : r.evidence) {
+    out << to_string(e.mechanism) << ": ";
+    if (!e.applicable) {
+      out << "n/a (" << e.not_applicable << ")\n";
+      continue;
+    }
+    for (const FittedParameter& p : e.parameters) out << p.name << "=" << p.value << " ";
+    out << "train " << e.training_score << " held " << e.heldout_score << " pen " << e.penalty
+        << " delta " << e.delta << " w " << e.weight << "\n";
+  }
+  return out.str();
+}
+
+const FittedParameter& parameter(const NameResult& r, Mechanism m, const std::string& name) {
+  for (const FittedParameter& p : r.of(m).parameters) {
+    if (p.name == name) return p;
+  }
+  throw std::out_of_range(name);
+}
+
+TEST(DiagnoseName, RegistryHasEveryCandidateWithUnitsAndPriors) {
+  const std::vector<std::string> names{
+      "none", "drainage", "viscoelastic", "compliance", "pre_compression", "aging", "size_scatter"};
+  ASSERT_EQ(candidates().size(), names.size());
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    const Candidate& c = candidates()[i];
+    EXPECT_EQ(to_string(c.mechanism), names[i]);
+    EXPECT_FALSE(c.physics.empty());
+    for (const ParameterSpec& p : c.parameters) {
+      EXPECT_FALSE(p.unit.empty()) << p.name;
+      EXPECT_LT(p.lo, p.hi) << p.name;
+      for (const double s : p.starts) {
+        EXPECT_GE(s, p.lo) << p.name;
+        EXPECT_LE(s, p.hi) << p.name;
+      }
+    }
+  }
+  EXPECT_TRUE(candidates()[0].parameters.empty());
+}
+
+// The surrogates against the closed forms the sets are made with (the same physics, written
+// twice).
+TEST(DiagnoseName, SurrogatesReproduceTheClosedForms) {
+  std::vector<std::optional<double>> log_base(kPoints);
+  for (std::size_t i = 1; i < kPoints; ++i) log_base[i] = std::log(baseline(strain(i)));
+  const stats::StrainGrid grid;
+  const SetReference ref{kDiameterRef, 100.0};
+  const ReplicateContext ctx{0.3, 2.9, 250.0};
+  struct Case {
+    Hidden h;
+    std::vector<double> theta;
+  };
+  const std::vector<Case> cases{
+      {{Mechanism::kDrainage, -0.3, 1.0}, {-0.3, 1.0}},
+      {{Mechanism::kDrainage, 0.4, 0.2}, {0.4, 0.2}},
+      {{Mechanism::kViscoelastic, -0.2, 0.7}, {-0.2, 0.7}},
+      {{Mechanism::kCompliance, 2e4, 0.0}, {2e4}},
+      {{Mechanism::kPreCompression, 0.01, 0.0}, {0.01}},
+      {{Mechanism::kAging, 0.002, 0.0}, {0.002}},
+      {{Mechanism::kSizeScatter, 2.0, 0.0}, {2.0}},
+  };
+  for (const Case& c : cases) {
+    const auto p = predict_log_force(c.h.mechanism, c.theta, log_base, grid, ctx, ref);
+    for (std::size_t i = 4; i < kPoints - 4; ++i) {
+      ASSERT_TRUE(p[i]) << to_string(c.h.mechanism) << " " << i;
+      const double want = std::log(truth_force(c.h, strain(i), 0.3, 2.9, 250.0, 100.0));
+      // Compliance and the strain shift interpolate ln F between grid points.
+      const double tol =
+          c.h.mechanism == Mechanism::kCompliance || c.h.mechanism == Mechanism::kPreCompression
+              ? 2e-3
+              : 1e-12;
+      EXPECT_NEAR(*p[i], want, tol) << to_string(c.h.mechanism) << " eps " << strain(i);
+    }
+  }
+}
+
+NameResult name_set(Mechanism m, std::size_t k, const Design& design, NameOptions o = {}) {
+  return name_mechanism(make_set(hidden(m, k), design, 1000 + 17 * k + 101 * static_cast<int>(m)),
+                        o);
+}
+
+TEST(DiagnoseName, EveryCandidateIsNamedOnItsOwnSet) {
+  for (const Candidate& c : candidates()) {
+    const NameResult r = name_set(c.mechanism, 0, three_batches());
+    ASSERT_TRUE(r.possible) << r.reason;
+    EXPECT_EQ(r.mechanism, c.mechanism) << to_string(c.mechanism) << "\n" << evidence_table(r);
+    EXPECT_TRUE(r.tied.empty()) << to_string(c.mechanism) << "\n" << evidence_table(r);
+    EXPECT_GT(r.confidence, 0.5) << to_string(c.mechanism) << "\n" << evidence_table(r);
+  }
+}
+
+TEST(DiagnoseName, NoEffectGivesNoneAndTheHeldOutScoreIsAboutOne) {
+  for (std::size_t k = 0; k < 3; ++k) {
+    for (const Design& d : {three_batches(), one_size()}) {
+      const NameResult r = name_set(Mechanism::kNone, k, d);
+      ASSERT_TRUE(r.possible);
+      EXPECT_EQ(r.mechanism, Mechanism::kNone) << evidence_table(r);
+      // Under the truth each observation's z^2 has mean one.
+      EXPECT_GT(r.of(Mechanism::kNone).heldout_score, 0.3) << evidence_table(r);
+      EXPECT_LT(r.of(Mechanism::kNone).heldout_score, 2.5) << evidence_table(r);
+    }
+  }
+}
+
+TEST(DiagnoseName, FittedParametersComeBack) {
+  // Drainage: t_d at 2.2 mm = 1 s, A = -0.3 (seed index 0).
+  NameResult r = name_set(Mechanism::kDrainage, 0, three_batches());
+  ASSERT_EQ(r.mechanism, Mechanism::kDrainage) << evidence_table(r);
+  // The set's reference diameter is the geometric mean of the replicates' (~2.17 mm), so the
+  // fitted t_d_ref is the truth scaled by (d_ref / 2.2)^2.
+  const double scale = std::pow(r.reference.diameter_mm / kDiameterRef, 2.0);
+  EXPECT_NEAR(std::log(parameter(r, Mechanism::kDrainage, "t_d_ref").value / scale), 0.0,
+              std::log(1.5))
+      << evidence_table(r);
+  EXPECT_NEAR(parameter(r, Mechanism::kDrainage, "A").value, -0.3, 0.08) << evidence_table(r);
+  // Compliance: k_c = 3e4 N/m within 30 %.
+  r = name_set(Mechanism::kCompliance, 0, three_batches());
+  ASSERT_EQ(r.mechanism, Mechanism::kCompliance) << evidence_table(r);
+  EXPECT_NEAR(std::log(parameter(r, Mechanism::kCompliance, "k_c").value / 3e4), 0.0, std::log(1.3))
+      << evidence_table(r);
+  // Strain origin: eps0 = 0.01 within 0.002; size exponent 2 within 0.5.
+  r = name_set(Mechanism::kPreCompression, 0, three_batches());
+  EXPECT_NEAR(parameter(r, Mechanism::kPreCompression, "eps0").value, 0.01, 0.002)
+      << evidence_table(r);
+  r = name_set(Mechanism::kSizeScatter, 0, three_batches());
+  EXPECT_NEAR(parameter(r, Mechanism::kSizeScatter, "p").value, 2.0, 0.5) << evidence_table(r);
+}
+
+TEST(DiagnoseName, HeldOutRmsleFallsForTheNamedMechanism) {
+  for (const Mechanism m : {Mechanism::kDrainage, Mechanism::kCompliance,
+                            Mechanism::kPreCompression, Mechanism::kAging}) {
+    const NameResult r = name_set(m, 0, three_batches());
+    ASSERT_EQ(r.mechanism, m) << evidence_table(r);
+    // One row per held-out cell: six rates x three batches.
+    ASSERT_EQ(r.rmsle.size(), 3 * kRates.size());
+    double before = 0.0, after = 0.0;
+    for (const RmsleRow& row : r.rmsle) {
+      ASSERT_TRUE(row.before_relative && row.after_relative && row.before_log1p && row.after_log1p);
+      before += *row.before_relative;
+      after += *row.after_relative;
+      EXPECT_GT(row.points, 70u);  // 0.10-0.50 by 0.005: 81 points
+    }
+    EXPECT_LT(after, 0.7 * before) << to_string(m) << " before " << before << " after " << after;
+  }
+}
+
+TEST(DiagnoseName, OneBeadSizeTiesDrainageWithViscoelasticBonds) {
+  for (const Mechanism m : {Mechanism::kDrainage, Mechanism::kViscoelastic}) {
+    const NameResult r = name_set(m, 0, one_size());
+    ASSERT_TRUE(r.possible);
+    const bool named_pair =
+        (r.mechanism == Mechanism::kDrainage || r.mechanism == Mechanism::kViscoelastic) &&
+        r.tied.size() == 1 &&
+        (r.tied[0] == Mechanism::kDrainage || r.tied[0] == Mechanism::kViscoelastic) &&
+        r.tied[0] != r.mechanism;
+    EXPECT_TRUE(named_pair) << to_string(m) << "\n" << evidence_table(r);
+    // The weight is split between the two, not given to one.
+    EXPECT_GT(r.of(Mechanism::kDrainage).weight, 0.15) << evidence_table(r);
+    EXPECT_GT(r.of(Mechanism::kViscoelastic).weight, 0.15) << evidence_table(r);
+    EXPECT_GT(r.confidence, 0.8) << evidence_table(r);
+    ASSERT_FALSE(r.notes.empty());
+    EXPECT_NE(r.notes.front().find("one bead size"), std::string::npos);
+  }
+}
+
+TEST(DiagnoseName, NamingNeedsSomethingToHoldOut) {
+  std::vector<NameGroup> one_rate = make_set(hidden(Mechanism::kDrainage, 0), one_size(), 5);
+  one_rate.resize(1);
+  const NameResult r = name_mechanism(one_rate);
+  EXPECT_FALSE(r.possible);
+  EXPECT_NE(r.reason.find("two or more rates"), std::string::npos) << r.reason;
+  NameOptions o;
+  o.holdout = Holdout::kProtocol;
+  EXPECT_FALSE(name_mechanism(make_set(hidden(Mechanism::kNone, 0), one_size(), 5), o).possible);
+  o.holdout = Holdout::kNone;
+  const NameResult in_sample = name_mechanism(one_rate, o);
+  EXPECT_TRUE(in_sample.possible);
+  EXPECT_EQ(in_sample.rmsle.size(), 1u);
+}
+
+TEST(DiagnoseName, AgingAndSizeNeedTheirMetadata) {
+  Design d = one_size();
+  d.diameter_cv = 0.0;
+  d.n_sim = 1;
+  const NameResult r = name_set(Mechanism::kNone, 1, d);
+  EXPECT_FALSE(r.of(Mechanism::kAging).applicable);
+  EXPECT_FALSE(r.of(Mechanism::kSizeScatter).applicable);
+  EXPECT_TRUE(r.of(Mechanism::kDrainage).applicable);
+  EXPECT_EQ(r.mechanism, Mechanism::kNone) << evidence_table(r);
+}
+
+// Candidates x seeds: >= 90 % named correctly and no false mechanism on the none sets.
+TEST(DiagnoseName, ConfusionMatrix) {
+  constexpr std::size_t kSeeds = 3;
+  std::map<std::pair<Mechanism, Mechanism>, int> matrix;
+  std::size_t correct = 0, sets = 0, false_on_none = 0;
+  for (const Candidate& truth : candidates()) {
+    for (std::size_t k = 0; k < kSeeds; ++k) {
+      const NameResult r = name_set(truth.mechanism, k, three_batches());
+      ++matrix[{truth.mechanism, r.mechanism}];
+      ++sets;
+      const bool right = r.mechanism == truth.mechanism && r.tied.empty();
+      if (right) ++correct;
+      if (!right) {
+        std::cout << to_string(truth.mechanism) << " seed " << k << " named "
+                  << to_string(r.mechanism) << "\n"
+                  << evidence_table(r);
+      }
+      if (truth.mechanism == Mechanism::kNone && r.mechanism != Mechanism::kNone) ++false_on_none;
+    }
+  }
+  std::ostringstream table;
+  table << "truth \\ named:";
+  for (const Candidate& c : candidates()) table << " " << to_string(c.mechanism);
+  for (const Candidate& t : candidates()) {
+    table << "\n" << to_string(t.mechanism) << ":";
+    for (const Candidate& c : candidates()) table << " " << matrix[{t.mechanism, c.mechanism}];
+  }
+  std::cout << table.str() << "\ncorrect " << correct << " / " << sets << "\n";
+  EXPECT_GE(static_cast<double>(correct), 0.9 * static_cast<double>(sets)) << table.str();
+  EXPECT_EQ(false_on_none, 0u) << table.str();
+}
+
+// Locate's input from the same set: the simulated envelope and the replicates' envelope.
+std::vector<GroupInput> locate_inputs(const std::vector<NameGroup>& set) {
+  std::vector<GroupInput> out;
+  for (const NameGroup& g : set) {
+    GroupInput in{g.param_set_id, g.protocol, std::string("loading"), g.rate_mm_s, g.simulated, {}};
+    for (std::size_t i = 0; i < g.simulated.size(); ++i) {
+      double sum = 0.0, sum2 = 0.0;
+      for (const ReplicateCurve& r : g.replicates) {
+        sum += *r.force_n[i];
+        sum2 += *r.force_n[i] * *r.force_n[i];
+      }
+      const double n = static_cast<double>(g.replicates.size());
+      const double mean = sum / n;
+      const double sd = std::sqrt(std::max(0.0, (sum2 - sum * sum / n) / (n - 1.0)));
+      in.recorded.push_back(PointStats{
+          g.replicates.size(), mean, mean > 0.0 ? std::optional<double>(sd / mean) : std::nullopt});
+    }
+    out.push_back(std::move(in));
+  }
+  return out;
+}
+
+TEST(DiagnoseModel, DrainageTimeBecomesAPermeability) {
+  // k = L^2 mu / (t_d M): L = 1.1 mm, mu = 1e-3 Pa s, t_d = 1 s, M = 200 kPa -> 6.05e-15 m^2.
+  EXPECT_NEAR(permeability_for_drainage_time(1.0, 1.1e-3, 2e5, 1e-3), 6.05e-15, 1e-20);
+  std::vector<NameGroup> set = make_set(hidden(Mechanism::kDrainage, 0), three_batches(), 1000);
+  for (NameGroup& g : set) {
+    g.sim_diameter_mm = 2.2;
+    g.sim_reduced_modulus_pa = 2e5;
+  }
+  const NameResult r = name_mechanism(set);
+  ASSERT_EQ(r.mechanism, Mechanism::kDrainage) << evidence_table(r);
+  const std::vector<ModelSetting> m = model_settings(r, model_inputs(set));
+  ASSERT_EQ(m.size(), 1u);
+  EXPECT_EQ(m[0].where, "solver");
+  const double t_ref = parameter(r, Mechanism::kDrainage, "t_d_ref").value;
+  const double t_d = t_ref * std::pow(2.2 / r.reference.diameter_mm, 2.0);
+  const double k = m[0].run_fragment.at("mechanisms").at("drainage").at("permeability_m2");
+  EXPECT_NEAR(k / (1.1e-3 * 1.1e-3 * 1e-3 / (t_d * 2e5)), 1.0, 1e-12);
+  EXPECT_DOUBLE_EQ(m[0].run_fragment.at("mechanisms").at("drainage").at("viscosity_pa_s"), 1e-3);
+  // A < 0: the baseline is the fast limit; the network must be softened by 1 + A.
+  EXPECT_NEAR(m[0].settings.at("cohesion_scale").get<double>(),
+              1.0 + parameter(r, Mechanism::kDrainage, "A").value, 1e-12);
+}
+
+TEST(DiagnoseModel, ViscoelasticBondsAndInstrumentEffectsGoWhereTheyBelong) {
+  NameResult r = name_set(Mechanism::kViscoelastic, 1, three_batches());  // A = +0.3
+  ASSERT_EQ(r.mechanism, Mechanism::kViscoelastic) << evidence_table(r);
+  std::vector<ModelSetting> m = model_settings(r, {});
+  ASSERT_EQ(m.size(), 1u);
+  const nlohmann::json& maxwell = m[0].run_fragment.at("mechanisms").at("maxwell");
+  EXPECT_DOUBLE_EQ(maxwell.at("relaxation_time_s"),
+                   parameter(r, Mechanism::kViscoelastic, "tau").value);
+  EXPECT_DOUBLE_EQ(maxwell.at("stiffness_ratio"),
+                   parameter(r, Mechanism::kViscoelastic, "A").value);
+  r = name_set(Mechanism::kCompliance, 0, three_batches());
+  ASSERT_EQ(r.mechanism, Mechanism::kCompliance) << evidence_table(r);
+  m = model_settings(r, {});
+  ASSERT_EQ(m.size(), 1u);
+  EXPECT_EQ(m[0].where, "comparison");
+  EXPECT_TRUE(m[0].run_fragment.is_null());
+  EXPECT_TRUE(model_settings(name_set(Mechanism::kNone, 0, three_batches()), {}).empty());
+}
+
+TEST(DiagnoseReport, LocateThenNameFillsTheIssueFields) {
+  const std::vector<NameGroup> set =
+      make_set(hidden(Mechanism::kDrainage, 0), three_batches(), 1000);
+  const LocateResult located = locate(locate_inputs(set));
+  ASSERT_TRUE(located.significant());
+  Diagnosis d;
+  d.param_set_id = "p";
+  d.name = name_mechanism(set);
+  d.model = model_settings(d.name, model_inputs(set));
+  const nlohmann::json j = report_json(located, {"sim", "rec", {}}, &d);
+  EXPECT_EQ(j.at("step"), "name");
+  EXPECT_EQ(j.at("mechanism"), "drainage");
+  EXPECT_TRUE(j.at("named").get<bool>());
+  EXPECT_GT(j.at("confidence").get<double>(), 0.5);
+  EXPECT_FALSE(j.at("located").empty());
+  ASSERT_EQ(j.at("parameters").size(), 2u);
+  EXPECT_EQ(j.at("parameters").at(1).at("name"), "t_d_ref");
+  EXPECT_EQ(j.at("parameters").at(1).at("unit"), "s");
+  ASSERT_EQ(j.at("rmsle_before").size(), 18u);
+  ASSERT_EQ(j.at("rmsle_after").size(), 18u);
+  EXPECT_EQ(j.at("after_source"), "surrogate");
+  EXPECT_EQ(j.at("evidence").size(), candidates().size());
+  EXPECT_FALSE(j.at("model").at("stored_in_database").get<bool>());
+  EXPECT_EQ(j.at("model").at("settings").at(0).at("mechanism"), "drainage");
+  const std::string words = verdict_in_words(located, d);
+  EXPECT_NE(words.find("→ water drainage through the network (poroelasticity) is missing"),
+            std::string::npos)
+      << words;
+  EXPECT_NE(words.find("held-out RMSLE"), std::string::npos) << words;
+  EXPECT_NE(report_text(located, {"sim", "rec", {}}, &d).find("mechanism: drainage"),
+            std::string::npos);
+  const std::string md = report_markdown(located, {"sim", "rec", {}}, &d);
+  EXPECT_NE(md.find("## Show: held-out RMSLE"), std::string::npos) << md;
+  EXPECT_NE(md.find("## Model"), std::string::npos) << md;
+
+  // Named "none": the mechanism is "none" and nothing is switched on.
+  Diagnosis none = d;
+  none.name = name_mechanism(make_set(hidden(Mechanism::kNone, 0), three_batches(), 7));
+  none.model = model_settings(none.name, {});
+  const nlohmann::json jn = report_json(located, {"sim", "rec", {}}, &none);
+  EXPECT_EQ(jn.at("mechanism"), "none");
+  EXPECT_TRUE(jn.at("model").at("settings").empty());
+  // Nothing located and nothing named: "none", and the words say so.
+  const std::vector<NameGroup> none_set = make_set(hidden(Mechanism::kNone, 0), one_size(), 3);
+  const LocateResult quiet = locate(locate_inputs(none_set));
+  ASSERT_FALSE(quiet.significant());
+  Diagnosis nothing;
+  nothing.name = name_mechanism(none_set);
+  ASSERT_EQ(nothing.name.mechanism, Mechanism::kNone) << evidence_table(nothing.name);
+  EXPECT_EQ(report_json(quiet, {"sim", "rec", {}}, &nothing).at("mechanism"), "none");
+  EXPECT_EQ(report_json(quiet, {"sim", "rec", {}}, nullptr).at("mechanism"), "none");
+  EXPECT_NE(report_text(quiet, {"sim", "rec", {}}, &nothing).find("no significant missing physics"),
+            std::string::npos);
+  EXPECT_NE(verdict_in_words(quiet, nothing).find("→ no significant missing physics"),
+            std::string::npos);
+
+  // Aging between batches hides from Locate (the rate-group means average over the batches'
+  // ages) but not from Name, which sees the batches: named although nothing is located.
+  const std::vector<NameGroup> aged = make_set(hidden(Mechanism::kAging, 0), three_batches(), 77);
+  const LocateResult blind = locate(locate_inputs(aged));
+  ASSERT_FALSE(blind.significant());
+  Diagnosis aging;
+  aging.name = name_mechanism(aged);
+  const nlohmann::json ja = report_json(blind, {"sim", "rec", {}}, &aging);
+  EXPECT_EQ(ja.at("mechanism"), "aging") << evidence_table(aging.name);
+  EXPECT_TRUE(ja.at("located").empty());
+  EXPECT_EQ(verdict_in_words(blind, aging).rfind("Nothing is located in the rate-group means", 0),
+            0u)
+      << verdict_in_words(blind, aging);
+}
+
+}  // namespace
+}  // namespace tetragel::diagnose
