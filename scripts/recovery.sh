@@ -48,6 +48,21 @@ json.dump({"name": "recovery-validation", "kind": "validation",
            "failure_policy": {"retries": 1, "on_failure": "keep_going"}},
           open(sys.argv[1], "w"), indent=2)
 ' "$OUT/recovery-validation.json"
+# The floor: the same validation with the true parameters (the truth's seeds are 101-104, these
+# are 1-3, so even the truth does not reach zero).
+/usr/bin/python3 -c '
+import json, sys
+v = json.load(open(sys.argv[1]))
+v["name"] = "recovery-validation-truth"
+v["description"] = "The recovery experiment: the true parameters (Table 3a) at every rate of recovery-truth, seeds 1-3"
+v["run"]["overrides"] = json.load(open("campaigns/recovery-truth.json"))["run"]["overrides"]
+del v["validation"]["calibration_rate_mm_s"]  # every rate: the floor at the calibration rate too
+json.dump(v, open(sys.argv[2], "w"), indent=2)
+' "$OUT/recovery-validation.json" "$OUT/recovery-validation-truth.json"
 "$BIN/tetragel" run "$OUT/recovery-validation.json" --db "$DB"
+"$BIN/tetragel" run "$OUT/recovery-validation-truth.json" --db "$DB"
+echo "the floor: the true parameters, validated the same way"
+"$BIN/tetragel" query validation --campaign recovery-validation-truth --db "$DB"
+echo "the calibrated best:"
 "$BIN/tetragel" query validation --campaign recovery-validation --db "$DB"
 "$BIN/tetragel" plot --campaign recovery-validation --kind validation --db "$DB"
