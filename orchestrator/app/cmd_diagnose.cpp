@@ -104,7 +104,7 @@ int run_diagnose(const DiagnoseArgs& args, const Context& context) {
                      "' have no protocol and rate in common (with done realisations and analysed "
                      "recordings)");
   }
-  const diagnose::LocateResult result = diagnose::locate(inputs.groups, options);
+  const diagnose::LocateResult result = diagnose::locate(inputs.groups, inputs.phases, options);
   const diagnose::ReportContext rc{info.record.name, args.recordings, inputs.not_compared};
   // Name runs whether or not Locate found something: Locate compares rate-group means, Name also
   // sees batches and the replicates' scatter.

@@ -6,6 +6,7 @@
 #include <boost/math/distributions/students_t.hpp>
 #include <cmath>
 #include <map>
+#include <sstream>
 #include <tuple>
 
 namespace tetragel::diagnose {
@@ -46,8 +47,44 @@ std::string to_string(Pattern pattern) {
       return "varies with strain";
     case Pattern::kSomeRatesOnly:
       return "at some rates only";
+    case Pattern::kRelaxationTooSmall:
+      return "relaxation too small";
+    case Pattern::kRelaxationTooLarge:
+      return "relaxation too large";
+    case Pattern::kRelaxesTooFast:
+      return "relaxes too fast";
+    case Pattern::kRelaxesTooSlowly:
+      return "relaxes too slowly";
+    case Pattern::kHysteresisTooSmall:
+      return "hysteresis too small";
+    case Pattern::kHysteresisTooLarge:
+      return "hysteresis too large";
+    case Pattern::kResidualStrainTooSmall:
+      return "residual strain too small";
+    case Pattern::kResidualStrainTooLarge:
+      return "residual strain too large";
   }
   return "none";
+}
+
+MetricSummary summarise(const std::vector<double>& values, bool log_scale) {
+  std::vector<double> x;
+  for (const double v : values) {
+    if (!std::isfinite(v) || (log_scale && !(v > 0.0))) continue;
+    x.push_back(log_scale ? std::log(v) : v);
+  }
+  MetricSummary m;
+  m.n = x.size();
+  if (x.empty()) return m;
+  double sum = 0.0;
+  for (const double v : x) sum += v;
+  m.mean = sum / static_cast<double>(x.size());
+  if (x.size() >= 2) {
+    double ss = 0.0;
+    for (const double v : x) ss += (v - m.mean) * (v - m.mean);
+    m.s = std::sqrt(ss / static_cast<double>(x.size() - 1));
+  }
+  return m;
 }
 
 namespace {
@@ -292,11 +329,129 @@ void across_rates(FamilyResult& f, const std::vector<GroupResult>& groups, doubl
   }
 }
 
+// The statistics of one phase metric, without the critical value (it needs every group's count).
+PhaseMetricResult compare_metric(const PhaseMetric& m, bool relaxes, const PhaseOptions& o) {
+  PhaseMetricResult r;
+  r.metric = m;
+  const MetricSummary& s = m.simulated;
+  const MetricSummary& c = m.recorded;
+  if (s.n == 0 || c.n == 0) {
+    r.not_compared = s.n == 0 ? "no simulated value" : "no recorded value";
+    return r;
+  }
+  if (m.needs_relaxation && !relaxes) {
+    std::ostringstream why;
+    why << "a side relaxes by less than " << o.min_drop * 100.0
+        << " % over the compared hold: its relaxation times are those of its noise";
+    r.not_compared = why.str();
+    return r;
+  }
+  const bool has_s = s.n >= 2 && s.s, has_c = c.n >= 2 && c.s;
+  const double a = has_s ? *s.s * *s.s / static_cast<double>(s.n) : 0.0;
+  const double b = has_c ? *c.s * *c.s / static_cast<double>(c.n) : 0.0;
+  if (!(a + b > 0.0)) {
+    r.not_compared = "no scatter on either side";
+    return r;
+  }
+  double denominator = 0.0;
+  if (has_s) denominator += a * a / static_cast<double>(s.n - 1);
+  if (has_c) denominator += b * b / static_cast<double>(c.n - 1);
+  r.compared = true;
+  r.recordings_scatter_only = !has_s;
+  r.difference = s.mean - c.mean;
+  r.se = std::sqrt(a + b);
+  r.df = denominator > 0.0 ? (a + b) * (a + b) / denominator : 1e9;
+  r.z = r.difference / r.se;
+  if (m.log_scale) {
+    r.ratio = std::exp(r.difference);
+  } else if (c.mean != 0.0) {
+    r.ratio = s.mean / c.mean;
+  }
+  return r;
+}
+
+// Whether both sides relax over the compared hold: the mean F(t_c)/F(t0) of each is at most
+// 1 - min_drop. Without a final ratio the times are compared as they are.
+bool both_relax(const PhaseGroupInput& g, const PhaseOptions& o) {
+  for (const PhaseMetric& m : g.metrics) {
+    if (m.name != "final_ratio") continue;
+    return m.simulated.n > 0 && m.recorded.n > 0 && m.simulated.mean <= 1.0 - o.min_drop &&
+           m.recorded.mean <= 1.0 - o.min_drop;
+  }
+  return true;
+}
+
+void compare_phases(LocateResult& out, const std::vector<PhaseGroupInput>& phases) {
+  const PhaseOptions& o = out.phase_options;
+  for (const PhaseGroupInput& in : phases) {
+    PhaseGroupResult g;
+    g.param_set_id = in.param_set_id;
+    g.protocol = in.protocol;
+    g.phase = in.phase;
+    g.rate_mm_s = in.rate_mm_s;
+    g.target_strain = in.target_strain;
+    g.window_lo = in.window_lo;
+    g.window_hi = in.window_hi;
+    g.window_unit = in.window_unit;
+    g.notes = in.notes;
+    const bool relaxes = both_relax(in, o);
+    for (const PhaseMetric& m : in.metrics) {
+      g.metrics.push_back(compare_metric(m, relaxes, o));
+      if (g.metrics.back().compared) ++out.phase_tests;
+    }
+    // Does the loading branch of the same parameter set, protocol and rate match?
+    for (const GroupResult& l : out.groups) {
+      if (l.param_set_id == in.param_set_id && l.protocol == in.protocol &&
+          std::abs(l.rate_mm_s - in.rate_mm_s) <= 1e-9 * std::max(1.0, in.rate_mm_s) &&
+          !l.windows.empty())
+        g.loading_matches = false;
+    }
+    for (const FamilyResult& f : out.families) {
+      if (f.param_set_id == in.param_set_id && f.protocol == in.protocol &&
+          (f.pooled_significant || f.slope_significant))
+        g.loading_matches = false;
+    }
+    out.phase_groups.push_back(std::move(g));
+  }
+  const double p = 1.0 - out.options.alpha /
+                             (2.0 * static_cast<double>(std::max<std::size_t>(1, out.phase_tests)));
+  for (PhaseGroupResult& g : out.phase_groups) {
+    for (PhaseMetricResult& m : g.metrics) {
+      if (!m.compared) continue;
+      m.z_crit = t_quantile(m.df, p);
+      m.significant = std::abs(m.z) > m.z_crit;
+      if (!m.significant) continue;
+      m.direction = m.difference > 0.0 ? m.metric.sim_higher : m.metric.sim_lower;
+      Located l;
+      l.rate_mm_s = g.rate_mm_s;
+      l.param_set_id = g.param_set_id;
+      l.protocol = g.protocol;
+      l.phase = g.phase;
+      l.window_lo = g.window_lo;
+      l.window_hi = g.window_hi;
+      l.window_unit = g.window_unit;
+      l.pattern = m.direction;
+      l.mean_ratio = m.ratio.value_or(std::nan(""));
+      l.max_abs_z = std::abs(m.z);
+      l.metric = m.metric.name;
+      l.only_in_phase = g.loading_matches;
+      out.located.push_back(l);
+    }
+  }
+}
+
 }  // namespace
 
 LocateResult locate(const std::vector<GroupInput>& inputs, const LocateOptions& options) {
+  return locate(inputs, {}, options, {});
+}
+
+LocateResult locate(const std::vector<GroupInput>& inputs,
+                    const std::vector<PhaseGroupInput>& phases, const LocateOptions& options,
+                    const PhaseOptions& phase_options) {
   LocateResult out;
   out.options = options;
+  out.phase_options = phase_options;
   for (const GroupInput& in : inputs) out.groups.push_back(residuals(in, options));
   for (const GroupResult& g : out.groups) {
     if (!g.points.empty())
@@ -333,7 +488,8 @@ LocateResult locate(const std::vector<GroupInput>& inputs, const LocateOptions& 
       }
       for (const Window& w : g.windows) {
         out.located.push_back({g.rate_mm_s, g.param_set_id, g.protocol, g.phase, w.lo, w.hi,
-                               f.pattern, std::exp(w.mean_log_ratio), w.max_abs_z});
+                               f.pattern, std::exp(w.mean_log_ratio), w.max_abs_z, "", "strain",
+                               false});
       }
     }
     if (f.pooled_significant || f.slope_significant) {
@@ -341,9 +497,10 @@ LocateResult locate(const std::vector<GroupInput>& inputs, const LocateOptions& 
       if (f.pooled_significant) z = std::abs(*f.pooled_z);
       if (f.slope_significant) z = std::max(z, std::abs(*f.slope_z));
       out.located.push_back({std::nullopt, f.param_set_id, f.protocol, f.phase, lo, hi, f.pattern,
-                             std::exp(*f.pooled_log_ratio), z});
+                             std::exp(*f.pooled_log_ratio), z, "", "strain", false});
     }
   }
+  compare_phases(out, phases);
   return out;
 }
 

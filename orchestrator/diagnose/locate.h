@@ -16,6 +16,10 @@
 // Across the rates of a family (parameter set x protocol x phase): the pooled mean log ratio
 // and its regression on ln(rate), each tested at alpha / (2 x 2 x families), and the
 // heterogeneity of the per-rate means (chi-square at alpha).
+// Hold and unloading phases (relaxation and cyclic tests): per group and scalar metric (the
+// recordings' relaxation and cycle metrics, computed for both sides by phase_metrics.h), z of
+// the difference of the means on the metric's scale, Bonferroni over every phase metric
+// compared.
 #include <cstddef>
 #include <optional>
 #include <string>
@@ -96,6 +100,15 @@ enum class Pattern {
   kLargeStrainOnly,
   kVariesWithStrain,
   kSomeRatesOnly,  // located at some rates, no trend, not uniform
+  // Hold and unloading phases (one metric of one group): which way the model is off.
+  kRelaxationTooSmall,  // the model keeps more of its force over the hold
+  kRelaxationTooLarge,
+  kRelaxesTooFast,  // the model's relaxation times are shorter
+  kRelaxesTooSlowly,
+  kHysteresisTooSmall,  // the model dissipates less in the cycle
+  kHysteresisTooLarge,
+  kResidualStrainTooSmall,
+  kResidualStrainTooLarge,
 };
 std::string to_string(Pattern pattern);
 
@@ -113,6 +126,74 @@ struct FamilyResult {
   Pattern pattern = Pattern::kNone;
 };
 
+// Hold and unloading phases: per group, one scalar metric per realisation and per replicate
+// (relaxation: F(t_c)/F(t0), t50, t80, stretched-exponential tau; cycle: hysteresis, loss ratio,
+// residual strain), summarised on the comparison scale: ln of the value for times and areas
+// (`log_scale`), the value itself otherwise.
+struct MetricSummary {
+  std::size_t n = 0;
+  double mean = 0.0;        // on the comparison scale
+  std::optional<double> s;  // needs n >= 2
+};
+// Non-finite values, and for log_scale non-positive ones, are left out (n counts the rest).
+MetricSummary summarise(const std::vector<double>& values, bool log_scale);
+
+struct PhaseMetric {
+  std::string name;   // e.g. "final_ratio", "t50_s", "hysteresis_mj"
+  std::string label;  // in words, e.g. "F(t_c)/F(t0)"
+  std::string unit;   // "s", "mJ", "-"
+  bool log_scale = false;
+  // Times are compared only when both sides relax (locate.cpp: the final ratio's drop is at least
+  // PhaseOptions::min_drop): the t50 of a force that hardly decays is the time of its noise.
+  bool needs_relaxation = false;
+  Pattern sim_higher = Pattern::kNone, sim_lower = Pattern::kNone;  // direction of a mismatch
+  MetricSummary simulated, recorded;
+};
+
+struct PhaseGroupInput {
+  std::string param_set_id, protocol;
+  std::string phase;  // "hold" or "unloading"
+  double rate_mm_s = 0.0;
+  std::optional<double> target_strain;
+  // Hold: the common hold duration compared, [0, t_c] in s; unloading: the strain range.
+  double window_lo = 0.0, window_hi = 0.0;
+  std::string window_unit = "s";
+  std::vector<PhaseMetric> metrics;
+  std::vector<std::string> notes;
+};
+
+struct PhaseOptions {
+  // Relative force drop over the compared hold below which a side "does not relax" and its
+  // relaxation times are not compared.
+  double min_drop = 0.05;
+};
+
+struct PhaseMetricResult {
+  PhaseMetric metric;
+  bool compared = false;
+  std::string not_compared;  // why, when not
+  double difference = 0.0;   // sim - rec on the comparison scale
+  double se = 0.0, df = 0.0, z = 0.0, z_crit = 0.0;
+  bool recordings_scatter_only = false;  // no simulated scatter: z uses the recordings' alone
+  bool significant = false;
+  Pattern direction = Pattern::kNone;  // when significant
+  // sim / rec: exp(difference) on the log scale, the ratio of the means otherwise.
+  std::optional<double> ratio;
+};
+
+struct PhaseGroupResult {
+  std::string param_set_id, protocol, phase;
+  double rate_mm_s = 0.0;
+  std::optional<double> target_strain;
+  double window_lo = 0.0, window_hi = 0.0;
+  std::string window_unit;
+  std::vector<PhaseMetricResult> metrics;
+  // The loading branch of the same parameter set, protocol and rate has no significant window
+  // and its family no significant pooled mean or slope: the mismatch is in this phase only.
+  bool loading_matches = true;
+  std::vector<std::string> notes;
+};
+
 struct Located {
   std::optional<double> rate_mm_s;  // nullopt: a finding across rates (pooled or trend)
   std::string param_set_id, protocol, phase;
@@ -120,6 +201,12 @@ struct Located {
   Pattern pattern = Pattern::kNone;
   double mean_ratio = 1.0;  // F_sim / F_rec, exp(mean log ratio over the window)
   double max_abs_z = 0.0;
+  // Hold and unloading entries: the metric, the window's unit ("s" for holds, "strain"
+  // otherwise), mean_ratio = the metric's sim / rec (PhaseMetricResult::ratio), and whether the
+  // loading branch matches (the pattern holds "only in holds" / "only in unloading").
+  std::string metric;
+  std::string window_unit = "strain";
+  bool only_in_phase = false;
 };
 
 struct LocateResult {
@@ -128,9 +215,20 @@ struct LocateResult {
   std::vector<FamilyResult> families;
   std::vector<Located> located;
   std::size_t blocks = 0;  // m of the Bonferroni rule
+  // Hold and unloading phases, Bonferroni over every phase metric compared (phase_tests).
+  PhaseOptions phase_options;
+  std::vector<PhaseGroupResult> phase_groups;
+  std::size_t phase_tests = 0;
   bool significant() const { return !located.empty(); }
 };
 
 LocateResult locate(const std::vector<GroupInput>& inputs, const LocateOptions& options = {});
+// Loading branches as above, then the hold and unloading metrics of `phases`: per metric with
+// data on both sides, z = (mean_sim - mean_rec) / sqrt(s_sim^2/n_sim + s_rec^2/n_rec) on the
+// comparison scale (the simulation's term left out when it has no scatter), significant when |z|
+// exceeds Student's t (Welch df) at 1 - alpha / (2 m), m the number of phase metrics compared.
+LocateResult locate(const std::vector<GroupInput>& inputs,
+                    const std::vector<PhaseGroupInput>& phases, const LocateOptions& options = {},
+                    const PhaseOptions& phase_options = {});
 
 }  // namespace tetragel::diagnose

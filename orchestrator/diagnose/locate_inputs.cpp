@@ -5,9 +5,11 @@
 #include <stdexcept>
 
 #include "orchestrator/calibrate/objective.h"
+#include "orchestrator/diagnose/phase_metrics.h"
 #include "orchestrator/recordings/analysis/analysis.h"
 #include "orchestrator/recordings/repository.h"
 #include "orchestrator/stats/aggregate.h"
+#include "orchestrator/stats/result_reader.h"
 
 namespace tetragel::diagnose {
 
@@ -20,6 +22,169 @@ std::string describe(const char* name, const recordings::Stats& s, const char* u
   out << name << " " << s.mean << unit;
   if (s.s) out << " (s " << *s.s << unit << ", n " << s.n << ")";
   return out.str();
+}
+
+// The recordings' phase metrics in words, for a phase that is not compared.
+std::string recorded_summary(const recordings::RateGroup& r) {
+  if (r.protocol == recordings::ProtocolKind::kRelaxation) {
+    return "recordings: " + describe("t50", r.t50_s, " s") + ", " +
+           describe("final ratio", r.final_ratio, "");
+  }
+  return "recordings: " + describe("hysteresis", r.hysteresis_mj, " mJ") + ", " +
+         describe("residual strain", r.residual_strain, "");
+}
+
+// The done realisations of a group as tests in the recordings' terms, from their result files.
+std::vector<SimulatedTest> simulated_tests(store::Database& db, std::int64_t campaign_id,
+                                           const stats::StoredGroup& g,
+                                           std::vector<std::string>& problems) {
+  store::Statement q = db.prepare(
+      "SELECT r.path FROM campaign_jobs cj JOIN jobs j ON j.job_id = cj.job_id "
+      "JOIN results r ON r.job_id = j.job_id WHERE cj.campaign_id = ?1 AND j.state = 'done' "
+      "AND j.param_set_id = ?2 AND j.rate_mm_s = ?3 AND j.protocol = ?4 ORDER BY j.job_id");
+  q.bind(1, campaign_id).bind(2, g.key.param_set_id).bind(3, g.key.rate_mm_s);
+  q.bind(4, g.key.protocol);
+  std::vector<SimulatedTest> out;
+  while (q.step()) {
+    const std::string path = q.column_text(0);
+    try {
+      const stats::ResultFile file = stats::read_result_file(path);
+      double alpha = 1.0;
+      if (file.derived.is_object() && file.derived.contains("time_scale") &&
+          file.derived["time_scale"].is_number())
+        alpha = file.derived["time_scale"].get<double>();
+      const std::optional<SimulatedTest> t = simulated_test(stats::read_bead_series(path), alpha);
+      if (t) {
+        out.push_back(*t);
+      } else {
+        problems.push_back(path + ": the series never reaches contact");
+      }
+    } catch (const stats::ResultFileError& e) {
+      problems.push_back(e.what());
+    }
+  }
+  return out;
+}
+
+void add_problems(PhaseGroupInput& in, const std::vector<std::string>& problems) {
+  if (problems.empty()) return;
+  in.notes.push_back(std::to_string(problems.size()) +
+                     " realisation(s) left out of the phase metrics: " + problems.front());
+}
+
+std::optional<PhaseGroupInput> hold_input(store::Database& db, std::int64_t campaign_id,
+                                          const stats::StoredGroup& g,
+                                          const recordings::RateGroup& match,
+                                          const recordings::RecordingSet& set,
+                                          const recordings::SetAnalysis& analysis,
+                                          std::string& why_not) {
+  std::vector<std::string> problems;
+  const std::vector<SimulatedTest> tests = simulated_tests(db, campaign_id, g, problems);
+  std::vector<std::pair<const SimulatedTest*, recordings::RelaxationMetrics>> sim;
+  for (const SimulatedTest& t : tests) {
+    if (auto m = simulated_relaxation(t, std::nullopt)) {
+      sim.emplace_back(&t, *m);
+    } else {
+      problems.push_back("a series without a hold (did the run end before it?)");
+    }
+  }
+  std::vector<std::size_t> rec;
+  for (const std::size_t m : match.members) {
+    if (analysis.recordings[m].relaxation) rec.push_back(m);
+  }
+  if (sim.empty() || rec.empty()) {
+    why_not = sim.empty() ? "the campaign's result files give no simulated hold (" +
+                                std::to_string(tests.size()) + " readable series" +
+                                (problems.empty() ? "" : "; " + problems.front()) + ")"
+                          : "no recording with a hold";
+    return std::nullopt;
+  }
+  // Both sides over the same hold duration: the shortest hold of either.
+  double common = sim.front().second.hold_duration_s;
+  double sim_longest = 0.0, rec_longest = 0.0;
+  for (const auto& [t, m] : sim) {
+    common = std::min(common, m.hold_duration_s);
+    sim_longest = std::max(sim_longest, m.hold_duration_s);
+  }
+  for (const std::size_t m : rec) {
+    common = std::min(common, analysis.recordings[m].relaxation->hold_duration_s);
+    rec_longest = std::max(rec_longest, analysis.recordings[m].relaxation->hold_duration_s);
+  }
+  const auto longer = [&](double duration) { return duration > common * (1.0 + 1e-9); };
+  std::vector<recordings::RelaxationMetrics> sim_metrics, rec_metrics;
+  for (const auto& [t, m] : sim) {
+    if (!longer(m.hold_duration_s)) {
+      sim_metrics.push_back(m);
+    } else if (auto cut = simulated_relaxation(*t, common)) {
+      sim_metrics.push_back(*cut);
+    }
+  }
+  for (const std::size_t m : rec) {
+    const recordings::RelaxationMetrics& full = *analysis.recordings[m].relaxation;
+    if (!longer(full.hold_duration_s)) {
+      rec_metrics.push_back(full);
+    } else if (auto cut = recorded_relaxation(set.recordings[m], analysis.options,
+                                              full.hold_start_time_s, common)) {
+      rec_metrics.push_back(*cut);
+    }
+  }
+  PhaseGroupInput in;
+  in.param_set_id = g.key.param_set_id;
+  in.protocol = g.key.protocol;
+  in.phase = "hold";
+  in.rate_mm_s = g.key.rate_mm_s;
+  in.target_strain = analysis.recordings[rec.front()].metadata.protocol.target_strain;
+  in.window_lo = 0.0;
+  in.window_hi = common;
+  in.window_unit = "s";
+  in.metrics = hold_metrics(sim_metrics, rec_metrics);
+  if (longer(sim_longest) || longer(rec_longest)) {
+    std::ostringstream note;
+    note << "compared over the first " << common << " s of the hold (the longest simulated hold "
+         << sim_longest << " s, recorded " << rec_longest << " s)";
+    in.notes.push_back(note.str());
+  }
+  add_problems(in, problems);
+  return in;
+}
+
+std::optional<PhaseGroupInput> unloading_input(store::Database& db, std::int64_t campaign_id,
+                                               const stats::StoredGroup& g,
+                                               const recordings::RateGroup& match,
+                                               const recordings::SetAnalysis& analysis,
+                                               std::string& why_not) {
+  std::vector<std::string> problems;
+  const std::vector<SimulatedTest> tests = simulated_tests(db, campaign_id, g, problems);
+  std::vector<recordings::CyclicMetrics> sim, rec;
+  for (const SimulatedTest& t : tests) {
+    if (auto m = simulated_cycle(t, analysis.options.cyclic)) {
+      sim.push_back(*m);
+    } else {
+      problems.push_back("a series without an unloading branch (did the run end before it?)");
+    }
+  }
+  for (const std::size_t m : match.members) {
+    if (analysis.recordings[m].cyclic) rec.push_back(*analysis.recordings[m].cyclic);
+  }
+  if (sim.empty() || rec.empty()) {
+    why_not = sim.empty() ? "the campaign's result files give no simulated unloading branch (" +
+                                std::to_string(tests.size()) + " readable series" +
+                                (problems.empty() ? "" : "; " + problems.front()) + ")"
+                          : "no recording with an unloading branch";
+    return std::nullopt;
+  }
+  PhaseGroupInput in;
+  in.param_set_id = g.key.param_set_id;
+  in.protocol = g.key.protocol;
+  in.phase = "unloading";
+  in.rate_mm_s = g.key.rate_mm_s;
+  in.target_strain = analysis.recordings[match.members.front()].metadata.protocol.target_strain;
+  in.window_lo = 0.0;
+  in.window_hi = match.max_strain.mean;
+  in.window_unit = "strain";
+  in.metrics = unloading_metrics(sim, rec);
+  add_problems(in, problems);
+  return in;
 }
 
 }  // namespace
@@ -96,23 +261,21 @@ LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
     }
     out.groups.push_back(std::move(in));
     out.name_groups.push_back(std::move(named));
-    // The hold and the unloading branch: the recordings have their metrics, the simulation's
-    // aggregates do not (stats/aggregate.h keeps the loading envelope and Table-4 scalars only).
-    if (match->protocol == recordings::ProtocolKind::kRelaxation && match->t50_s.n > 0) {
-      out.not_compared.push_back(
-          {g.key.protocol, "hold", g.key.rate_mm_s,
-           "recordings: " + describe("t50", match->t50_s, " s") + ", " +
-               describe("final ratio", match->final_ratio, "") +
-               "; the simulation's aggregates hold no relaxation metrics, so the hold is not "
-               "compared"});
-    }
-    if (match->protocol == recordings::ProtocolKind::kCyclic && match->hysteresis_mj.n > 0) {
-      out.not_compared.push_back(
-          {g.key.protocol, "unloading", g.key.rate_mm_s,
-           "recordings: " + describe("hysteresis", match->hysteresis_mj, " mJ") + ", " +
-               describe("residual strain", match->residual_strain, "") +
-               "; the simulation's aggregates hold no hysteresis or residual strain, so the "
-               "unloading branch is not compared"});
+    // The hold and the unloading branch: the recordings' metrics against the same metrics of
+    // the simulated series.
+    if (match->protocol == recordings::ProtocolKind::kRelaxation ||
+        match->protocol == recordings::ProtocolKind::kCyclic) {
+      const bool hold = match->protocol == recordings::ProtocolKind::kRelaxation;
+      std::string note;
+      std::optional<PhaseGroupInput> phase =
+          hold ? hold_input(db, campaign_id, g, *match, set, analysis, note)
+               : unloading_input(db, campaign_id, g, *match, analysis, note);
+      if (phase) {
+        out.phases.push_back(std::move(*phase));
+      } else {
+        out.not_compared.push_back({g.key.protocol, hold ? "hold" : "unloading", g.key.rate_mm_s,
+                                    recorded_summary(*match) + "; " + note});
+      }
     }
   }
   for (std::size_t k = 0; k < analysis.groups.size(); ++k) {

@@ -3,7 +3,9 @@
 // campaign that has a matching protocol and rate in a recording set, as two envelopes on the
 // aggregation grid (the simulation's stored envelope, the recordings' replicate envelope), each
 // only where every curve of its side reaches the point (past the shortest curve the mean of the
-// survivors is biased towards the stiffer beads).
+// survivors is biased towards the stiffer beads). For relaxation and cyclic groups also the hold
+// and unloading metrics of every done realisation (its result file's /series, read by
+// stats/result_reader.h) and every analysed replicate.
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -27,6 +29,9 @@ struct LocateInputs {
   // The same groups for Name (name.h): each recording's own curve and metadata, and the
   // simulated bead's stored diameter and apparent modulus.
   std::vector<NameGroup> name_groups;
+  // Hold and unloading metrics (phase_metrics.h) of the groups whose protocol is relaxation or
+  // cyclic on both sides, computed on demand from the result files' /series.
+  std::vector<PhaseGroupInput> phases;
   std::vector<PhaseNote> not_compared;
 };
 

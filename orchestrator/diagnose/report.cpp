@@ -185,6 +185,81 @@ std::string verdict_in_words(const LocateResult& result, const Diagnosis& d) {
   return s;
 }
 
+namespace {
+
+// A phase metric's mean on one side, in its units (the geometric mean on the log scale; ratios
+// in %).
+std::string metric_value(const PhaseMetric& m, const MetricSummary& s) {
+  if (s.n == 0) return "–";
+  const double v = m.log_scale ? std::exp(s.mean) : s.mean;
+  if (m.name == "final_ratio") return fmt(100.0 * v, 3) + " %";
+  return fmt(v, 3) + (m.unit == "-" ? "" : " " + m.unit);
+}
+
+const PhaseMetricResult* metric_named(const PhaseGroupResult& g, const std::string& name) {
+  for (const PhaseMetricResult& m : g.metrics) {
+    if (m.metric.name == name) return &m;
+  }
+  return nullptr;
+}
+
+// One sentence for a hold or unloading group with a significant metric, e.g. "relaxation hold
+// at 3 mm/s (ε = 0.3), over the first 10 s: the recordings relax to 62 % (t50 1.4 s); the model
+// does not relax (98 %) …".
+std::string phase_finding(const PhaseGroupResult& g, const PhaseOptions& o) {
+  std::string s = g.protocol + " " + g.phase + " at " + fmt(g.rate_mm_s) + " mm/s";
+  if (g.target_strain) s += " (ε = " + fmt(*g.target_strain) + ")";
+  if (g.phase == "hold") {
+    s += ", over the first " + fmt(g.window_hi) + " s of the hold: ";
+    const PhaseMetricResult* ratio = metric_named(g, "final_ratio");
+    const PhaseMetricResult* t50 = metric_named(g, "t50_s");
+    const auto side = [&](bool sim) {
+      if (!ratio) return std::string("–");
+      const MetricSummary& r = sim ? ratio->metric.simulated : ratio->metric.recorded;
+      if (r.n == 0) return std::string("no value");
+      std::string t =
+          r.mean > 1.0 - o.min_drop
+              ? "does not relax (" + metric_value(ratio->metric, r) + ")"
+              : "relax" + std::string(sim ? "es" : "") + " to " + metric_value(ratio->metric, r);
+      if (t50 && r.mean <= 1.0 - o.min_drop) {
+        const MetricSummary& h = sim ? t50->metric.simulated : t50->metric.recorded;
+        if (h.n > 0) t += " (t½ " + metric_value(t50->metric, h) + ")";
+      }
+      return t;
+    };
+    s += "the recordings " + side(false) + "; the model " + side(true);
+  } else {
+    const PhaseMetricResult* h = metric_named(g, "hysteresis_mj");
+    const PhaseMetricResult* r = metric_named(g, "residual_strain");
+    const auto side = [&](bool sim) {
+      std::string t;
+      if (h) t += metric_value(h->metric, sim ? h->metric.simulated : h->metric.recorded);
+      if (r)
+        t += " (residual strain " +
+             metric_value(r->metric, sim ? r->metric.simulated : r->metric.recorded) + ")";
+      return t;
+    };
+    s += ": the recordings dissipate " + side(false) + " per cycle; the model " + side(true);
+  }
+  std::vector<std::string> patterns;
+  for (const PhaseMetricResult& m : g.metrics) {
+    if (!m.significant) continue;
+    s += "; " + m.metric.label + ": " + to_string(m.direction) + " (model " +
+         metric_value(m.metric, m.metric.simulated) + " against " +
+         metric_value(m.metric, m.metric.recorded) + ", z = " + fmt(m.z) + ")";
+    const std::string p = to_string(m.direction);
+    if (std::find(patterns.begin(), patterns.end(), p) == patterns.end()) patterns.push_back(p);
+  }
+  s += g.loading_matches ? "; only in " + std::string(g.phase == "hold" ? "holds" : "unloading") +
+                               ": the loading branch matches"
+                         : "; the loading branch differs too";
+  std::string tag;
+  for (const std::string& p : patterns) tag += (tag.empty() ? "" : "; ") + p;
+  return s + " [" + tag + "].";
+}
+
+}  // namespace
+
 std::vector<std::string> findings_in_words(const LocateResult& result) {
   std::vector<std::string> out;
   for (const FamilyResult& f : result.families) {
@@ -245,10 +320,18 @@ std::vector<std::string> findings_in_words(const LocateResult& result) {
     }
     out.push_back(s + std::string(" [") + to_string(f.pattern) + "].");
   }
+  for (const PhaseGroupResult& g : result.phase_groups) {
+    if (std::any_of(g.metrics.begin(), g.metrics.end(),
+                    [](const PhaseMetricResult& m) { return m.significant; }))
+      out.push_back(phase_finding(g, result.phase_options));
+  }
   if (out.empty()) {
     out.push_back(
-        "No significant difference: at every compared rate, protocol and strain the "
-        "model lies within the combined scatter of the ensembles and the recordings.");
+        std::string("No significant difference: at every compared rate, protocol and "
+                    "strain") +
+        (result.phase_tests > 0 ? " (and every hold and unloading metric compared)" : "") +
+        " the model lies within the combined scatter of the ensembles and the "
+        "recordings.");
   }
   return out;
 }
@@ -263,7 +346,46 @@ Json report_json(const LocateResult& r, const ReportContext& c, const Diagnosis*
                        {"window", {l.window_lo, l.window_hi}},
                        {"pattern", to_string(l.pattern)},
                        {"mean_ratio", l.mean_ratio},
-                       {"max_abs_z", l.max_abs_z}});
+                       {"max_abs_z", l.max_abs_z},
+                       {"metric", l.metric.empty() ? Json(nullptr) : Json(l.metric)},
+                       {"window_unit", l.window_unit},
+                       {"only_in_phase", l.only_in_phase}});
+  }
+  Json phase_groups = Json::array();
+  for (const PhaseGroupResult& g : r.phase_groups) {
+    Json metrics = Json::array();
+    for (const PhaseMetricResult& m : g.metrics) {
+      const auto side = [](const MetricSummary& x) {
+        return Json{{"n", x.n}, {"mean", x.n ? Json(x.mean) : Json()}, {"s", opt(x.s)}};
+      };
+      metrics.push_back({{"metric", m.metric.name},
+                         {"label", m.metric.label},
+                         {"unit", m.metric.unit},
+                         {"scale", m.metric.log_scale ? "ln" : "linear"},
+                         {"simulated", side(m.metric.simulated)},
+                         {"recorded", side(m.metric.recorded)},
+                         {"compared", m.compared},
+                         {"not_compared", m.not_compared},
+                         {"difference", m.compared ? Json(m.difference) : Json()},
+                         {"se", m.compared ? Json(m.se) : Json()},
+                         {"df", m.compared ? Json(m.df) : Json()},
+                         {"z", m.compared ? Json(m.z) : Json()},
+                         {"z_crit", m.compared ? Json(m.z_crit) : Json()},
+                         {"recordings_scatter_only", m.recordings_scatter_only},
+                         {"significant", m.significant},
+                         {"pattern", to_string(m.direction)},
+                         {"ratio", opt(m.ratio)}});
+    }
+    phase_groups.push_back({{"rate", g.rate_mm_s},
+                            {"protocol", g.protocol},
+                            {"phase", g.phase},
+                            {"param_set_id", g.param_set_id},
+                            {"target_strain", opt(g.target_strain)},
+                            {"window", {g.window_lo, g.window_hi}},
+                            {"window_unit", g.window_unit},
+                            {"loading_matches", g.loading_matches},
+                            {"metrics", metrics},
+                            {"notes", g.notes}});
   }
   Json groups = Json::array();
   for (const GroupResult& g : r.groups) {
@@ -408,6 +530,7 @@ Json report_json(const LocateResult& r, const ReportContext& c, const Diagnosis*
           {"located", located},
           {"groups", groups},
           {"families", families},
+          {"phase_groups", phase_groups},
           {"not_compared", not_compared},
           {"rule",
            {{"residual", "ln F_sim - ln F_rec; z = r / sqrt(cv_sim^2/n_sim + cv_rec^2/n_rec)"},
@@ -415,7 +538,13 @@ Json report_json(const LocateResult& r, const ReportContext& c, const Diagnosis*
             {"min_run", o.min_run},
             {"alpha", o.alpha},
             {"bonferroni_blocks", r.blocks},
-            {"small_strain_limit", o.small_strain_limit}}}};
+            {"small_strain_limit", o.small_strain_limit},
+            {"phase",
+             "hold and unloading metrics per group: z = (mean_sim - mean_rec) / sqrt(s_sim^2/n_sim "
+             "+ s_rec^2/n_rec), ln scale for times and areas; Student's t (Welch df) at 1 - alpha "
+             "/ (2 x phase_tests); times only when both sides relax by min_drop"},
+            {"phase_tests", r.phase_tests},
+            {"min_drop", r.phase_options.min_drop}}}};
 }
 
 namespace {
@@ -512,6 +641,52 @@ void diagnosis_sections(std::ostringstream& out, const LocateResult& r, const Di
 
 }  // namespace
 
+namespace {
+
+// The hold and unloading metrics, one row per metric, as terminal text or Markdown.
+void phase_rows(std::ostringstream& out, const LocateResult& r, bool markdown) {
+  if (r.phase_groups.empty()) return;
+  if (markdown) {
+    out << "\n## Hold and unloading\n\n| protocol | phase | rate [mm/s] | window | metric | model "
+           "(n) | recordings (n) | z | z crit | result "
+           "|\n|---|---|---|---|---|---|---|---|---|---|\n";
+  } else {
+    out << "\nprotocol    phase      rate[mm/s]  metric                     model (n)        "
+           "recordings (n)      z  z_crit  result\n";
+  }
+  for (const PhaseGroupResult& g : r.phase_groups) {
+    const std::string window = fmt(g.window_lo) + "–" + fmt(g.window_hi) + " " + g.window_unit;
+    for (const PhaseMetricResult& m : g.metrics) {
+      const std::string sim = metric_value(m.metric, m.metric.simulated) + " (" +
+                              std::to_string(m.metric.simulated.n) + ")";
+      const std::string rec = metric_value(m.metric, m.metric.recorded) + " (" +
+                              std::to_string(m.metric.recorded.n) + ")";
+      const std::string result = !m.compared     ? "not compared: " + m.not_compared
+                                 : m.significant ? to_string(m.direction)
+                                                 : "within the scatter";
+      if (markdown) {
+        out << "| " << g.protocol << " | " << g.phase << " | " << fmt(g.rate_mm_s, 4) << " | "
+            << window << " | " << m.metric.label << " | " << sim << " | " << rec << " | "
+            << (m.compared ? fmt(m.z) : "–") << " | " << (m.compared ? fmt(m.z_crit) : "–") << " | "
+            << result << " |\n";
+      } else {
+        char line[200];
+        std::snprintf(line, sizeof line, "%-11s %-9s %10.4g  %-26s %-16s %-16s %6s  %6s  ",
+                      g.protocol.c_str(), g.phase.c_str(), g.rate_mm_s, m.metric.label.c_str(),
+                      sim.c_str(), rec.c_str(), m.compared ? fmt(m.z).c_str() : "-",
+                      m.compared ? fmt(m.z_crit).c_str() : "-");
+        out << line << result << '\n';
+      }
+    }
+    for (const std::string& n : g.notes) {
+      out << (markdown ? "\n- " : "    note: ") << g.protocol << " " << g.phase << " at "
+          << fmt(g.rate_mm_s) << " mm/s: " << n << '\n';
+    }
+  }
+}
+
+}  // namespace
+
 std::string report_text(const LocateResult& r, const ReportContext& c, const Diagnosis* d) {
   std::ostringstream out;
   out << "diagnose: campaign '" << c.campaign << "' against recordings '" << c.recordings
@@ -533,6 +708,7 @@ std::string report_text(const LocateResult& r, const ReportContext& c, const Dia
     out << '\n';
     for (const std::string& n : g.notes) out << "    note: " << n << '\n';
   }
+  phase_rows(out, r, false);
   out << "\n";
   for (const std::string& s : findings_in_words(r)) out << s << '\n';
   for (const PhaseNote& n : c.not_compared) {
@@ -549,7 +725,11 @@ std::string report_text(const LocateResult& r, const ReportContext& c, const Dia
   }
   out << "rule: |z| beyond Student's t at 1 - " << r.options.alpha << "/(2 x " << r.blocks
       << " blocks) over at least " << r.options.min_run << " consecutive grid points of "
-      << r.options.window_lo << "–" << r.options.window_hi << " strain (docs/diagnose.md)\n";
+      << r.options.window_lo << "–" << r.options.window_hi << " strain";
+  if (r.phase_tests > 0)
+    out << "; " << r.phase_tests << " hold and unloading metrics, each beyond Student's t at 1 - "
+        << r.options.alpha << "/(2 x " << r.phase_tests << ")";
+  out << " (docs/diagnose.md)\n";
   return out.str();
 }
 
@@ -588,6 +768,7 @@ std::string report_markdown(const LocateResult& r, const ReportContext& c, const
     }
     out << " |\n";
   }
+  phase_rows(out, r, true);
   bool notes = false;
   for (const GroupResult& g : r.groups) {
     for (const std::string& n : g.notes) {

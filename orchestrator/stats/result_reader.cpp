@@ -2,6 +2,7 @@
 
 #include <hdf5.h>
 
+#include <cmath>
 #include <mutex>
 #include <utility>
 
@@ -92,9 +93,7 @@ std::vector<double> read_doubles(hid_t file, const std::filesystem::path& path, 
   return out;
 }
 
-}  // namespace
-
-ResultFile read_result_file(const std::filesystem::path& path) {
+hid_t open_result(const std::filesystem::path& path) {
   silence_hdf5_errors();
   if (!std::filesystem::is_regular_file(path)) fail(path, "no such file");
   if (H5Fis_hdf5(path.c_str()) <= 0) fail(path, "not an HDF5 file (truncated or corrupt?)");
@@ -104,8 +103,15 @@ ResultFile read_result_file(const std::filesystem::path& path) {
   // advisory file lock protects nothing here, and it fails on some network file systems.
   H5Pset_file_locking(access.get(), false, true);
 #endif
-  Handle file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, access.get()), H5Fclose);
-  if (!file.valid()) fail(path, "cannot be opened as HDF5 (truncated or corrupt?)");
+  const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, access.get());
+  if (file < 0) fail(path, "cannot be opened as HDF5 (truncated or corrupt?)");
+  return file;
+}
+
+}  // namespace
+
+ResultFile read_result_file(const std::filesystem::path& path) {
+  Handle file(open_result(path), H5Fclose);
 
   ResultFile r;
   r.kind = required_attribute(file.get(), path, "kind");
@@ -132,6 +138,31 @@ ResultFile read_result_file(const std::filesystem::path& path) {
                    " points, /curve/force " + std::to_string(r.curve_force.size()));
   }
   return r;
+}
+
+BeadSeries read_bead_series(const std::filesystem::path& path) {
+  Handle file(open_result(path), H5Fclose);
+  const std::string kind = required_attribute(file.get(), path, "kind");
+  if (kind != "bead") fail(path, "a " + kind + " result has no bead series");
+  BeadSeries s;
+  s.time_s = read_doubles(file.get(), path, "/series/time");
+  s.top_wall_z_m = read_doubles(file.get(), path, "/series/top_wall_z");
+  s.bottom_wall_z_m = read_doubles(file.get(), path, "/series/bottom_wall_z");
+  s.force_n = read_doubles(file.get(), path, "/series/force");
+  s.strain = read_doubles(file.get(), path, "/series/strain");
+  // The phase is written as integers; HDF5 converts them to double on reading.
+  for (const double p : read_doubles(file.get(), path, "/series/phase")) {
+    s.phase.push_back(static_cast<int>(std::lround(p)));
+  }
+  const std::size_t n = s.time_s.size();
+  for (const std::size_t m : {s.top_wall_z_m.size(), s.bottom_wall_z_m.size(), s.force_n.size(),
+                              s.strain.size(), s.phase.size()}) {
+    if (m != n) {
+      fail(path, "/series datasets differ in length (" + std::to_string(n) + " times, " +
+                     std::to_string(m) + " samples of another series)");
+    }
+  }
+  return s;
 }
 
 }  // namespace tetragel::stats
