@@ -93,9 +93,10 @@ ModelSetting rate_stiffening(const Evidence& e, const NameResult& r, const Model
           "cannot be derived from t_d (k = L^2 mu / (t_d M))");
     }
     s.notes.push_back(
-        "the solver's drainage has no pore pressure yet and shows no poroelastic "
-        "signature (docs/mechanisms.md §2): this setting is where the fit belongs, "
-        "not yet a model that reproduces it");
+        "the solver's drainage (Darcy drag, optional pore pressure bulk_modulus_pa) "
+        "relaxes on hold but its poroelastic signature (time ~ size^2, rate "
+        "stiffening) is not established (docs/mechanisms.md §2): this setting is "
+        "where the fit belongs, not yet a model shown to reproduce it");
   }
   if (baseline_is_fast_limit) {
     s.settings["cohesion_scale"] = 1.0 + amplitude;

@@ -201,7 +201,8 @@ inline double maxwell_energy(double stiffness, double elongation) {
 // the local network velocity averaged over the network spheres j within the drag range with the
 // smooth weight w (docs/mechanisms.md derives it). Written pairwise, F_fj = -c_f w_fj (v_f - v_j)
 // with c_f = (mu / k) V_f / W_f, and applied equal and opposite: momentum is conserved and the
-// power c_f w_fj |v_f - v_j|^2 is always dissipated.
+// power c_f w_fj |v_f - v_j|^2 is always dissipated. The solver does not apply it as a force (an
+// explicit drag is unstable for dt c_f w / m > 2) but as the exact impulse of drainage_impulse.
 struct DrainageParams {
   double permeability;  // k [m^2]
   double viscosity;     // mu [Pa s]
@@ -224,6 +225,91 @@ inline double drainage_coefficient(const DrainageParams& p, double fluid_volume,
 // Force on i of the pair (i, j): -c w (v_i - v_j), c the coefficient of the pair's fluid sphere.
 inline Vec3 drainage_force(double coefficient, double weight, const Vec3& relative_velocity) {
   return relative_velocity * (-coefficient * weight);
+}
+
+// ---- drainage, the drag's time update: exact two-body exchange (docs/mechanisms.md §2) ---------
+// The drag of one fluid-network pair, F_f = -gamma u (u = v_f - v_p, v_p the velocity of the
+// network sphere's centre), acting alone over a step on a fluid sphere (inverse mass 1/m_f) and
+// a rigid network body (inverse mass 1/m_b, isotropic inverse inertia 1/I, the sphere's centre at
+// the arm a from the body's centre): du/dt = -gamma K u with the 3x3 mobility
+//   K = (1/m_f + 1/m_b) 1 + (|a|^2 1 - a a^T) / I,
+// whose eigenvalues are k_par = 1/m_f + 1/m_b along a and k_perp = k_par + |a|^2 / I across.
+// Exactly, u(dt) = exp(-gamma K dt) u(0), and the impulse given to the body (the fluid sphere
+// gets its opposite) is J = K^-1 (u(0) - u(dt)):
+//   J = u_par (1 - e^{-gamma k_par dt}) / k_par + u_perp (1 - e^{-gamma k_perp dt}) / k_perp.
+// Momentum is conserved exactly, and the kinetic energy falls by (u0 K^-1 u0 - u1 K^-1 u1) / 2
+// >= 0 for any gamma dt: the update is unconditionally stable. (A free network sphere: 1/I = 0.)
+struct DragPartner {
+  double inv_mass_fluid;  // 1 / m_f [1/kg]
+  double inv_mass_body;   // 1 / m_b [1/kg]
+  double inv_inertia;     // 1 / I of the body [1/(kg m^2)] (0: the force acts at its centre)
+  Vec3 arm;               // network sphere centre - body centre [m]
+};
+
+// Impulse J [N s] on the network body over dt for the relative velocity u = v_f - v_p (the fluid
+// sphere receives -J). gamma_dt = gamma dt [kg].
+inline Vec3 drainage_impulse(const DragPartner& b, double gamma_dt, const Vec3& u) {
+  const double k_par = b.inv_mass_fluid + b.inv_mass_body;
+  const double a2 = norm2(b.arm);
+  const double k_perp = k_par + a2 * b.inv_inertia;
+  // Component of u along the arm (none for a zero arm).
+  const Vec3 u_par = a2 > 0.0 ? b.arm * (dot(u, b.arm) / a2) : Vec3{};
+  const Vec3 u_perp = u - u_par;
+  return u_par * (-std::expm1(-gamma_dt * k_par) / k_par) +
+         u_perp * (-std::expm1(-gamma_dt * k_perp) / k_perp);
+}
+
+// ---- drainage, pore pressure: an equation of state on the local volume fraction ----------------
+// Each fluid sphere i carries a pressure set by the volume fraction of spheres around it,
+//   phi_i = sum_j V_j W(r_ij, h_ij)     (j over fluid and network spheres, i itself included),
+// V_j the sphere volumes and W the Wendland C2 kernel of support h_ij = f_p (r_i + r_j):
+//   W(r, h) = 21 / (2 pi h^3) (1 - q)^4 (1 + 4 q),  q = r / h < 1  (integral over space = 1),
+//   W'(r) / r = -210 / (pi h^5) (1 - q)^3.
+// The equation of state, against the sphere's reference phi0_i (its value in the prepared bead
+// when the mechanism switches on), with no suction in tension:
+//   p_i = K max(phi_i / phi0_i - 1, 0).
+// The forces derive from the energy U = sum_i V_i e_i(phi_i) with e_i'(phi) = p_i(phi) / phi^2,
+//   e_i(phi) = K [ln(phi / phi0) / phi0 + 1 / phi - 1 / phi0]   (phi > phi0, else 0),
+// so F_k = -dU/dx_k is, pairwise (the symmetric SPH pressure form),
+//   F_ij (on i) = -V_i V_j (p_i / phi_i^2 + p_j / phi_j^2) W'(r_ij) (x_i - x_j) / r_ij,
+// with p = 0 for a network sphere: central and equal and opposite (momentum and angular
+// momentum conserved exactly), conservative (energy U), repulsive where the water is compacted.
+struct PorePressureParams {
+  double bulk_modulus;  // K [Pa]
+  double range_factor;  // f_p: kernel support h = f_p (r_i + r_j) [-]
+};
+
+inline double pore_kernel(double r, double support) {
+  const double q = r / support;
+  if (q >= 1.0) return 0.0;
+  const double a = 1.0 - q;
+  return 21.0 / (2.0 * M_PI * support * support * support) * a * a * a * a * (1.0 + 4.0 * q);
+}
+
+// W'(r) / r [1/m^5], <= 0; zero beyond the support.
+inline double pore_kernel_gradient_over_r(double r, double support) {
+  const double q = r / support;
+  if (q >= 1.0) return 0.0;
+  const double a = 1.0 - q;
+  const double h2 = support * support;
+  return -210.0 / (M_PI * h2 * h2 * support) * a * a * a;
+}
+
+inline double pore_pressure(double bulk_modulus, double phi, double phi0) {
+  return bulk_modulus * std::max(phi / phi0 - 1.0, 0.0);
+}
+
+// e(phi) [Pa]: the energy of a fluid sphere is V e(phi); de/dphi = p / phi^2.
+inline double pore_energy_density(double bulk_modulus, double phi, double phi0) {
+  if (!(phi > phi0)) return 0.0;
+  return bulk_modulus * (std::log(phi / phi0) / phi0 + 1.0 / phi - 1.0 / phi0);
+}
+
+// Force on i of the pair (i, j) at the separation d = x_i - x_j (|d| = r), with
+// P_i = p_i / phi_i^2 (0 for a network sphere).
+inline Vec3 pore_pressure_force(double vi, double vj, double pi_over_phi2, double pj_over_phi2,
+                                double r, double support, const Vec3& d) {
+  return d * (-vi * vj * (pi_over_phi2 + pj_over_phi2) * pore_kernel_gradient_over_r(r, support));
 }
 
 }  // namespace tetragel::contact

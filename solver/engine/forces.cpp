@@ -20,12 +20,16 @@
 // j, in thread order. The result is therefore the same from run to run for a given number of
 // threads (a different thread count changes only the order of summation, i.e. round-off).
 //
-// Mechanisms (docs/mechanisms.md) are two more template flags, so that with them off the loop is
-// the same code as without them: kMaxwell (a Maxwell element on bonded pairs; its state lives in
-// ContactHistory::bond) and kDrainage (the Darcy drag between fluid and network spheres, whose
-// per-fluid-sphere coefficients a pass before the pair loop computes).
+// Mechanisms (docs/mechanisms.md): kMaxwell (a Maxwell element on bonded pairs; its state lives in
+// ContactHistory::bond) is a template flag, so that with it off the loop is the same code as
+// without it. Drainage is not in the pair loop at all: its pore-pressure forces are a pass after
+// it (pore_pressure_forces), its drag an exact velocity update at the end of the step
+// (System::drainage_drag), both serial and run only when drainage is on. Drainage widens the
+// neighbour list for its pairs; the pair loop's first pass keeps only the pairs in contact (or
+// cohesion) range, so it evaluates the same contacts as without drainage.
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -55,8 +59,7 @@ struct alignas(64) ContactBlock {
   // History, already reset for contacts that re-form (ContactHistory::touch); updated in place.
   double sx[kBlock], sy[kBlock], sz[kBlock];
   double mx[kBlock], my[kBlock], mz[kBlock];
-  double bond[kBlock];   // Maxwell spring elongation (kMaxwell)
-  double dcoef[kBlock];  // drag coefficient of the pair's fluid sphere, c_i + c_j (kDrainage)
+  double bond[kBlock];  // Maxwell spring elongation (kMaxwell)
   // Results: force on i (j gets the opposite), torques on i and on j.
   double fx[kBlock], fy[kBlock], fz[kBlock];
   double tix[kBlock], tiy[kBlock], tiz[kBlock];
@@ -76,9 +79,8 @@ contact::HertzParams hertz_of(const PairLoopScratch::PairFields& t, std::uint32_
 }
 
 // Compacts the entries of spheres [i0, i1) within interaction range into `kept`.
-template <CohesionKind kCohesion, bool kDrainage>
+template <CohesionKind kCohesion>
 std::size_t find_interacting(const System& s, std::size_t i0, std::size_t i1, std::uint32_t* kept) {
-  const double drag_reach = s.drainage.params.range_factor;
   const SphereArrays& sp = s.spheres;
   const NeighborList& nl = s.neighbors;
   const Vec3* x = sp.position.data();
@@ -103,8 +105,6 @@ std::size_t find_interacting(const System& s, std::size_t i0, std::size_t i1, st
       const double rsum = ri + rad[j];
       double reach = rsum;
       if constexpr (kCohesion != CohesionKind::kNone) reach *= row[species[j]].reach_factor;
-      if constexpr (kDrainage)
-        reach = std::max(reach, row[species[j]].drainage ? rsum * drag_reach : 0.0);
       kept[m] = k;
       m += norm2(xi - x[j]) < reach * reach;
     }
@@ -116,9 +116,9 @@ std::size_t find_interacting(const System& s, std::size_t i0, std::size_t i1, st
 // (kept[nb, nb + ahead)) are prefetched meanwhile, one per gathered contact: their history lines
 // (a sparse subset of a large table) and the data of partner j (which is far from i in memory for
 // a few percent of the contacts) are what the pair loop otherwise waits for.
-template <TangentialKind kTangential, RollingKind kRolling, bool kMaxwell, bool kDrainage>
-void gather(const System& s, const double* drag_coefficient, const std::uint32_t* kept,
-            std::size_t nb, std::size_t ahead, std::uint64_t epoch, ContactBlock& b) {
+template <TangentialKind kTangential, RollingKind kRolling, bool kMaxwell>
+void gather(const System& s, const std::uint32_t* kept, std::size_t nb, std::size_t ahead,
+            std::uint64_t epoch, ContactBlock& b) {
   constexpr bool kSpin = kTangential != TangentialKind::kNone || kRolling != RollingKind::kNone;
   const SphereArrays& sp = s.spheres;
   const NeighborList& nl = s.neighbors;
@@ -181,12 +181,10 @@ void gather(const System& s, const double* drag_coefficient, const std::uint32_t
     b.my[c] = h.rolling.y;
     b.mz[c] = h.rolling.z;
     if constexpr (kMaxwell) b.bond[c] = h.bond;
-    if constexpr (kDrainage) b.dcoef[c] = drag_coefficient[i] + drag_coefficient[j];
   }
 }
 
-template <TangentialKind kTangential, RollingKind kRolling, CohesionKind kCohesion, bool kMaxwell,
-          bool kDrainage>
+template <TangentialKind kTangential, RollingKind kRolling, CohesionKind kCohesion, bool kMaxwell>
 void compute(const PairLoopScratch::PairFields& t, double dt, std::size_t nb,
              ContactBlock& __restrict b) {
   // Vectorised by the compiler (no `omp simd`: GCC 12 then keeps the Vec3 temporaries of the laws
@@ -202,12 +200,12 @@ void compute(const PairLoopScratch::PairFields& t, double dt, std::size_t nb,
     const Vec3 nrm = d * (1.0 / r);
     const double dn = rsum - r;
     // Without cohesion every kept pair overlaps (up to round-off at touching, where the laws
-    // give zero). With cohesion (or drag) the laws are evaluated at zero overlap for the pairs
-    // that only attract (or drag), and their contact results are discarded.
-    const bool touching = (kCohesion == CohesionKind::kNone && !kDrainage) || dn > 0.0;
+    // give zero). With cohesion the laws are evaluated at zero overlap for the pairs that only
+    // attract, and their contact results are discarded.
+    const bool touching = kCohesion == CohesionKind::kNone || dn > 0.0;
     // Spring histories of a kept pair that does not touch: left as they were (and not written
     // back, see scatter), or, with a bond law, written back as zero (ContactHistory).
-    constexpr bool kApart = kCohesion != CohesionKind::kNone || kDrainage;
+    constexpr bool kApart = kCohesion != CohesionKind::kNone;
     const double overlap = touching ? dn : 0.0;
     const double mi = b.mi[c];
     const double mj = b.mj[c];
@@ -278,12 +276,6 @@ void compute(const PairLoopScratch::PairFields& t, double dt, std::size_t nb,
       b.bond[c] = kept_e;
     }
     f += nrm * fn;
-    if constexpr (kDrainage) {
-      // Weight 0 for a pair that is not fluid-network (drainage_on 0).
-      const double inv_range2 = t.drainage_inv_factor2[p] / (rsum * rsum);
-      const double w = t.drainage_on[p] * contact::drainage_weight(r * r, inv_range2);
-      f += contact::drainage_force(b.dcoef[c], w, vrel);
-    }
     b.fx[c] = f.x;
     b.fy[c] = f.y;
     b.fz[c] = f.z;
@@ -327,24 +319,23 @@ void scatter(System& s, const ContactBlock& b, std::size_t nb, std::uint64_t epo
   }
 }
 
-template <TangentialKind kT, RollingKind kR, CohesionKind kC, bool kM, bool kD>
+template <TangentialKind kT, RollingKind kR, CohesionKind kC, bool kM>
 void pair_range(System& s, const PairLoopScratch& scratch, std::size_t i0, std::size_t i1,
                 std::uint32_t* kept, std::uint64_t epoch,
                 std::vector<PairLoopScratch::Deferred>& deferred) {
   const PairLoopScratch::PairFields& fields = scratch.fields;
-  const double* drag = scratch.drainage_coefficient.data();
-  const std::size_t m = find_interacting<kC, kD>(s, i0, i1, kept);
+  const std::size_t m = find_interacting<kC>(s, i0, i1, kept);
   ContactBlock block;
   for (std::size_t c0 = 0; c0 < m; c0 += kBlock) {
     const std::size_t nb = std::min(kBlock, m - c0);
     const std::size_t ahead = std::min(kBlock, m - c0 - nb);
-    gather<kT, kR, kM, kD>(s, drag, kept + c0, nb, ahead, epoch, block);
-    compute<kT, kR, kC, kM, kD>(fields, s.dt, nb, block);
+    gather<kT, kR, kM>(s, kept + c0, nb, ahead, epoch, block);
+    compute<kT, kR, kC, kM>(fields, s.dt, nb, block);
     scatter<kM>(s, block, nb, epoch, static_cast<std::uint32_t>(i1), deferred);
   }
 }
 
-template <bool kMaxwell, bool kDrainage>
+template <bool kMaxwell>
 void fill_fields(const System& s, PairLoopScratch::PairFields& t) {
   const std::vector<PairConstants>& pairs = s.pair;
   for (auto* v : {&t.youngs, &t.shear, &t.damping, &t.friction, &t.rolling_friction,
@@ -370,14 +361,6 @@ void fill_fields(const System& s, PairLoopScratch::PairFields& t) {
       t.maxwell_stiffness[p] = pairs[p].maxwell.stiffness;
       t.maxwell_decay[p] = step.decay;
       t.maxwell_gain[p] = step.gain;
-    }
-  }
-  if constexpr (kDrainage) {
-    const double f = s.drainage.params.range_factor;
-    for (auto* v : {&t.drainage_on, &t.drainage_inv_factor2}) v->resize(pairs.size());
-    for (std::size_t p = 0; p < pairs.size(); ++p) {
-      t.drainage_on[p] = pairs[p].drainage ? 1.0 : 0.0;
-      t.drainage_inv_factor2[p] = pairs[p].drainage ? 1.0 / (f * f) : 0.0;
     }
   }
 }
@@ -415,6 +398,67 @@ void drainage_coefficients(const System& s, PairLoopScratch& scratch) {
   }
 }
 
+double sphere_volume(double r) { return 4.0 / 3.0 * M_PI * r * r * r; }
+
+// The volume fraction phi_i = sum_j V_j W(r_ij, f_p (r_i + r_j)) of every fluid sphere (laws.h),
+// itself included; 0 for the other rows.
+void fill_pore_volume_fractions(const System& s, std::vector<double>& phi) {
+  const SphereArrays& sp = s.spheres;
+  const NeighborList& nl = s.neighbors;
+  const std::size_t n = sp.size();
+  const std::size_t ns = s.n_species;
+  const SpeciesIndex fluid = s.drainage.fluid;
+  const double fp = s.drainage.pore_pressure->range_factor;
+  phi.assign(n, 0.0);
+  for (std::size_t i = 0; i < n; ++i)
+    if (sp.species[i] == fluid)
+      phi[i] = sphere_volume(sp.radius[i]) * contact::pore_kernel(0.0, 2.0 * fp * sp.radius[i]);
+  for (std::size_t i = 0; i < n; ++i) {
+    const PairConstants* row = s.pair.data() + sp.species[i] * ns;
+    for (std::uint32_t k = nl.offsets_[i]; k < nl.offsets_[i + 1]; ++k) {
+      const std::uint32_t j = nl.neighbors_[k];
+      if (!row[sp.species[j]].pore) continue;
+      const double w = contact::pore_kernel(norm(sp.position[i] - sp.position[j]),
+                                            fp * (sp.radius[i] + sp.radius[j]));
+      if (sp.species[i] == fluid) phi[i] += sphere_volume(sp.radius[j]) * w;
+      if (sp.species[j] == fluid) phi[j] += sphere_volume(sp.radius[i]) * w;
+    }
+  }
+}
+
+// The pore-pressure pair forces F_ij = -V_i V_j (P_i + P_j) W'(r) / r (x_i - x_j), P = p / phi^2
+// (laws.h), added to the force arrays. The reference phi0 is recorded at the first call after the
+// mechanism switched on (System::pore_reference empty), so the prepared state is unstressed.
+void pore_pressure_forces(System& s, PairLoopScratch& scratch) {
+  SphereArrays& sp = s.spheres;
+  const NeighborList& nl = s.neighbors;
+  const std::size_t n = sp.size();
+  const std::size_t ns = s.n_species;
+  const contact::PorePressureParams& pp = *s.drainage.pore_pressure;
+  std::vector<double>& phi = scratch.pore_phi;
+  std::vector<double>& big_p = scratch.pore_p_over_phi2;
+  fill_pore_volume_fractions(s, phi);
+  if (s.pore_reference.size() != n) s.pore_reference = phi;
+  big_p.assign(n, 0.0);
+  for (std::size_t i = 0; i < n; ++i)
+    if (phi[i] > 0.0)
+      big_p[i] =
+          contact::pore_pressure(pp.bulk_modulus, phi[i], s.pore_reference[i]) / (phi[i] * phi[i]);
+  for (std::size_t i = 0; i < n; ++i) {
+    const PairConstants* row = s.pair.data() + sp.species[i] * ns;
+    for (std::uint32_t k = nl.offsets_[i]; k < nl.offsets_[i + 1]; ++k) {
+      const std::uint32_t j = nl.neighbors_[k];
+      if (!row[sp.species[j]].pore || big_p[i] + big_p[j] == 0.0) continue;
+      const Vec3 d = sp.position[i] - sp.position[j];
+      const Vec3 f = contact::pore_pressure_force(
+          sphere_volume(sp.radius[i]), sphere_volume(sp.radius[j]), big_p[i], big_p[j], norm(d),
+          pp.range_factor * (sp.radius[i] + sp.radius[j]), d);
+      sp.force[i] += f;
+      sp.force[j] -= f;
+    }
+  }
+}
+
 // Thread t evaluates spheres [bounds[t], bounds[t+1]): contiguous ranges with about equal numbers
 // of list entries. They change only with the list, so they are made once per build.
 void partition(const System& s, int threads, PairLoopScratch& scratch) {
@@ -435,22 +479,21 @@ void partition(const System& s, int threads, PairLoopScratch& scratch) {
   scratch.deferred.resize(t_count);
 }
 
-template <TangentialKind kT, RollingKind kR, CohesionKind kC, bool kM, bool kD>
+template <TangentialKind kT, RollingKind kR, CohesionKind kC, bool kM>
 void pair_loop(System& s, PairLoopScratch& scratch, std::uint64_t epoch) {
   const int threads = std::max(1, s.threads);
   if (scratch.bounds_threads != threads || scratch.bounds_build != s.neighbors.builds())
     partition(s, threads, scratch);
   scratch.interacting.resize(s.neighbors.entries());
-  fill_fields<kM, kD>(s, scratch.fields);
-  if constexpr (kD) drainage_coefficients(s, scratch);
+  fill_fields<kM>(s, scratch.fields);
   const std::uint32_t* offsets = s.neighbors.offsets_.data();
   auto run = [&](std::size_t t) {
     const std::size_t i0 = scratch.bounds[t];
     const std::size_t i1 = scratch.bounds[t + 1];
     scratch.deferred[t].clear();
     // Each range compacts into its own slice of the scratch, starting at its first entry.
-    pair_range<kT, kR, kC, kM, kD>(s, scratch, i0, i1, scratch.interacting.data() + offsets[i0],
-                                   epoch, scratch.deferred[t]);
+    pair_range<kT, kR, kC, kM>(s, scratch, i0, i1, scratch.interacting.data() + offsets[i0], epoch,
+                               scratch.deferred[t]);
   };
   if (threads == 1) {
     run(0);
@@ -518,24 +561,16 @@ void wall_loop(System& s, std::uint64_t epoch) {
   }
 }
 
-template <TangentialKind kT, RollingKind kR, CohesionKind kC, bool kM>
-void dispatch_drainage(System& s, PairLoopScratch& scratch, std::uint64_t epoch) {
-  if (s.models.drainage == DrainageKind::kDarcy)
-    pair_loop<kT, kR, kC, kM, true>(s, scratch, epoch);
-  else
-    pair_loop<kT, kR, kC, kM, false>(s, scratch, epoch);
-}
-
 template <TangentialKind kT, RollingKind kR>
 void dispatch_cohesion(System& s, PairLoopScratch& scratch, std::uint64_t epoch) {
   constexpr CohesionKind kTH = CohesionKind::kTruncatedHarmonic;
   // A Maxwell element lives on cohesive bonds only (System::enable_maxwell enforces it).
   if (s.models.cohesion == kTH && s.models.bond_viscosity == BondViscosityKind::kMaxwell)
-    dispatch_drainage<kT, kR, kTH, true>(s, scratch, epoch);
+    pair_loop<kT, kR, kTH, true>(s, scratch, epoch);
   else if (s.models.cohesion == kTH)
-    dispatch_drainage<kT, kR, kTH, false>(s, scratch, epoch);
+    pair_loop<kT, kR, kTH, false>(s, scratch, epoch);
   else
-    dispatch_drainage<kT, kR, CohesionKind::kNone, false>(s, scratch, epoch);
+    pair_loop<kT, kR, CohesionKind::kNone, false>(s, scratch, epoch);
   wall_loop<kT, kR>(s, epoch);
 }
 
@@ -552,6 +587,76 @@ void dispatch_rolling(System& s, PairLoopScratch& scratch, std::uint64_t epoch) 
 }
 
 }  // namespace
+
+std::vector<double> System::pore_volume_fractions() const {
+  std::vector<double> phi;
+  if (models.drainage == DrainageKind::kDarcy && drainage.pore_pressure)
+    fill_pore_volume_fractions(*this, phi);
+  return phi;
+}
+
+double System::pore_energy() const {
+  if (models.drainage != DrainageKind::kDarcy || !drainage.pore_pressure) return 0.0;
+  const std::vector<double> phi = pore_volume_fractions();
+  if (pore_reference.size() != phi.size()) return 0.0;  // not recorded yet: the reference state
+  double u = 0.0;
+  for (std::size_t i = 0; i < phi.size(); ++i)
+    if (phi[i] > 0.0)
+      u += sphere_volume(spheres.radius[i]) *
+           contact::pore_energy_density(drainage.pore_pressure->bulk_modulus, phi[i],
+                                        pore_reference[i]);
+  return u;
+}
+
+// The drag over one step as exact two-body exchanges (laws.h, drainage_impulse), fluid-network
+// pair by pair in list order, each with the velocities the previous exchanges left: every
+// exchange conserves momentum and removes kinetic energy whatever dt, so their sequence is
+// stable for any drag; for small dt it is the explicit drag sum_j -c_f w_fj (v_f - v_j) dt.
+// The coefficients c_f are those of the last force evaluation (same positions).
+void System::drainage_drag() {
+  SphereArrays& sp = spheres;
+  TetrapodArrays& t = tetrapods;
+  const std::vector<double>& c = pair_scratch_.drainage_coefficient;
+  const SpeciesIndex fluid = drainage.fluid;
+  const double inv_f2 = 1.0 / (drainage.params.range_factor * drainage.params.range_factor);
+  for (std::size_t i = 0; i < sp.size(); ++i) {
+    const PairConstants* row = pair.data() + sp.species[i] * n_species;
+    for (std::uint32_t k = neighbors.offsets_[i]; k < neighbors.offsets_[i + 1]; ++k) {
+      const std::uint32_t j = neighbors.neighbors_[k];
+      if (!row[sp.species[j]].drainage) continue;
+      const double rsum = sp.radius[i] + sp.radius[j];
+      const double w =
+          contact::drainage_weight(norm2(sp.position[i] - sp.position[j]), inv_f2 / (rsum * rsum));
+      if (w <= 0.0) continue;
+      const std::size_t f = sp.species[i] == fluid ? i : j;
+      const std::size_t m = f == i ? j : i;
+      if (f >= n_free)
+        throw std::invalid_argument("drainage: the fluid spheres must be free spheres");
+      contact::DragPartner body{inv_mass_[f], 0.0, 0.0, {}};
+      Vec3 vm;
+      std::size_t b = 0;
+      const bool member = m >= n_free;
+      if (member) {
+        b = (m - n_free) / 4;
+        body.inv_mass_body = 1.0 / t.mass;
+        body.inv_inertia = 1.0 / t.inertia;
+        body.arm = sp.position[m] - t.position[b];
+        vm = t.velocity[b] + cross(t.angular_momentum[b] * body.inv_inertia, body.arm);
+      } else {
+        body.inv_mass_body = inv_mass_[m];
+        vm = sp.velocity[m];
+      }
+      const Vec3 impulse = contact::drainage_impulse(body, c[f] * w * dt, sp.velocity[f] - vm);
+      sp.velocity[f] -= impulse * inv_mass_[f];
+      if (member) {
+        t.velocity[b] += impulse * body.inv_mass_body;
+        t.angular_momentum[b] += cross(body.arm, impulse);
+      } else {
+        sp.velocity[m] += impulse * inv_mass_[m];
+      }
+    }
+  }
+}
 
 void System::compute_forces() {
   ++epoch_;
@@ -578,6 +683,10 @@ void System::compute_forces() {
     dispatch_rolling<TangentialKind::kHistory>(*this, pair_scratch_, epoch_);
   else
     dispatch_rolling<TangentialKind::kNone>(*this, pair_scratch_, epoch_);
+  if (models.drainage == DrainageKind::kDarcy) {
+    drainage_coefficients(*this, pair_scratch_);
+    if (drainage.pore_pressure) pore_pressure_forces(*this, pair_scratch_);
+  }
 }
 
 }  // namespace tetragel

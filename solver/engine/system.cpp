@@ -17,6 +17,8 @@ std::vector<double> reach_factors(const System& s) {
   for (std::size_t k = 0; k < f.size(); ++k) {
     f[k] = s.models.cohesion == contact::CohesionKind::kNone ? 1.0 : s.pair[k].reach_factor;
     if (drainage && s.pair[k].drainage) f[k] = std::max(f[k], s.drainage.params.range_factor);
+    if (drainage && s.pair[k].pore && s.drainage.pore_pressure)
+      f[k] = std::max(f[k], s.drainage.pore_pressure->range_factor);
   }
   return f;
 }
@@ -165,9 +167,22 @@ void System::enable_drainage(const DrainageSettings& d) {
       !(d.params.range_factor >= 1.0))
     throw std::invalid_argument(
         "drainage: permeability > 0, viscosity > 0 and range factor >= 1 required");
-  for (PairConstants& pc : pair) pc.drainage = false;
+  if (d.pore_pressure &&
+      (!(d.pore_pressure->bulk_modulus > 0.0) || !std::isfinite(d.pore_pressure->bulk_modulus) ||
+       !(d.pore_pressure->range_factor >= 1.0) || !(d.pore_pressure->range_factor <= 4.0)))
+    throw std::invalid_argument(
+        "drainage pore pressure: bulk modulus > 0 (finite) and 1 <= range factor <= 4 required");
+  if (tetrapods.size() > 0 && tetrapods.species == d.fluid)
+    throw std::invalid_argument("drainage: the fluid spheres must be free spheres, not tetrapods");
+  for (PairConstants& pc : pair) pc.drainage = pc.pore = false;
   pair[d.fluid * n_species + d.network].drainage = true;
   pair[d.network * n_species + d.fluid].drainage = true;
+  if (d.pore_pressure) {
+    pair[d.fluid * n_species + d.network].pore = true;
+    pair[d.network * n_species + d.fluid].pore = true;
+    pair[d.fluid * n_species + d.fluid].pore = true;
+  }
+  pore_reference.clear();  // recorded at the next force evaluation
   drainage = d;
   models.drainage = contact::DrainageKind::kDarcy;
 }
@@ -309,6 +324,10 @@ void System::step() {
   if (external_forces) external_forces(*this);
   reduce_members();
   half_kick();
+  if (models.drainage == contact::DrainageKind::kDarcy) {
+    drainage_drag();
+    update_members();  // the member velocities of the bodies the drag changed
+  }
   // ... and half with the new ones.
   for (const Wall& w : walls) wall_work_ -= 0.5 * dt * dot(w.force, w.velocity);
   time += dt;
@@ -382,6 +401,7 @@ Energies System::energies() const {
       e.body_force += sp.mass[i] * body_forces.central_acceleration *
                       norm(sp.position[i] - body_forces.central_centre);
   }
+  e.pore = pore_energy();
   e.wall_work = wall_work_;
   return e;
 }
@@ -422,9 +442,10 @@ void System::check_health() const {
   }
   const double drag = drag_step_number();
   if (drag > limits.max_drag_step)
-    fail("the drainage drag is too strong for the time step: dt x drag coefficient / mass = " +
+    fail("the drainage drag is too strong for an accurate step: dt x drag coefficient / mass = " +
          std::to_string(drag) + " (limit " + std::to_string(limits.max_drag_step) +
-         "); raise the permeability, or run with a time scale (docs/mechanisms.md)");
+         "; the drag stays stable, but above the limit the split update overstates the Darcy "
+         "flux): raise the permeability, or run with a time scale (docs/mechanisms.md)");
 }
 
 }  // namespace tetragel

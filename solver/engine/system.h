@@ -3,6 +3,7 @@
 // body forces, and the time integration. Built by solver/io/scene.cpp (or the bead generator).
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -26,13 +27,18 @@ struct PairConstants {
   // Mechanisms (docs/mechanisms.md), used only when switched on in ModelSelection.
   contact::MaxwellParams maxwell{0.0, 1.0};  // stiffness 0: no Maxwell element on this pair
   bool drainage = false;                     // a fluid-network pair of the Darcy drag
+  bool pore = false;  // a fluid-fluid or fluid-network pair of the pore-pressure kernel
 };
 
-// The Darcy drag between the spheres of a fluid species and those of a network species.
+// The Darcy drag between the spheres of a fluid species and those of a network species, and
+// optionally the pore pressure of the fluid (an equation of state on its local volume fraction;
+// without it the fluid phase is freely compressible, docs/mechanisms.md §2). The fluid spheres
+// must be free spheres (not tetrapod members).
 struct DrainageSettings {
   contact::DrainageParams params{1.0, 1.0, 2.0};
   SpeciesIndex fluid = 0;
   SpeciesIndex network = 0;
+  std::optional<contact::PorePressureParams> pore_pressure;
 };
 
 // What a neighbour-list entry's contact needs that depends only on its two spheres, computed
@@ -58,8 +64,9 @@ struct Energies {
   double cohesion = 0;    // cohesive potential (zero when all bonds are broken)
   double body_force = 0;  // gravity and central force potentials
   double wall_work = 0;   // work done by the moving walls on the particles since t = 0
+  double pore = 0;        // pore-pressure energy of the fluid (drainage with pore pressure)
   double kinetic() const { return kinetic_translational + kinetic_rotational; }
-  double potential() const { return elastic + spring + cohesion + body_force; }
+  double potential() const { return elastic + spring + cohesion + body_force + pore; }
 };
 
 // Working memory of the pair loop (solver/engine/forces.cpp), kept between force evaluations so
@@ -76,10 +83,8 @@ struct PairLoopScratch {
   struct PairFields {
     std::vector<double> youngs, shear, damping, friction, rolling_friction, rolling_damping;
     std::vector<double> strength, s_eq, s_max;  // strength 0 for a pair without cohesion
-    // Mechanisms: Maxwell stiffness (0: none) and its exact-update factors for the current dt;
-    // drag flag (1 for a fluid-network pair, else 0) and 1 / range factor^2.
+    // Mechanisms: Maxwell stiffness (0: none) and its exact-update factors for the current dt.
     std::vector<double> maxwell_stiffness, maxwell_decay, maxwell_gain;
-    std::vector<double> drainage_on, drainage_inv_factor2;
   };
   PairFields fields;
   std::vector<std::uint32_t> interacting;  // kept list entries; each range in its own slice
@@ -89,15 +94,21 @@ struct PairLoopScratch {
   std::vector<std::vector<Deferred>> deferred;  // per thread
   // Drainage: weight sum W and coefficient c of every fluid sphere (0 for other spheres).
   std::vector<double> drainage_weight_sum, drainage_coefficient;
+  // Pore pressure: volume fraction phi and p / phi^2 of every fluid sphere (0 for others).
+  std::vector<double> pore_phi, pore_p_over_phi2;
 };
 
 // Limits that stop a run instead of letting it produce garbage.
 struct SafetyLimits {
   double max_overlap_fraction = 0.5;  // overlap / smaller radius
   double max_step_fraction = 0.05;    // |v| dt / smallest radius
-  // Drainage drag is explicit: every body needs dt * (sum of its drag coefficients) / mass below
-  // this (forward Euler on the half-step velocities is monotone below 1, unstable above 2).
-  double max_drag_step = 0.5;
+  // Drainage drag: dt * (sum of a body's drag coefficients) / mass, at most this. The drag update
+  // (exact two-body exchanges, docs/mechanisms.md §2) is stable for any value; the limit is one
+  // of accuracy: split from the other forces, a body of number x drifts through its fluid under a
+  // steady force (x / 2) coth(x / 2) times too fast (+8 % at x = 1, +31 % at 2, x / 2 for
+  // x >> 1). The largest numbers are the tetrapods' (each drags ~17 water spheres); the water
+  // spheres' own, which set the water's Darcy flux, are ~20 times smaller on a bead.
+  double max_drag_step = 2.0;
 };
 
 class System {
@@ -146,9 +157,16 @@ class System {
   void enable_drainage(const DrainageSettings& d);
   // Rebuilds the neighbour list now (histories carried), e.g. after a mechanism widened a range.
   void refresh_neighbors() { rebuild_neighbors(); }
-  // Largest dt * (drag coefficient sum) / mass over the bodies (0 without drainage); the drag is
-  // stable while it stays below limits.max_drag_step (check_health() enforces it).
+  // Largest dt * (drag coefficient sum) / mass over the bodies (0 without drainage); the Darcy
+  // flux is accurate while it stays below limits.max_drag_step (check_health() enforces it).
   double drag_step_number() const;
+  // Pore pressure (drainage with pore_pressure): the volume fraction phi of every sphere row (0
+  // for non-fluid rows) in the current state, and the energy sum_i V_i e_i(phi_i) (laws.h).
+  std::vector<double> pore_volume_fractions() const;
+  double pore_energy() const;
+  // The reference phi0 of every row, recorded at the first force evaluation after
+  // enable_drainage() (the prepared state); empty until then. Rows are fixed after initialise().
+  std::vector<double> pore_reference;
   // Computes forces for the current state (initialise() and step() call it).
   void compute_forces();
   Energies energies() const;
@@ -168,6 +186,9 @@ class System {
   void reduce_members();
   void half_kick();
   void kick_drift();  // half_kick() then the drift, fused
+  // The Darcy drag over one step, applied to the velocities after the second half kick
+  // (solver/engine/forces.cpp): exact two-body exchanges, fluid-network pair by pair.
+  void drainage_drag();
   double wall_work_ = 0.0;
   std::uint64_t epoch_ = 0;
   PairLoopScratch pair_scratch_;

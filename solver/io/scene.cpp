@@ -160,12 +160,20 @@ Scene build_scene(const Json& in, const std::string& source) {
     ds.fluid = lookup(d.at("fluid_species"), "/drainage/fluid_species");
     ds.network = lookup(d.at("network_species"), "/drainage/network_species");
     ds.params = {d.at("permeability"), d.at("viscosity"), d.value("range_factor", 2.0)};
+    if (d.contains("bulk_modulus"))
+      ds.pore_pressure =
+          contact::PorePressureParams{d.at("bulk_modulus"), d.value("pressure_range_factor", 1.5)};
+    else if (d.contains("pressure_range_factor"))
+      fail(source, "/drainage/pressure_range_factor", "drainage",
+           "a pressure range factor without a bulk modulus (the pore pressure is off)");
     try {
       sys.enable_drainage(ds);
     } catch (const std::invalid_argument& e) {
       fail(source, "/drainage", "drainage", e.what());
     }
     scene.resolved["drainage"]["range_factor"] = ds.params.range_factor;
+    if (ds.pore_pressure)
+      scene.resolved["drainage"]["pressure_range_factor"] = ds.pore_pressure->range_factor;
   }
 
   // Walls.

@@ -201,6 +201,11 @@ RunSpec parse_run(const Json& in, const std::string& source) {
     m.permeability = d.at("permeability_m2");
     m.viscosity = d.value("viscosity_pa_s", m.viscosity);
     m.drag_range_factor = d.value("range_factor", m.drag_range_factor);
+    if (d.contains("bulk_modulus_pa")) {
+      m.pore_pressure = true;
+      m.pore_bulk_modulus = d.at("bulk_modulus_pa");
+      m.pore_range_factor = d.value("pressure_range_factor", m.pore_range_factor);
+    }
   }
   if (mech.contains("maxwell")) {
     const Json& x = mech.at("maxwell");
@@ -261,6 +266,10 @@ RunSpec parse_run(const Json& in, const std::string& source) {
     s.resolved["mechanisms"]["drainage"] = {{"permeability_m2", m.permeability},
                                             {"viscosity_pa_s", m.viscosity},
                                             {"range_factor", m.drag_range_factor}};
+  if (m.pore_pressure) {
+    s.resolved["mechanisms"]["drainage"]["bulk_modulus_pa"] = m.pore_bulk_modulus;
+    s.resolved["mechanisms"]["drainage"]["pressure_range_factor"] = m.pore_range_factor;
+  }
   if (m.maxwell)
     s.resolved["mechanisms"]["maxwell"] = {{"stiffness_ratio", m.maxwell_stiffness_ratio},
                                            {"relaxation_time_s", m.maxwell_relaxation_time}};
@@ -465,6 +474,8 @@ void enable_mechanisms(System& sys, const RunSpec& spec) {
     d.fluid = kWater;
     d.network = kTetrapod;
     d.params = {m.permeability * alpha, m.viscosity, m.drag_range_factor};
+    if (m.pore_pressure)
+      d.pore_pressure = contact::PorePressureParams{m.pore_bulk_modulus, m.pore_range_factor};
     sys.enable_drainage(d);
   }
   if (m.maxwell || m.drainage) sys.refresh_neighbors();

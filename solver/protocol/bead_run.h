@@ -51,6 +51,9 @@ struct MechanismSpec {
   double permeability = 0.0;       // k [m^2]
   double viscosity = 1.0e-3;       // mu [Pa s] (water at 20 C)
   double drag_range_factor = 2.0;  // drag range / (r_water + r_tetrapod)
+  bool pore_pressure = false;      // the water's equation of state (needs drainage)
+  double pore_bulk_modulus = 0.0;  // K [Pa]
+  double pore_range_factor = 1.5;  // kernel support / (r_i + r_j)
   bool maxwell = false;
   double maxwell_stiffness_ratio = 0.0;  // k_m / (2 h11), at any lambda
   double maxwell_relaxation_time = 0.0;  // tau [s]

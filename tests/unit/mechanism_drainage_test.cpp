@@ -1,8 +1,15 @@
-// The Darcy interphase drag (solver/contact/laws.h, docs/mechanisms.md): the weight and the
-// coefficient against their closed forms; through a System (spheres apart, so the drag is the only
-// force): Darcy's force on a fluid sphere in a uniformly moving network, zero total force
-// (momentum), negative power equal to the pairwise closed form (dissipation), a tetrapod as the
-// network (member rows), the decay of a fluid sphere's relative velocity, and the stability check.
+// Drainage (solver/contact/laws.h, docs/mechanisms.md §2).
+// The drag: the weight and the coefficient against their closed forms; the exact two-body
+// exchange against the closed form and against a fine numerical integration (with the body's
+// rotation); through a System (spheres apart, so drainage is the only force): a fluid sphere in a
+// uniformly moving heavy network decays at exactly exp(-mu dt / (rho k)) per step, a random cloud
+// conserves momentum and loses kinetic energy at any step number and matches the explicit drag
+// for small steps, a fluid sphere in a ring decays at the two-body Darcy rate, a tetrapod as the
+// network, the step number and its limit.
+// The pore pressure: the kernel (normalised, compact, its gradient), the equation of state and its
+// energy, and through a System: the reference recorded at switch-on, zero total force and torque
+// (central pairs), the force equal to minus the derivative of the pore energy, repulsion on
+// compaction; the schemas' refusals.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -74,24 +81,101 @@ Json drag_scene(const std::vector<Vec3>& fluid, const std::vector<Vec3>& fluid_v
 }
 
 double fluid_volume() { return 4.0 / 3.0 * std::numbers::pi * kRf * kRf * kRf; }
+double network_volume() { return 4.0 / 3.0 * std::numbers::pi * kRn * kRn * kRn; }
 
-TEST(MechanismDrainage, FluidSphereInAUniformNetworkFeelsDarcysForce) {
-  // Network spheres at unequal distances (unequal weights), all moving at v_s: the force on the
-  // fluid sphere is -(mu / k) V (v_f - v_s) whatever the weights.
+Vec3 momentum(const System& sys) {
+  Vec3 p{};
+  for (std::size_t i = 0; i < sys.n_free; ++i) p += sys.spheres.velocity[i] * sys.spheres.mass[i];
+  for (std::size_t b = 0; b < sys.tetrapods.size(); ++b)
+    p += sys.tetrapods.velocity[b] * sys.tetrapods.mass;
+  return p;
+}
+
+TEST(MechanismDrainage, ExactExchangeMatchesTheTwoBodyClosedForm) {
+  // Two free spheres: u(dt) = u0 exp(-gamma (1/m_f + 1/m_n) dt), J = m* (u0 - u(dt)).
+  const double mf = 2.0, mn = 3.0, gamma = 7.0;
+  const contact::DragPartner b{1.0 / mf, 1.0 / mn, 0.0, {}};
+  const Vec3 u{0.3, -0.2, 0.1};
+  for (const double dt : {1e-4, 0.05, 1.0, 100.0}) {  // gamma dt / m* from 6e-4 to 580
+    const Vec3 j = contact::drainage_impulse(b, gamma * dt, u);
+    const double x = gamma * (1.0 / mf + 1.0 / mn) * dt;
+    const double decay = std::exp(-x);
+    const Vec3 expected = u * (-std::expm1(-x) * mf * mn / (mf + mn));
+    EXPECT_TRUE(RelativelyNear(j.x, expected.x, 1e-14)) << dt;
+    EXPECT_TRUE(RelativelyNear(j.y, expected.y, 1e-14)) << dt;
+    EXPECT_TRUE(RelativelyNear(j.z, expected.z, 1e-14)) << dt;
+    // The relative velocity after the exchange, and the kinetic energy never rises.
+    const Vec3 u1 = u - j * (1.0 / mf + 1.0 / mn);
+    EXPECT_TRUE(RelativelyNear(u1.x, u.x * decay, 1e-12) || std::fabs(u1.x) < 1e-15);
+    EXPECT_LE(norm2(u1), norm2(u));
+  }
+}
+
+TEST(MechanismDrainage, ExactExchangeWithARotatingBodyMatchesIntegration) {
+  // A fluid sphere dragging on one sphere of a rigid body (arm a from its centre): integrate
+  // dv_f/dt = -gamma u / m_f, dV/dt = gamma u / M, dL/dt = a x gamma u, u = v_f - V - (L/I) x a,
+  // with RK4 at 20000 steps (a fixed over the step, as in the update) and compare the impulse.
+  const double mf = 1.0, mb = 2.5, inertia = 0.4, gamma = 3.0, dt = 2.0;
+  const Vec3 arm{0.3, 0.4, -0.2};
+  const Vec3 vf0{0.5, -0.1, 0.2}, vb0{-0.1, 0.3, 0.0}, l0{0.05, -0.02, 0.1};
+  struct State {
+    Vec3 vf, vb, l;
+  };
+  auto rate = [&](const State& s) {
+    const Vec3 u = s.vf - s.vb - cross(s.l * (1.0 / inertia), arm);
+    const Vec3 f = u * gamma;
+    return State{f * (-1.0 / mf), f * (1.0 / mb), cross(arm, f)};
+  };
+  auto add = [](const State& a, const State& d, double h) {
+    return State{a.vf + d.vf * h, a.vb + d.vb * h, a.l + d.l * h};
+  };
+  State s{vf0, vb0, l0};
+  const int n = 20000;
+  const double h = dt / n;
+  for (int k = 0; k < n; ++k) {
+    const State k1 = rate(s), k2 = rate(add(s, k1, h / 2)), k3 = rate(add(s, k2, h / 2)),
+                k4 = rate(add(s, k3, h));
+    s = State{s.vf + (k1.vf + k2.vf * 2.0 + k3.vf * 2.0 + k4.vf) * (h / 6),
+              s.vb + (k1.vb + k2.vb * 2.0 + k3.vb * 2.0 + k4.vb) * (h / 6),
+              s.l + (k1.l + k2.l * 2.0 + k3.l * 2.0 + k4.l) * (h / 6)};
+  }
+  const Vec3 u0 = vf0 - vb0 - cross(l0 * (1.0 / inertia), arm);
+  const Vec3 j =
+      contact::drainage_impulse({1.0 / mf, 1.0 / mb, 1.0 / inertia, arm}, gamma * dt, u0);
+  const Vec3 j_ode = (vf0 - s.vf) * mf;
+  EXPECT_LT(norm(j - j_ode), 1e-10 * norm(j_ode));
+  EXPECT_LT(norm((vb0 + j * (1.0 / mb)) - s.vb), 1e-10 * norm(j_ode) / mb);
+  EXPECT_LT(norm((l0 + cross(arm, j)) - s.l), 1e-10 * norm(j_ode) * norm(arm));
+}
+
+TEST(MechanismDrainage, FluidSphereInAHeavyUniformNetworkDecaysExactly) {
+  // Network spheres at unequal distances (unequal weights), all moving at v_s and 1e6 times
+  // denser than the fluid: per step the fluid's relative velocity is multiplied by
+  // exp(-(mu / k) V dt / m_f) = exp(-mu dt / (rho k)) whatever the weights (the pairwise factors
+  // multiply), at a small step number (0.01) and at a large one (50, where an explicit drag
+  // would multiply it by -49 per step).
   const std::vector<Vec3> net = {
       {1.6e-4, 0, 0}, {0, -2.1e-4, 0}, {0, 0, 2.6e-4}, {-1.9e-4, 1.0e-4, 0}};
   const Vec3 vs{0.01, -0.02, 0.005}, vf{-0.03, 0.01, 0.02};
-  System sys =
-      test::build_system(drag_scene({{0, 0, 0}}, {vf}, net, std::vector<Vec3>(net.size(), vs)));
-  const Vec3 f = sys.spheres.force[test::free_row(sys, 0)];
-  const Vec3 expected = (vf - vs) * (-kMu / kK * fluid_volume());
-  EXPECT_TRUE(RelativelyNear(f.x, expected.x, 1e-12));
-  EXPECT_TRUE(RelativelyNear(f.y, expected.y, 1e-12));
-  EXPECT_TRUE(RelativelyNear(f.z, expected.z, 1e-12));
+  for (const double dt : {1e-8, 5e-5}) {
+    Json s = drag_scene({{0, 0, 0}}, {vf}, net, std::vector<Vec3>(net.size(), vs), dt);
+    s["species"][1]["density"] = 1e9;
+    System sys = test::build_system(s);
+    sys.limits.max_drag_step = 1e300;  // the accuracy limit, not a stability one
+    sys.step();
+    const std::size_t f = test::free_row(sys, 0);
+    const Vec3 rel = sys.spheres.velocity[f] - sys.spheres.velocity[test::free_row(sys, 1)];
+    const double decay = std::exp(-kMu * dt / (kRho * kK));
+    const Vec3 expected = (vf - vs) * decay;
+    // The network moves by m_f / M ~ 1e-6 of the exchange.
+    EXPECT_LT(norm(rel - expected), 1e-5 * norm(vf - vs)) << dt;
+  }
 }
 
-TEST(MechanismDrainage, PairForcesConserveMomentumAndDissipate) {
-  // A random cloud: total force zero to round-off, power equal to -sum c w |dv|^2 (< 0).
+TEST(MechanismDrainage, RandomCloudConservesMomentumAndDissipatesAtAnyStep) {
+  // A random cloud. At a small step number the exchanges sum to the explicit drag
+  // F_f = sum_j -c_f w_fj (v_f - v_j) (laws.h) to first order; at step numbers up to ~1e3 the
+  // momentum is conserved to round-off and the kinetic energy falls at every step.
   std::mt19937_64 rng(3);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   std::vector<Vec3> fluid, fv, net, nv;
@@ -105,57 +189,77 @@ TEST(MechanismDrainage, PairForcesConserveMomentumAndDissipate) {
             Vec3{a * 3.0e-4 + 1.5e-4, b * 3.0e-4 + 1.5e-4 + 0.2e-4 * u(rng), c * 3.0e-4 + 1.5e-4});
         nv.push_back(Vec3{u(rng), u(rng), u(rng)} * 0.01);
       }
-  System sys = test::build_system(drag_scene(fluid, fv, net, nv));
-  const SphereArrays& sp = sys.spheres;
-  Vec3 total{};
-  double power = 0.0, scale = 0.0;
-  for (std::size_t i = 0; i < sp.size(); ++i) {
-    total += sp.force[i];
-    power += dot(sp.force[i], sp.velocity[i]);
-    scale += norm(sp.force[i]);
-  }
-  ASSERT_GT(scale, 0.0);
-  EXPECT_LT(norm(total), 1e-13 * scale);
-  // Independent pairwise sum: weight sums, coefficients, then -c w |dv|^2 over all pairs.
+  // The explicit force, from an independent pairwise sum.
   const double rc2 = std::pow(kFactor * (kRf + kRn), 2);
-  std::vector<double> wsum(fluid.size(), 0.0);
   auto w = [&](const Vec3& a, const Vec3& b) {
     return contact::drainage_weight(norm2(a - b), 1.0 / rc2);
   };
+  std::vector<double> wsum(fluid.size(), 0.0);
   for (std::size_t a = 0; a < fluid.size(); ++a)
     for (std::size_t b = 0; b < net.size(); ++b) wsum[a] += w(fluid[a], net[b]);
-  double expected = 0.0;
-  for (std::size_t a = 0; a < fluid.size(); ++a)
-    for (std::size_t b = 0; b < net.size(); ++b)
-      if (wsum[a] > 0.0)
-        expected -=
-            kMu / kK * fluid_volume() / wsum[a] * w(fluid[a], net[b]) * norm2(fv[a] - nv[b]);
-  EXPECT_LT(power, 0.0);
-  EXPECT_TRUE(RelativelyNear(power, expected, 1e-10));
+  {
+    const double dt = 1e-11;  // step number ~1e-4
+    System sys = test::build_system(drag_scene(fluid, fv, net, nv, dt));
+    sys.step();
+    double err = 0.0, scale = 0.0;
+    for (std::size_t a = 0; a < fluid.size(); ++a) {
+      Vec3 force{};
+      for (std::size_t b = 0; b < net.size(); ++b)
+        if (wsum[a] > 0.0)
+          force += contact::drainage_force(kMu / kK * fluid_volume() / wsum[a], w(fluid[a], net[b]),
+                                           fv[a] - nv[b]);
+      const std::size_t row = test::free_row(sys, a);
+      const Vec3 dp = (sys.spheres.velocity[row] - fv[a]) * sys.spheres.mass[row];
+      err += norm(dp * (1.0 / dt) - force);
+      scale += norm(force);
+    }
+    ASSERT_GT(scale, 0.0);
+    EXPECT_LT(err, 1e-3 * scale);
+  }
+  for (const double dt : {1e-8, 1e-6, 1e-4}) {  // fluid step numbers 0.01, 1, 100
+    System sys = test::build_system(drag_scene(fluid, fv, net, nv, dt));
+    sys.limits.max_drag_step = 1e300;
+    const Vec3 p0 = momentum(sys);
+    double e = sys.energies().kinetic();
+    for (int n = 0; n < 20; ++n) {
+      sys.step();
+      const double e1 = sys.energies().kinetic();
+      EXPECT_LE(e1, e * (1.0 + 1e-14)) << dt << " step " << n;
+      e = e1;
+    }
+    EXPECT_LT(norm(momentum(sys) - p0), 1e-13 * (norm(p0) + 1e-9)) << dt;
+    EXPECT_NO_THROW(sys.check_health());
+  }
 }
 
 TEST(MechanismDrainage, TetrapodMembersAreTheNetwork) {
   // One tetrapod (the network) translating at v_s, one fluid sphere at its centre moving at v_f:
-  // Darcy's force on the fluid, the opposite force on the tetrapod body, and no torque on it
-  // (the four members sit symmetrically, so the pull through each is the same).
+  // after a small step the fluid and the body have exchanged Darcy's impulse
+  // -(mu / k) V (v_f - v_s) dt (first order), momentum is conserved, and the body turns only at
+  // second order (the four members sit symmetrically).
   using namespace test;
-  const double circum = 2.5e-4;
-  Json s = drag_scene({{0, 0, 0}}, {{0.02, 0, 0}}, {}, {});
+  const double circum = 2.5e-4, dt = 1e-10;
+  Json s = drag_scene({{0, 0, 0}}, {{0.02, 0, 0}}, {}, {}, dt);
   s["tetrapod"] = {{"species", "net"}, {"sphere_radius", kRn}, {"circumradius", circum}};
   s["tetrapods"] = Json::array({{{"position", vec({0, 0, 0})}, {"velocity", vec({-0.01, 0, 0})}}});
   System sys = test::build_system(s);
-  const Vec3 expected = Vec3{0.03, 0, 0} * (-kMu / kK * fluid_volume());
-  const Vec3 f = sys.spheres.force[test::free_row(sys, 0)];
-  EXPECT_TRUE(RelativelyNear(f.x, expected.x, 1e-12));
-  EXPECT_TRUE(RelativelyNear(sys.tetrapods.force[0].x, -expected.x, 1e-12));
-  EXPECT_LT(norm(sys.tetrapods.torque[0]), 1e-12 * norm(expected) * circum);
+  const Vec3 p0 = momentum(sys);
+  sys.step();
+  const Vec3 expected = Vec3{0.03, 0, 0} * (-kMu / kK * fluid_volume() * dt);
+  const std::size_t f = test::free_row(sys, 0);
+  const Vec3 dp = (sys.spheres.velocity[f] - Vec3{0.02, 0, 0}) * sys.spheres.mass[f];
+  EXPECT_TRUE(RelativelyNear(dp.x, expected.x, 1e-3));
+  EXPECT_TRUE(
+      RelativelyNear((sys.tetrapods.velocity[0].x + 0.01) * sys.tetrapods.mass, -expected.x, 1e-3));
+  EXPECT_LT(norm(momentum(sys) - p0), 1e-13 * norm(p0));
+  EXPECT_LT(norm(sys.tetrapods.angular_momentum[0]), 1e-2 * norm(expected) * circum);
 }
 
 TEST(MechanismDrainage, RelativeVelocityDecaysAtTheDarcyRate) {
-  // A fluid sphere at the centre of a ring of six network spheres at rest (equal weights, so they
-  // all move alike): a two-body problem, d(v_f - v_s)/dt = -(mu / (rho k)) (1 + m_f / M) (v_f -
-  // v_s) with M the ring's mass. The drag acts on half-step velocities, explicitly: per step the
-  // relative velocity is multiplied by (1 - rate dt), here rate dt = 0.023.
+  // A fluid sphere at the centre of a ring of six network spheres at rest (equal weights): a
+  // two-body problem, d(v_f - v_s)/dt = -(mu / (rho k)) (1 + m_f / M) (v_f - v_s) with M the
+  // ring's mass, solved exactly by exp(-rate t). The exchanges run pair by pair, so per step they
+  // differ from the two-body exponential at second order (rate dt = 0.023 here).
   std::vector<Vec3> net, nv;
   for (int k = 0; k < 6; ++k) {
     const double a = k * std::numbers::pi / 3.0;
@@ -165,7 +269,7 @@ TEST(MechanismDrainage, RelativeVelocityDecaysAtTheDarcyRate) {
   const double dt = 1e-8;
   System sys = test::build_system(drag_scene({{0, 0, 0}}, {{0.01, 0, 0}}, net, nv, dt));
   const double m_f = kRho * fluid_volume();
-  const double m_n = 6.0 * kRho * 4.0 / 3.0 * std::numbers::pi * kRn * kRn * kRn;
+  const double m_n = 6.0 * kRho * network_volume();
   const double rate = kMu / (kRho * kK) * (1.0 + m_f / m_n);
   const int steps = 60;
   for (int n = 0; n < steps; ++n) sys.step();
@@ -179,30 +283,184 @@ TEST(MechanismDrainage, RelativeVelocityDecaysAtTheDarcyRate) {
   }
   const double rel = sys.spheres.velocity[f].x - vnet.x / mnet;
   const double expected = 0.01 * std::exp(-rate * steps * dt);
-  // Against the forward-Euler factor; 5 %: the sampled full-step velocity lags the half-step
-  // one by half a step (1.2 %), and the exponential differs from it by 1.6 %.
-  const double euler = 0.01 * std::pow(1.0 - rate * dt, steps);
   EXPECT_LT(rel, 0.01 * 0.5);  // it decayed (t = 1.4 drag times: e^-1.4 ~ 0.25)
-  EXPECT_TRUE(RelativelyNear(rel, euler, 0.05))
-      << rel << " vs Euler " << euler << ", exp " << expected;
+  EXPECT_TRUE(RelativelyNear(rel, expected, 0.01)) << rel << " vs exp " << expected;
   // Momentum of the whole system is unchanged.
-  double p = 0.0;
-  for (std::size_t i = 0; i < sys.spheres.size(); ++i)
-    p += sys.spheres.mass[i] * sys.spheres.velocity[i].x;
-  EXPECT_TRUE(RelativelyNear(p, m_f * 0.01, 1e-10));
+  EXPECT_TRUE(RelativelyNear(momentum(sys).x, m_f * 0.01, 1e-12));
 }
 
-TEST(MechanismDrainage, TooStrongADragForTheStepIsRefused) {
+TEST(MechanismDrainage, TheStepNumberIsAnAccuracyLimit) {
   // drag step number of the fluid sphere = dt (mu / k) V / m = dt mu / (rho k); with dt = 1e-8 and
-  // k = 1e-12: 1e-8 * 1e-3 / (1e3 * 1e-12) = 0.01. A permeability 100 x lower gives 1 > 0.5.
+  // k = 1e-12: 1e-8 * 1e-3 / (1e3 * 1e-12) = 0.01. The network sphere (8x lighter) carries the same
+  // drag: its number is 8x larger. At dt = 5e-7 it is 4 > 2: check_health() refuses it (the
+  // Darcy drift would be overstated by (x/2) coth(x/2) - 1 = 93 %), though the run stays stable.
   System ok =
       test::build_system(drag_scene({{0, 0, 0}}, {{0.01, 0, 0}}, {{2e-4, 0, 0}}, {{0, 0, 0}}));
-  // The network sphere (8x lighter) carries the same drag: its number is 8x larger.
   EXPECT_TRUE(RelativelyNear(ok.drag_step_number(), 0.01 * std::pow(kRf / kRn, 3), 1e-12));
   EXPECT_NO_THROW(ok.check_health());
   System bad = test::build_system(
       drag_scene({{0, 0, 0}}, {{0.01, 0, 0}}, {{2e-4, 0, 0}}, {{0, 0, 0}}, 5e-7));
+  EXPECT_TRUE(RelativelyNear(bad.drag_step_number(), 4.0, 1e-12));
   EXPECT_THROW(bad.check_health(), std::runtime_error);
+  bad.limits.max_drag_step = 1e300;
+  for (int n = 0; n < 100; ++n) bad.step();
+  EXPECT_NO_THROW(bad.check_health());
+  // Two-body exact: the relative velocity is 0.01 exp(-4 (1 + 1/8) ... ) per step, i.e. gone.
+  EXPECT_LT(std::fabs(bad.spheres.velocity[0].x - bad.spheres.velocity[1].x), 1e-12);
+}
+
+// ---- pore pressure ---------------------------------------------------------------------------
+
+TEST(MechanismDrainage, KernelIsNormalisedCompactAndItsGradientIsRight) {
+  const double h = 3e-4;
+  // Integral over space, 4 pi int_0^h r^2 W dr (Simpson, 2000 intervals): 1.
+  const int n = 2000;
+  double sum = 0.0;
+  for (int k = 0; k <= n; ++k) {
+    const double r = h * k / n;
+    const double c = (k == 0 || k == n) ? 1.0 : (k % 2 ? 4.0 : 2.0);
+    sum += c * 4.0 * std::numbers::pi * r * r * contact::pore_kernel(r, h);
+  }
+  EXPECT_NEAR(sum * h / n / 3.0, 1.0, 1e-12);
+  EXPECT_EQ(contact::pore_kernel(h, h), 0.0);
+  EXPECT_EQ(contact::pore_kernel(1.5 * h, h), 0.0);
+  EXPECT_EQ(contact::pore_kernel_gradient_over_r(h, h), 0.0);
+  EXPECT_EQ(contact::pore_kernel_gradient_over_r(2.0 * h, h), 0.0);
+  EXPECT_TRUE(RelativelyNear(contact::pore_kernel(0.0, h),
+                             21.0 / (2.0 * std::numbers::pi * h * h * h), 1e-15));
+  for (const double q : {0.1, 0.4, 0.7, 0.95}) {
+    const double r = q * h, d = 1e-6 * h;
+    const double numeric =
+        (contact::pore_kernel(r + d, h) - contact::pore_kernel(r - d, h)) / (2 * d);
+    EXPECT_TRUE(RelativelyNear(contact::pore_kernel_gradient_over_r(r, h) * r, numeric, 1e-7)) << q;
+    EXPECT_LT(numeric, 0.0);
+  }
+}
+
+TEST(MechanismDrainage, EquationOfStateAndItsEnergy) {
+  const double k = 2e5, phi0 = 0.45;
+  EXPECT_EQ(contact::pore_pressure(k, phi0, phi0), 0.0);
+  EXPECT_EQ(contact::pore_pressure(k, 0.8 * phi0, phi0), 0.0);  // no suction in tension
+  EXPECT_TRUE(RelativelyNear(contact::pore_pressure(k, 1.1 * phi0, phi0), 0.1 * k, 1e-13));
+  EXPECT_EQ(contact::pore_energy_density(k, 0.9 * phi0, phi0), 0.0);
+  EXPECT_EQ(contact::pore_energy_density(k, phi0, phi0), 0.0);
+  for (const double phi : {0.46, 0.5, 0.7}) {
+    const double d = 1e-6;
+    const double de = (contact::pore_energy_density(k, phi + d, phi0) -
+                       contact::pore_energy_density(k, phi - d, phi0)) /
+                      (2 * d);
+    EXPECT_TRUE(RelativelyNear(de, contact::pore_pressure(k, phi, phi0) / (phi * phi), 1e-7))
+        << phi;
+  }
+}
+
+// Fluid and network spheres on a jittered lattice, none touching, the pore pressure on.
+Json pore_scene(std::uint64_t seed, double spacing = 2.2e-4) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<Vec3> fluid, fv, net, nv;
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b)
+      for (int c = 0; c < 3; ++c) {
+        const Vec3 x{a * spacing, b * spacing, c * spacing};
+        const Vec3 jitter = Vec3{u(rng), u(rng), u(rng)} * (0.03 * spacing);
+        if ((a + b + c) % 3 == 0) {
+          net.push_back(x + jitter);
+          nv.push_back({});
+        } else {
+          fluid.push_back(x + jitter);
+          fv.push_back({});
+        }
+      }
+  Json s = drag_scene(fluid, fv, net, nv);
+  s["drainage"]["bulk_modulus"] = 1e5;
+  s["drainage"]["pressure_range_factor"] = 1.5;
+  return s;
+}
+
+TEST(MechanismDrainage, PorePressureIsZeroInTheReferenceState) {
+  System sys = test::build_system(pore_scene(5));
+  const std::vector<double> phi = sys.pore_volume_fractions();
+  ASSERT_EQ(sys.pore_reference.size(), sys.spheres.size());
+  std::size_t fluid = 0;
+  for (std::size_t i = 0; i < phi.size(); ++i) {
+    EXPECT_EQ(sys.pore_reference[i], phi[i]);
+    if (sys.spheres.species[i] == 0) {
+      ++fluid;
+      EXPECT_GT(phi[i], 0.0);
+    }
+  }
+  EXPECT_GT(fluid, 10u);
+  for (const Vec3& f : sys.spheres.force) EXPECT_EQ(norm(f), 0.0);
+  EXPECT_EQ(sys.pore_energy(), 0.0);
+}
+
+// Compacts the reference state: phi0 scaled by `factor` < 1, so every fluid sphere is under
+// pressure K (1 / factor - 1) before it moves.
+System pressurised(std::uint64_t seed, double factor) {
+  System sys = test::build_system(pore_scene(seed));
+  for (double& p : sys.pore_reference) p *= factor;
+  sys.compute_forces();
+  return sys;
+}
+
+TEST(MechanismDrainage, PorePressureForcesAreCentralAndSumToZero) {
+  System sys = pressurised(5, 0.8);
+  const SphereArrays& sp = sys.spheres;
+  Vec3 total{}, torque{};
+  double scale = 0.0;
+  for (std::size_t i = 0; i < sp.size(); ++i) {
+    total += sp.force[i];
+    torque += cross(sp.position[i], sp.force[i]);
+    scale += norm(sp.force[i]);
+  }
+  ASSERT_GT(scale, 0.0);
+  EXPECT_LT(norm(total), 1e-13 * scale);
+  EXPECT_LT(norm(torque), 1e-13 * scale * 6e-4);  // 6e-4 m: the cloud's size
+  EXPECT_GT(sys.pore_energy(), 0.0);
+  // No drag-free energy sink: the pore energy is in the potential energy.
+  EXPECT_EQ(sys.energies().pore, sys.pore_energy());
+}
+
+TEST(MechanismDrainage, PorePressureForceIsMinusTheEnergyGradient) {
+  // F_k = -dU/dx_k, U = sum_i V_i e_i(phi_i), by central differences of the energy, for a fluid
+  // and a network sphere and all three directions.
+  System sys = pressurised(11, 0.85);
+  for (const std::size_t input : {std::size_t{4}, std::size_t{0}}) {
+    const std::size_t row = test::free_row(sys, input);
+    const Vec3 f = sys.spheres.force[row];
+    ASSERT_GT(norm(f), 0.0);
+    const double d = 1e-9;
+    for (int axis = 0; axis < 3; ++axis) {
+      System a = sys, b = sys;
+      Vec3 step{};
+      (axis == 0 ? step.x : axis == 1 ? step.y : step.z) = d;
+      a.spheres.position[row] += step;
+      b.spheres.position[row] -= step;
+      const double grad = (a.pore_energy() - b.pore_energy()) / (2 * d);
+      const double fc = axis == 0 ? f.x : axis == 1 ? f.y : f.z;
+      EXPECT_NEAR(fc, -grad, 1e-6 * norm(f)) << "input " << input << " axis " << axis;
+    }
+  }
+}
+
+TEST(MechanismDrainage, CompactionPushesTheWaterApart) {
+  // Two fluid spheres closer than in the reference state repel (pressure on compaction); pulled
+  // apart they feel nothing (no suction).
+  Json s = drag_scene({{0, 0, 0}, {2.5e-4, 0, 0}}, {{0, 0, 0}, {0, 0, 0}}, {}, {});
+  s["drainage"]["bulk_modulus"] = 1e5;
+  System sys = test::build_system(s);
+  const std::size_t a = test::free_row(sys, 0), b = test::free_row(sys, 1);
+  System closer = sys;
+  closer.spheres.position[b].x = closer.spheres.position[a].x + 2.2e-4;
+  closer.compute_forces();
+  EXPECT_LT(closer.spheres.force[a].x, 0.0);
+  EXPECT_GT(closer.spheres.force[b].x, 0.0);
+  EXPECT_EQ(closer.spheres.force[a].x, -closer.spheres.force[b].x);
+  System apart = sys;
+  apart.spheres.position[b].x = apart.spheres.position[a].x + 2.8e-4;
+  apart.compute_forces();
+  EXPECT_EQ(norm(apart.spheres.force[a]), 0.0);
 }
 
 TEST(MechanismDrainage, SchemaNeedsTheModelAndTheParametersTogether) {
@@ -219,6 +477,21 @@ TEST(MechanismDrainage, SchemaNeedsTheModelAndTheParametersTogether) {
   System off = test::build_system(u);
   EXPECT_EQ(norm(off.spheres.force[0]), 0.0);
   EXPECT_EQ(off.drag_step_number(), 0.0);
+  EXPECT_TRUE(off.pore_volume_fractions().empty());
+  EXPECT_EQ(off.pore_energy(), 0.0);
+  // The pore pressure's parameters: K > 0, 1 <= range factor <= 4, no range without K.
+  for (const auto& [key, value] :
+       std::vector<std::pair<std::string, double>>{{"bulk_modulus", 0.0},
+                                                   {"bulk_modulus", -1e5},
+                                                   {"pressure_range_factor", 0.5},
+                                                   {"pressure_range_factor", 5.0}}) {
+    Json v = pore_scene(1);
+    v["drainage"][key] = value;
+    EXPECT_THROW(test::build_system(v), InputError) << key << " " << value;
+  }
+  Json w = pore_scene(1);
+  w["drainage"].erase("bulk_modulus");
+  EXPECT_THROW(test::build_system(w), InputError);
 }
 
 }  // namespace
