@@ -93,81 +93,85 @@ nlohmann::json campaign_source(const Context& context, const std::string& campai
           {"done_realisations_used", group.curves.size()}};
 }
 
-// The done realisations of a rate sweep: each synthetic rate is served by the realisations run
-// at it; the rates default to the sweep's, the diameters to the beads'.
-std::unique_ptr<Truth> rate_table_truth_from(SynthArgs& a, const Context& context,
-                                             std::vector<CampaignRealisations> groups) {
-  const RealisationUse use =
-      a.realisations == "mean" ? RealisationUse::kMean : RealisationUse::kCycle;
-  std::vector<std::unique_ptr<Truth>> truths;
-  std::vector<double> rates;
-  double height_sum = 0.0;
-  std::size_t heights = 0;
-  for (CampaignRealisations& g : groups) {
-    for (const SolverCurve& c : g.curves) height_sum += c.initial_height_mm;
-    heights += g.curves.size();
-    rates.push_back(g.rate_mm_s);
-    nlohmann::json source = campaign_source(context, a.campaign, g);
-    truths.push_back(make_solver_truth(std::move(g.curves), use, RateLaw{}, std::move(source)));
-  }
+RealisationUse realisation_use(const SynthArgs& a) {
+  return a.realisations == "mean" ? RealisationUse::kMean : RealisationUse::kCycle;
+}
+
+// The defaults a solver truth brings unless given: its rates, its beads' diameters (each
+// replicate its own bead; with only --diameter-sd, drawn around their mean), a description.
+void apply_solver_truth_defaults(SynthArgs& a, std::vector<double> rates, double mean_height_mm,
+                                 std::string description) {
   SynthOptions& o = a.options;
-  if (!a.rates_given) o.rates_mm_s = rates;
+  if (!a.rates_given) o.rates_mm_s = std::move(rates);
   if (!a.diameter_given && !a.diameter_sd_given) {
     o.diameters_from_truth = true;
   } else if (!a.diameter_given) {
-    o.diameter_mean_mm = height_sum / static_cast<double>(heights);
+    o.diameter_mean_mm = mean_height_mm;
   }
-  if (a.description.empty()) {
-    a.description = "from the done realisations of campaign '" + a.campaign + "' at " +
-                    std::to_string(rates.size()) + " rates (database " + context.database + ")";
+  if (a.description.empty()) a.description = std::move(description);
+}
+
+double mean_initial_height_mm(const std::vector<SolverCurve>& curves) {
+  double sum = 0.0;
+  for (const SolverCurve& c : curves) sum += c.initial_height_mm;
+  return sum / static_cast<double>(curves.size());
+}
+
+// The done realisations of a rate sweep: each synthetic rate is served by the realisations run
+// at it (no rate law between them).
+std::unique_ptr<Truth> rate_table_truth_from(SynthArgs& a, const Context& context,
+                                             std::vector<CampaignRealisations> groups) {
+  std::vector<std::unique_ptr<Truth>> truths;
+  std::vector<double> rates;
+  double height_sum = 0.0;
+  for (CampaignRealisations& g : groups) {
+    height_sum += mean_initial_height_mm(g.curves);
+    rates.push_back(g.rate_mm_s);
+    nlohmann::json source = campaign_source(context, a.campaign, g);
+    truths.push_back(
+        make_solver_truth(std::move(g.curves), realisation_use(a), RateLaw{}, std::move(source)));
   }
+  const std::size_t n_rates = rates.size();
+  apply_solver_truth_defaults(a, std::move(rates), height_sum / static_cast<double>(n_rates),
+                              "from the done realisations of campaign '" + a.campaign + "' at " +
+                                  std::to_string(n_rates) + " rates (database " + context.database +
+                                  ")");
   return make_rate_table_truth(std::move(truths));
 }
 
-// A truth made of solver results, and the defaults it brings: its rate, its beads' diameters.
+// A truth made of solver results: one result file, one group of a campaign, or every rate of a
+// rate sweep (campaign without --truth-rate).
 std::unique_ptr<Truth> solver_truth_from(SynthArgs& a, const Context& context) {
   std::vector<SolverCurve> curves;
   nlohmann::json source;
-  if (a.truth == "campaign" && !a.truth_rate_mm_s) {
-    // Every rate of a rate sweep (one parameter set and protocol): one truth per rate.
-    if (a.campaign.empty()) throw UsageError("--truth campaign needs --campaign NAME");
-    std::vector<CampaignRealisations> groups =
-        load_campaign_rate_groups({context.database, a.campaign, std::nullopt, a.param_set});
-    if (groups.size() > 1) return rate_table_truth_from(a, context, std::move(groups));
-    a.truth_rate_mm_s = groups.front().rate_mm_s;
-  }
+  std::string description;
   if (a.truth == "solver") {
     if (a.truth_file.empty()) throw UsageError("--truth solver needs --truth-file R.h5");
     curves.push_back(read_solver_curve(a.truth_file));
     source = {{"kind", "result file"}, {"file", curves[0].file}, {"sha256", curves[0].sha256}};
+    description =
+        "from the tetragel-solver result " + curves[0].file + " (SHA-256 " + curves[0].sha256 + ")";
   } else {
     if (a.campaign.empty()) throw UsageError("--truth campaign needs --campaign NAME");
-    CampaignRealisations group =
-        load_campaign_realisations({context.database, a.campaign, a.truth_rate_mm_s, a.param_set});
+    CampaignRealisations group;
+    if (a.truth_rate_mm_s) {
+      group = load_campaign_realisations(
+          {context.database, a.campaign, a.truth_rate_mm_s, a.param_set});
+    } else {
+      std::vector<CampaignRealisations> groups =
+          load_campaign_rate_groups({context.database, a.campaign, std::nullopt, a.param_set});
+      if (groups.size() > 1) return rate_table_truth_from(a, context, std::move(groups));
+      group = std::move(groups.front());
+    }
     source = campaign_source(context, a.campaign, group);
     curves = std::move(group.curves);
+    description = "from the done realisations of campaign '" + a.campaign + "' (database " +
+                  context.database + ")";
   }
-  double mean_height = 0.0;
-  for (const SolverCurve& c : curves) mean_height += c.initial_height_mm;
-  mean_height /= static_cast<double>(curves.size());
-  const RealisationUse use =
-      a.realisations == "mean" ? RealisationUse::kMean : RealisationUse::kCycle;
-  auto truth = make_solver_truth(std::move(curves), use, rate_law_from(a, true), source);
-
-  SynthOptions& o = a.options;
-  if (!a.rates_given) o.rates_mm_s = {*truth->native_rate_mm_s()};
-  if (!a.diameter_given && !a.diameter_sd_given) {
-    o.diameters_from_truth = true;
-  } else if (!a.diameter_given) {
-    o.diameter_mean_mm = mean_height;
-  }
-  if (a.description.empty()) {
-    a.description = a.truth == "solver"
-                        ? "from the tetragel-solver result " + source["file"].get<std::string>() +
-                              " (SHA-256 " + source["sha256"].get<std::string>() + ")"
-                        : "from the done realisations of campaign '" + a.campaign + "' (database " +
-                              context.database + ")";
-  }
+  const double mean_height = mean_initial_height_mm(curves);
+  auto truth =
+      make_solver_truth(std::move(curves), realisation_use(a), rate_law_from(a, true), source);
+  apply_solver_truth_defaults(a, {*truth->native_rate_mm_s()}, mean_height, std::move(description));
   return truth;
 }
 
