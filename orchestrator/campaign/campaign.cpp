@@ -89,8 +89,7 @@ void check_run_configs(const Campaign& c, const json::Document& document) {
   std::vector<Json> configs;
   const std::vector<double> rates = c.rates_mm_s.empty() ? std::vector<double>{1.0} : c.rates_mm_s;
   for (const double rate : rates) {
-    Json run_config = c.run;
-    run_config["protocol"]["rate_mm_s"] = rate;
+    Json run_config = run_config_at(c, rate);
     if (c.kind != Kind::kCalibration) {
       configs.push_back(std::move(run_config));
       continue;
@@ -208,6 +207,18 @@ Campaign load_campaign(const json::Document& document,
       policy.at("on_failure") == "abort" ? OnFailure::kAbort : OnFailure::kKeepGoing;
   c.seeds = resolve_seeds(resolved.at("seeds"), c.source);
   c.run = resolved.at("run");
+  if (resolved.at("seeds").value("distinct_per_rate", false)) {
+    const auto [lo, hi] = std::minmax_element(c.seeds.begin(), c.seeds.end());
+    c.seed_stride = *hi - *lo + 1;
+  }
+  if (const auto v = resolved.find("simulated_rate_mm_s"); v != resolved.end()) {
+    c.simulated_rate_mm_s = v->get<double>();
+    if (c.run.contains("time_scale")) {
+      fail(c.source, {"/run/time_scale", "simulated_rate_mm_s",
+                      "give either run.time_scale or simulated_rate_mm_s (which sets each "
+                      "rate's time_scale), not both"});
+    }
+  }
   switch (c.kind) {
     case Kind::kEnsemble:
       c.rates_mm_s = {c.run.at("protocol").at("rate_mm_s").get<double>()};
@@ -243,6 +254,26 @@ Campaign load_campaign(const json::Document& document,
              {"/calibration/min_iterations", "bounds", "min_iterations exceeds max_iterations"});
       }
       break;
+    }
+  }
+  if (c.simulated_rate_mm_s > 0.0) {
+    for (const double rate : c.rates_mm_s) {
+      if (rate > c.simulated_rate_mm_s) {
+        fail(c.source, {"/simulated_rate_mm_s", "minimum",
+                        "the rate " + json::canonical_dump(Json(rate)) +
+                            " mm/s exceeds simulated_rate_mm_s " +
+                            json::canonical_dump(Json(c.simulated_rate_mm_s)) +
+                            " (time_scale would fall below 1)"});
+      }
+    }
+  }
+  if (c.seed_stride > 0) {
+    const std::size_t rates = std::max<std::size_t>(1, c.rates_mm_s.size());
+    const std::uint64_t largest = *std::max_element(c.seeds.begin(), c.seeds.end());
+    if (c.seed_stride > 0 &&
+        (std::numeric_limits<std::uint64_t>::max() - largest) / c.seed_stride < rates - 1) {
+      fail(c.source, {"/seeds/distinct_per_rate", "maximum",
+                      "the seeds shifted per rate exceed the largest 64-bit seed"});
     }
   }
   c.inputs = resolve_inputs(c.run, c.source, base_directory);
@@ -309,6 +340,21 @@ std::vector<JobSpec> expand_point(const Campaign& campaign, const nlohmann::json
   return expand(point, options);
 }
 
+nlohmann::json run_config_at(const Campaign& campaign, double rate) {
+  Json run_config = campaign.run;
+  run_config["protocol"]["rate_mm_s"] = rate;
+  if (campaign.simulated_rate_mm_s > 0.0) {
+    run_config["time_scale"] = campaign.simulated_rate_mm_s / rate;
+  }
+  return run_config;
+}
+
+std::vector<std::uint64_t> seeds_at(const Campaign& campaign, std::size_t rate_index) {
+  std::vector<std::uint64_t> seeds = campaign.seeds;
+  for (std::uint64_t& seed : seeds) seed += rate_index * campaign.seed_stride;
+  return seeds;
+}
+
 std::vector<JobSpec> expand(const Campaign& campaign, const ExpandOptions& options) {
   if (campaign.kind == Kind::kCalibration) return {};
   if (campaign.kind == Kind::kValidation && campaign.rates_mm_s.empty()) {
@@ -320,10 +366,10 @@ std::vector<JobSpec> expand(const Campaign& campaign, const ExpandOptions& optio
   const std::string protocol = campaign.run.at("protocol").at("kind").get<std::string>();
   std::vector<JobSpec> jobs;
   jobs.reserve(campaign.rates_mm_s.size() * campaign.seeds.size());
-  for (const double rate : campaign.rates_mm_s) {
-    Json run_config = campaign.run;
-    run_config["protocol"]["rate_mm_s"] = rate;
-    for (const std::uint64_t seed : campaign.seeds) {
+  for (std::size_t r = 0; r < campaign.rates_mm_s.size(); ++r) {
+    const double rate = campaign.rates_mm_s[r];
+    const Json run_config = run_config_at(campaign, rate);
+    for (const std::uint64_t seed : seeds_at(campaign, r)) {
       JobSpec job;
       job.job_id = job_id(run_config, seed, campaign.inputs, version);
       job.campaign = campaign.name;

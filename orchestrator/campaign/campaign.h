@@ -68,6 +68,12 @@ struct Campaign {
   Kind kind = Kind::kEnsemble;
   FailurePolicy failure_policy;
   std::vector<std::uint64_t> seeds;
+  // seeds.distinct_per_rate: the i-th rate takes seeds + i * seed_stride (0: every rate the
+  // same seeds).
+  std::uint64_t seed_stride = 0;
+  // Rate-time similarity: the walls move at this speed [mm/s] and each rate's run gets
+  // time_scale = simulated_rate_mm_s / rate (0: off, every run at its own rate).
+  double simulated_rate_mm_s = 0.0;
   // The ensemble's one rate, the sweep's rates in order, a validation's rates (empty until
   // resolve_validation_rates() when the file names none), a calibration's simulation rate.
   std::vector<double> rates_mm_s;
@@ -113,6 +119,13 @@ struct JobSpec {
 struct ExpandOptions {
   std::string solver_version;  // empty: tetragel::kSolverVersion
 };
+
+// The run config of the campaign's rate `rate` (its index among the campaign's rates decides the
+// seeds, not the config): the base run with the protocol rate and, under rate-time similarity,
+// its time_scale.
+nlohmann::json run_config_at(const Campaign& campaign, double rate);
+// The seeds of the rate at `rate_index` (seeds.distinct_per_rate shifts them per rate).
+std::vector<std::uint64_t> seeds_at(const Campaign& campaign, std::size_t rate_index);
 
 // All jobs of a campaign, rate by rate (in the campaign's order) and seed by seed within a rate.
 // Deterministic: the same campaign gives the same jobs in the same order. A calibration has no

@@ -431,6 +431,78 @@ TEST(Errors, SeedRangeBeyond64BitsIsRejected) {
   EXPECT_EQ(e.errors()[0].pointer, "/seeds/first");
 }
 
+TEST(RateTimeSimilarity, EveryRateRunsAtTheSimulatedSpeedWithItsOwnTimeScale) {
+  const Campaign c = from_text(R"({"name": "s", "kind": "rate_sweep", "rates_mm_s": [0.1, 0.5, 50],
+      "simulated_rate_mm_s": 50, "seeds": {"count": 2, "first": 7},
+      "run": {"preset": "small", "lambda": 2, "protocol": {"kind": "monotonic"},
+              "mechanisms": {"maxwell": {"stiffness_ratio": 1, "relaxation_time_s": 1}}}})");
+  const std::vector<JobSpec> jobs = expand(c);
+  ASSERT_EQ(jobs.size(), 6u);
+  const double expected[] = {500.0, 100.0, 1.0};
+  for (std::size_t i = 0; i < jobs.size(); ++i) {
+    // The real rate is the job's and the protocol's; the walls' speed is alpha times it.
+    EXPECT_DOUBLE_EQ(jobs[i].rate_mm_s, c.rates_mm_s[i / 2]);
+    EXPECT_DOUBLE_EQ(jobs[i].run_config.at("protocol").at("rate_mm_s").get<double>(),
+                     c.rates_mm_s[i / 2]);
+    const double alpha = jobs[i].run_config.at("time_scale").get<double>();
+    EXPECT_DOUBLE_EQ(alpha, expected[i / 2]);
+    EXPECT_NEAR(alpha * jobs[i].rate_mm_s, 50.0, 1e-12);
+  }
+  // Without the option nothing changes: no time_scale, the same ids as before it existed.
+  const Campaign plain = from_text(R"({"name": "s", "kind": "rate_sweep", "rates_mm_s": [0.1],
+      "seeds": {"count": 2, "first": 7},
+      "run": {"preset": "small", "lambda": 2, "protocol": {"kind": "monotonic"}}})");
+  EXPECT_FALSE(expand(plain)[0].run_config.contains("time_scale"));
+}
+
+TEST(RateTimeSimilarity, ARateAboveTheSimulatedSpeedOrAGivenTimeScaleIsRefused) {
+  auto e = error_of(R"({"name": "s", "kind": "rate_sweep", "rates_mm_s": [1, 60],
+      "simulated_rate_mm_s": 50, "run": {"preset": "small", "protocol": {"kind": "monotonic"}}})");
+  ASSERT_EQ(e.errors().size(), 1u);
+  EXPECT_EQ(e.errors()[0].pointer, "/simulated_rate_mm_s");
+  EXPECT_NE(std::string(e.what()).find("60"), std::string::npos) << e.what();
+  e = error_of(R"({"name": "s", "kind": "rate_sweep", "rates_mm_s": [1],
+      "simulated_rate_mm_s": 50,
+      "run": {"preset": "small", "time_scale": 2, "protocol": {"kind": "monotonic"}}})");
+  ASSERT_EQ(e.errors().size(), 1u);
+  EXPECT_EQ(e.errors()[0].pointer, "/run/time_scale");
+}
+
+TEST(Seeds, DistinctPerRateGivesEveryRateBeadsOfItsOwn) {
+  const Campaign c = from_text(R"({"name": "s", "kind": "rate_sweep", "rates_mm_s": [1, 2, 3],
+      "seeds": {"count": 3, "first": 10, "distinct_per_rate": true},
+      "run": {"preset": "small", "protocol": {"kind": "monotonic"}}})");
+  const std::vector<JobSpec> jobs = expand(c);
+  ASSERT_EQ(jobs.size(), 9u);
+  std::set<std::uint64_t> seeds;
+  for (std::size_t i = 0; i < jobs.size(); ++i) {
+    EXPECT_EQ(jobs[i].seed, 10 + i) << i;  // 10-12 at 1 mm/s, 13-15 at 2, 16-18 at 3
+    seeds.insert(jobs[i].seed);
+  }
+  EXPECT_EQ(seeds.size(), 9u);
+  // A list shifts by its span: {4, 9} -> {4, 9}, {10, 15}.
+  const Campaign l = from_text(R"({"name": "s", "kind": "rate_sweep", "rates_mm_s": [1, 2],
+      "seeds": {"list": [9, 4], "distinct_per_rate": true},
+      "run": {"preset": "small", "protocol": {"kind": "monotonic"}}})");
+  const std::vector<JobSpec> listed = expand(l);
+  ASSERT_EQ(listed.size(), 4u);
+  EXPECT_EQ(listed[0].seed, 9u);
+  EXPECT_EQ(listed[1].seed, 4u);
+  EXPECT_EQ(listed[2].seed, 15u);
+  EXPECT_EQ(listed[3].seed, 10u);
+  // The first rate's jobs are those of the same campaign without the option.
+  const Campaign same = from_text(R"({"name": "s", "kind": "rate_sweep", "rates_mm_s": [1, 2, 3],
+      "seeds": {"count": 3, "first": 10},
+      "run": {"preset": "small", "protocol": {"kind": "monotonic"}}})");
+  EXPECT_EQ(expand(same)[0].job_id, jobs[0].job_id);
+  EXPECT_EQ(expand(same)[3].seed, 10u);
+  const auto e = error_of(R"({"name": "s", "kind": "rate_sweep", "rates_mm_s": [1, 2],
+      "seeds": {"count": 2, "first": 18446744073709551614, "distinct_per_rate": true},
+      "run": {"preset": "small", "protocol": {"kind": "monotonic"}}})");
+  ASSERT_EQ(e.errors().size(), 1u);
+  EXPECT_EQ(e.errors()[0].pointer, "/seeds/distinct_per_rate");
+}
+
 TEST(Errors, UnreadableAndMalformedFilesAreCampaignErrors) {
   const TempDir dir;
   EXPECT_THROW(load_campaign_file(dir.path() / "none.json"), CampaignError);
