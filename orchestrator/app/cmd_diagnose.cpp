@@ -26,6 +26,7 @@ struct DiagnoseArgs {
   std::vector<double> window;
   std::size_t min_run = 10;
   double alpha = 0.05;
+  bool quasi_static = false;
 };
 
 diagnose::Holdout holdout_from(const std::string& text) {
@@ -95,7 +96,9 @@ int run_diagnose(const DiagnoseArgs& args, const Context& context) {
   options.grid_step = grid.step;
   diagnose::LocateInputs inputs;
   try {
-    inputs = diagnose::gather_inputs(db, info.id, args.recordings, grid);
+    diagnose::GatherOptions gather;
+    gather.quasi_static = args.quasi_static;
+    inputs = diagnose::gather_inputs(db, info.id, args.recordings, grid, gather);
   } catch (const std::invalid_argument& e) {
     throw UsageError(e.what());
   }
@@ -146,6 +149,10 @@ void add_diagnose_command(CLI::App& app, Context& context) {
                   "What Name holds out to score the candidates: rate (leave-one-rate-out, "
                   "default), protocol (leave-one-protocol-out) or none (in sample)")
       ->check(CLI::IsMember({"rate", "protocol", "none"}));
+  cmd->add_flag(
+      "--quasi-static", args->quasi_static,
+      "The model is rate-independent (verify it: docs/bead.md): the campaign's one "
+      "simulated rate per protocol stands for every recorded rate (loading branches only)");
   add_database_option(*cmd, context);
   cmd->callback([args, &context] {
     context.action = [args, &context] { return run_diagnose(*args, context); };

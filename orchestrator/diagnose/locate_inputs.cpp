@@ -1,6 +1,8 @@
 #include "orchestrator/diagnose/locate_inputs.h"
 
+#include <algorithm>
 #include <cmath>
+#include <map>
 #include <sstream>
 #include <stdexcept>
 
@@ -62,6 +64,59 @@ std::vector<SimulatedTest> simulated_tests(store::Database& db, std::int64_t cam
     } catch (const stats::ResultFileError& e) {
       problems.push_back(e.what());
     }
+  }
+  return out;
+}
+
+// The simulated envelope of a group on the grid, every done realisation's loading curve taken
+// through the recordings' contact analysis (simulated_loading_curve): mean and CV per point
+// where every analysed curve has a value. `why_not` says which realisations were left out (all
+// of them: the envelope is empty).
+std::vector<std::optional<PointStats>> aligned_envelope(store::Database& db,
+                                                        std::int64_t campaign_id,
+                                                        const stats::StoredGroup& g,
+                                                        const recordings::AnalysisOptions& options,
+                                                        std::size_t points, std::string& why_not) {
+  std::vector<std::string> problems;
+  const std::vector<SimulatedTest> tests = simulated_tests(db, campaign_id, g, problems);
+  std::vector<std::vector<std::optional<double>>> curves;
+  for (const SimulatedTest& t : tests) {
+    std::string reason;
+    if (auto curve = simulated_loading_curve(t, g.key.rate_mm_s, options, reason)) {
+      curve->resize(points);
+      curves.push_back(std::move(*curve));
+    } else {
+      problems.push_back(reason);
+    }
+  }
+  if (!problems.empty()) {
+    why_not = std::to_string(problems.size()) + " of " +
+              std::to_string(problems.size() + curves.size()) +
+              " realisation(s) left out of the loading comparison: " + problems.front();
+  }
+  std::vector<std::optional<PointStats>> out(points);
+  if (curves.empty()) return out;
+  for (std::size_t i = 0; i < points; ++i) {
+    double sum = 0.0, sum2 = 0.0;
+    bool all = true;
+    for (const auto& c : curves) {
+      if (!c[i]) {
+        all = false;
+        break;
+      }
+      sum += *c[i];
+      sum2 += *c[i] * *c[i];
+    }
+    if (!all) continue;
+    const double n = static_cast<double>(curves.size());
+    const double mean = sum / n;
+    if (!(mean > 0.0)) continue;
+    PointStats p{curves.size(), mean, std::nullopt};
+    if (curves.size() >= 2) {
+      const double var = std::max(0.0, (sum2 - n * mean * mean) / (n - 1.0));
+      p.cv = std::sqrt(var) / mean;
+    }
+    out[i] = p;
   }
   return out;
 }
@@ -190,7 +245,8 @@ std::optional<PhaseGroupInput> unloading_input(store::Database& db, std::int64_t
 }  // namespace
 
 LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
-                           const std::string& recording_set, const stats::StrainGrid& grid) {
+                           const std::string& recording_set, const stats::StrainGrid& grid,
+                           const GatherOptions& gather) {
   recordings::RecordingSet set;
   try {
     set = recordings::load_recording_set(db, recording_set);
@@ -203,69 +259,112 @@ LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
 
   stats::aggregate_campaign(db, campaign_id, grid);
   LocateInputs out;
+  const std::vector<stats::StoredGroup> stored = stats::stored_groups(db, campaign_id);
+  if (gather.quasi_static) {
+    // One simulated group per parameter set and protocol stands for every rate.
+    std::map<std::pair<std::string, std::string>, double> rate_of;
+    for (const stats::StoredGroup& g : stored) {
+      const auto [it, fresh] =
+          rate_of.emplace(std::make_pair(g.key.param_set_id, g.key.protocol), g.key.rate_mm_s);
+      if (!fresh && !same_rate(it->second, g.key.rate_mm_s)) {
+        throw std::invalid_argument(
+            "--quasi-static compares one simulated rate with every recorded rate, but the "
+            "campaign has " +
+            g.key.protocol +
+            " groups at several rates of one parameter set (run it without "
+            "--quasi-static)");
+      }
+    }
+  }
   std::vector<bool> used(analysis.groups.size(), false);
-  for (const stats::StoredGroup& g : stats::stored_groups(db, campaign_id)) {
-    const recordings::RateGroup* match = nullptr;
+  for (const stats::StoredGroup& g : stored) {
+    std::vector<const recordings::RateGroup*> matches;
     for (std::size_t k = 0; k < analysis.groups.size(); ++k) {
       const recordings::RateGroup& r = analysis.groups[k];
       if (std::string(recordings::to_string(r.protocol)) == g.key.protocol &&
-          same_rate(r.rate_mm_s, g.key.rate_mm_s) && !r.members.empty()) {
-        match = &r;
+          (gather.quasi_static || same_rate(r.rate_mm_s, g.key.rate_mm_s)) && !r.members.empty()) {
+        matches.push_back(&r);
         used[k] = true;
       }
     }
-    if (!match || g.n_done == 0) {
+    if (matches.empty() || g.n_done == 0) {
       out.not_compared.push_back({g.key.protocol, "loading", g.key.rate_mm_s,
-                                  !match ? "in the campaign only: no analysed " + g.key.protocol +
-                                               " recording at this rate"
-                                         : "no done realisation"});
+                                  matches.empty() ? "in the campaign only: no analysed " +
+                                                        g.key.protocol + " recording at this rate"
+                                                  : "no done realisation"});
       continue;
     }
-    GroupInput in;
-    in.param_set_id = g.key.param_set_id;
-    in.protocol = g.key.protocol;
-    in.rate_mm_s = g.key.rate_mm_s;
-    in.simulated.resize(grid.points);
-    in.recorded.resize(grid.points);
-    for (const stats::EnvelopePoint& p : stats::stored_envelope(db, g.id)) {
-      const long i = std::lround((p.strain - grid.start) / grid.step);
-      if (i < 0 || static_cast<std::size_t>(i) >= grid.points || p.force.n != g.n_done ||
-          !p.force.mean)
-        continue;
-      in.simulated[static_cast<std::size_t>(i)] = PointStats{p.force.n, *p.force.mean, p.force.cv};
+    std::string why_not;
+    std::vector<std::optional<PointStats>> simulated =
+        aligned_envelope(db, campaign_id, g, options, grid.points, why_not);
+    if (!why_not.empty())
+      out.not_compared.push_back({g.key.protocol, "loading", g.key.rate_mm_s, why_not});
+    if (std::none_of(simulated.begin(), simulated.end(),
+                     [](const std::optional<PointStats>& p) { return p.has_value(); })) {
+      // No realisation passes the recordings' contact analysis: the stored envelope, strain from
+      // the solver's own contact.
+      for (const stats::EnvelopePoint& p : stats::stored_envelope(db, g.id)) {
+        const long i = std::lround((p.strain - grid.start) / grid.step);
+        if (i < 0 || static_cast<std::size_t>(i) >= grid.points || p.force.n != g.n_done ||
+            !p.force.mean)
+          continue;
+        simulated[static_cast<std::size_t>(i)] = PointStats{p.force.n, *p.force.mean, p.force.cv};
+      }
     }
-    for (std::size_t i = 0; i < grid.points && i < match->envelope.size(); ++i) {
-      const recordings::Stats& s = match->envelope[i];
-      if (s.n != match->members.size()) continue;
-      in.recorded[i] = PointStats{s.n, s.mean, s.cv};
-    }
-    NameGroup named;
-    named.param_set_id = in.param_set_id;
-    named.protocol = in.protocol;
-    named.rate_mm_s = in.rate_mm_s;
-    named.simulated = in.simulated;
-    for (const std::size_t m : match->members) {
-      const recordings::RecordingAnalysis& a = analysis.recordings[m];
-      ReplicateCurve r;
-      r.force_n = a.loading_curve;
-      r.force_n.resize(grid.points);
-      r.diameter_mm = a.diameter_mm;
-      r.age_days = a.metadata.age_days;
-      r.batch = a.metadata.batch.value_or("");
-      named.replicates.push_back(std::move(r));
-    }
+    std::optional<double> sim_diameter_mm, sim_reduced_modulus_pa;
     for (const auto& [name, summary] : stats::stored_scalars(db, g.id)) {
-      if (name == "bead_diameter_m" && summary.mean) named.sim_diameter_mm = *summary.mean * 1e3;
+      if (name == "bead_diameter_m" && summary.mean) sim_diameter_mm = *summary.mean * 1e3;
       if (name == "reduced_modulus_apparent_pa" && summary.mean)
-        named.sim_reduced_modulus_pa = *summary.mean;
+        sim_reduced_modulus_pa = *summary.mean;
     }
-    out.groups.push_back(std::move(in));
-    out.name_groups.push_back(std::move(named));
-    // The hold and the unloading branch: the recordings' metrics against the same metrics of
-    // the simulated series.
-    if (match->protocol == recordings::ProtocolKind::kRelaxation ||
-        match->protocol == recordings::ProtocolKind::kCyclic) {
+    for (const recordings::RateGroup* match : matches) {
+      GroupInput in;
+      in.param_set_id = g.key.param_set_id;
+      in.protocol = g.key.protocol;
+      // Quasi-static: the simulated group is compared at the recordings' rate.
+      in.rate_mm_s = gather.quasi_static ? match->rate_mm_s : g.key.rate_mm_s;
+      in.simulated = simulated;
+      in.recorded.resize(grid.points);
+      for (std::size_t i = 0; i < grid.points && i < match->envelope.size(); ++i) {
+        const recordings::Stats& s = match->envelope[i];
+        if (s.n != match->members.size()) continue;
+        in.recorded[i] = PointStats{s.n, s.mean, s.cv};
+      }
+      NameGroup named;
+      named.param_set_id = in.param_set_id;
+      named.protocol = in.protocol;
+      named.rate_mm_s = in.rate_mm_s;
+      named.simulated = in.simulated;
+      for (const std::size_t m : match->members) {
+        const recordings::RecordingAnalysis& a = analysis.recordings[m];
+        ReplicateCurve r;
+        r.force_n = a.loading_curve;
+        r.force_n.resize(grid.points);
+        r.diameter_mm = a.diameter_mm;
+        r.age_days = a.metadata.age_days;
+        r.batch = a.metadata.batch.value_or("");
+        named.replicates.push_back(std::move(r));
+      }
+      if (sim_diameter_mm) named.sim_diameter_mm = *sim_diameter_mm;
+      if (sim_reduced_modulus_pa) named.sim_reduced_modulus_pa = *sim_reduced_modulus_pa;
+      out.groups.push_back(std::move(in));
+      out.name_groups.push_back(std::move(named));
+      // The hold and the unloading branch: the recordings' metrics against the same metrics of
+      // the simulated series.
+      if (match->protocol != recordings::ProtocolKind::kRelaxation &&
+          match->protocol != recordings::ProtocolKind::kCyclic)
+        continue;
       const bool hold = match->protocol == recordings::ProtocolKind::kRelaxation;
+      if (gather.quasi_static) {
+        // A simulated hold lasts its own time scale's real seconds: one accelerated run does not
+        // stand for the holds of every rate.
+        out.not_compared.push_back(
+            {g.key.protocol, hold ? "hold" : "unloading", match->rate_mm_s,
+             recorded_summary(*match) +
+                 "; --quasi-static compares the loading branch only (a simulated hold or "
+                 "unloading is at its own run's rate and time scale)"});
+        continue;
+      }
       std::string note;
       std::optional<PhaseGroupInput> phase =
           hold ? hold_input(db, campaign_id, g, *match, set, analysis, note)

@@ -35,9 +35,19 @@ struct LocateInputs {
   std::vector<PhaseNote> not_compared;
 };
 
+struct GatherOptions {
+  // The model is rate-independent (quasi-static; docs/bead.md): the campaign's one simulated
+  // rate per parameter set and protocol stands for every recorded rate of that protocol, so an
+  // accelerated ensemble is compared with recordings at all rates. Holds and unloading are not
+  // compared then (a simulated hold is at its own run's time scale). A campaign with several
+  // rates of one parameter set and protocol is refused (std::invalid_argument).
+  bool quasi_static = false;
+};
+
 // Brings the campaign's aggregates up to date first (as query validation does). Throws
 // std::invalid_argument when the recording set is unknown.
 LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
-                           const std::string& recording_set, const stats::StrainGrid& grid = {});
+                           const std::string& recording_set, const stats::StrainGrid& grid = {},
+                           const GatherOptions& gather = {});
 
 }  // namespace tetragel::diagnose

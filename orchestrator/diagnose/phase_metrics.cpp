@@ -64,6 +64,57 @@ std::optional<SimulatedTest> simulated_test(const stats::BeadSeries& series, dou
   return t;
 }
 
+std::optional<std::vector<std::optional<double>>> simulated_loading_curve(
+    const SimulatedTest& test, double rate_mm_s, const recordings::AnalysisOptions& options,
+    std::string& why_not) {
+  const std::size_t n = test.time_s.size();
+  std::size_t contact = 0;
+  while (contact < n && test.travel_mm[contact] < test.contact_travel_mm) ++contact;
+  if (n < 2 || contact + 1 >= n) {
+    why_not = "the series has no loading branch";
+    return std::nullopt;
+  }
+  recordings::Recording r;
+  r.file_name = "(simulated)";
+  r.metadata.replicate = "sim";
+  r.metadata.rate_mm_s = rate_mm_s;
+  r.metadata.protocol.kind = recordings::ProtocolKind::kMonotonic;
+  // The probe's start height: the bead's height at contact plus the travel before it.
+  r.metadata.start_height_mm = test.diameter_mm + test.contact_travel_mm;
+  // The approach at zero force, lengthened backwards at the first interval's speed when it has
+  // fewer samples than the trigger's baseline needs (twice, for the running average).
+  const std::size_t needed = 2 * std::max(options.contact.baseline_samples, options.contact.window);
+  const double dt = test.time_s[1] - test.time_s[0];
+  const double speed = dt > 0.0 ? (test.travel_mm[1] - test.travel_mm[0]) / dt : 0.0;
+  const std::size_t extra = contact < needed ? needed - contact : 0;
+  if (extra > 0 && !(dt > 0.0 && speed > 0.0)) {
+    why_not = "the series has too short an approach to place the trigger's baseline";
+    return std::nullopt;
+  }
+  r.metadata.start_height_mm =
+      *r.metadata.start_height_mm + static_cast<double>(extra) * dt * speed;
+  r.samples.reserve(n + extra);
+  for (std::size_t i = extra; i > 0; --i) {
+    r.samples.push_back(test.time_s[0] - static_cast<double>(i) * dt,
+                        test.travel_mm[0] - static_cast<double>(i) * dt * speed, 0.0);
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    r.samples.push_back(test.time_s[i], test.travel_mm[i], i < contact ? 0.0 : test.force_n[i]);
+  }
+  // Times from zero, travel from zero, as an instrument writes them.
+  const double t0 = r.samples.time_s.front(), x0 = r.samples.displacement_mm.front();
+  for (std::size_t i = 0; i < r.samples.size(); ++i) {
+    r.samples.time_s[i] -= t0;
+    r.samples.displacement_mm[i] -= x0;
+  }
+  const recordings::RecordingAnalysis a = recordings::analyse_recording(r, options);
+  if (a.failure) {
+    why_not = "the recordings' analysis fails on it: " + *a.failure;
+    return std::nullopt;
+  }
+  return a.loading_curve;
+}
+
 std::optional<RelaxationMetrics> simulated_relaxation(
     const SimulatedTest& test, std::optional<double> limit_s,
     const recordings::RelaxationOptions& options) {

@@ -5,6 +5,7 @@
 // is cut to the common duration compared. Then the per-group metrics for Locate (locate.h).
 // docs/diagnose.md states the rules and why.
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "orchestrator/diagnose/locate.h"
@@ -23,6 +24,19 @@ struct SimulatedTest {
 };
 // nullopt when the series never reaches contact (no loading sample).
 std::optional<SimulatedTest> simulated_test(const stats::BeadSeries& series, double time_scale);
+
+// The loading curve of a simulated run on the recordings' grid, with the strain origin and the
+// diameter found as the recordings' analysis finds them (trigger, Hertz onset; analysis.h):
+// the noise-free run is passed through analyse_recording as a recording whose probe starts at
+// the run's first wall position. Without this the two sides measure strain from different
+// origins: the solver from its first contact force, the analysis from the Hertz onset fitted
+// past a 2 mN trigger, which on a mN bead lies a few um (~0.004 strain) away; with tens of
+// replicates that offset alone is significant (docs/diagnose.md). A run whose approach is
+// shorter than the trigger's baseline is given a longer approach at zero force, at the wall's
+// speed before contact. nullopt with `why_not` when the analysis fails.
+std::optional<std::vector<std::optional<double>>> simulated_loading_curve(
+    const SimulatedTest& test, double rate_mm_s, const recordings::AnalysisOptions& options,
+    std::string& why_not);
 
 // The relaxation metrics of a simulated hold, over its first `limit_s` seconds when given. The
 // wall stands exactly still on a simulated hold, so the hold is the samples at the deepest travel

@@ -11,6 +11,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -67,15 +68,37 @@ print("%.9g" % height)
              result.string(), dir_.string()});
     ASSERT_EQ(e.code, 0) << e.err;
     const std::string height = e.out.substr(0, e.out.find('\n'));
-    for (const std::string set : {"same", "scaled"}) {
-      e = run({(kBin / "tetragel").string(), "synth", "--out", (dir_ / set).string(), "--truth",
-               "csv", "--truth-file", (dir_ / (set + ".csv")).string(), "--truth-diameter", height,
-               "--diameter", height, "--diameter-sd", "0", "--rates", "100", "--replicates", "5",
-               "--cv", "0.05", "--max-strain", "0.5", "--seed", "7",
-               // As in calibration_test: 100 mm/s needs a fast sample rate, the small bead's mN
-               // forces a finer load cell than the paper's.
-               "--sample-rate", "50000", "--start-height", "1.4", "--force-resolution", "0.0001",
-               "--force-offset-sd", "0.0002", "--force-noise", "0.00003"});
+    // "rates": the same curve recorded at three rates (a rate-independent truth), for
+    // --quasi-static.
+    for (const std::string set : {"same", "scaled", "rates"}) {
+      const std::string truth = set == "rates" ? "same" : set;
+      std::vector<std::string> argv = {(kBin / "tetragel").string(),
+                                       "synth",
+                                       "--out",
+                                       (dir_ / set).string(),
+                                       "--truth",
+                                       "csv",
+                                       "--truth-file",
+                                       (dir_ / (truth + ".csv")).string(),
+                                       "--truth-diameter",
+                                       height,
+                                       "--diameter",
+                                       height,
+                                       "--diameter-sd",
+                                       "0",
+                                       "--rates"};
+      if (set == "rates") {
+        argv.insert(argv.end(), {"25", "50", "100"});
+      } else {
+        argv.push_back("100");
+      }
+      argv.insert(argv.end(),
+                  {"--replicates", "5", "--cv", "0.05", "--max-strain", "0.5", "--seed", "7",
+                   // As in calibration_test: 100 mm/s needs a fast sample rate, the
+                   // small bead's mN forces a finer load cell than the paper's.
+                   "--sample-rate", "50000", "--start-height", "1.4", "--force-resolution",
+                   "0.0001", "--force-offset-sd", "0.0002", "--force-noise", "0.00003"});
+      e = run(argv);
       ASSERT_EQ(e.code, 0) << e.out << e.err;
       e = tetragel({"recordings", "import", (dir_ / set).string(), "--name", set});
       ASSERT_EQ(e.code, 0) << e.out << e.err;
@@ -174,6 +197,33 @@ TEST_F(DiagnoseCli, HoldoutNoneNamesInSample) {
   const Exit bad =
       tetragel({"diagnose", "--campaign", "sim", "--recordings", "scaled", "--holdout", "batch"});
   EXPECT_EQ(bad.code, 2) << bad.out << bad.err;
+}
+
+TEST_F(DiagnoseCli, QuasiStaticComparesTheOneSimulatedRateWithEveryRecordedRate) {
+  // Without it only the campaign's own rate is compared.
+  Exit e = tetragel({"diagnose", "--campaign", "sim", "--recordings", "rates", "--format", "json"});
+  ASSERT_EQ(e.code, 0) << e.out << e.err;
+  Json j = Json::parse(e.out);
+  ASSERT_EQ(j.at("groups").size(), 1u);
+  EXPECT_EQ(j.at("not_compared").size(), 2u) << j.at("not_compared").dump();
+  EXPECT_FALSE(j.at("named").get<bool>());
+  e = tetragel({"diagnose", "--campaign", "sim", "--recordings", "rates", "--format", "json",
+                "--quasi-static"});
+  ASSERT_EQ(e.code, 0) << e.out << e.err;
+  j = Json::parse(e.out);
+  ASSERT_EQ(j.at("groups").size(), 3u) << j.at("not_compared").dump();
+  std::vector<double> rates;
+  for (const Json& g : j.at("groups")) {
+    rates.push_back(g.at("rate").get<double>());
+    EXPECT_EQ(g.at("n_sim"), 1);
+    EXPECT_LT(std::abs(g.at("mean_log_ratio").get<double>()), 0.06) << g.dump();
+  }
+  std::sort(rates.begin(), rates.end());
+  EXPECT_EQ(rates, (std::vector<double>{25.0, 50.0, 100.0}));
+  // Three rates: leave-one-rate-out names, and the same curve at every rate is "none".
+  EXPECT_TRUE(j.at("named").get<bool>()) << j.at("naming");
+  EXPECT_EQ(j.at("mechanism"), "none") << j.at("verdict");
+  EXPECT_EQ(j.at("rmsle_before").size(), 3u);
 }
 
 TEST_F(DiagnoseCli, UnknownRecordingSetIsAUsageError) {

@@ -287,6 +287,59 @@ TEST(DiagnosePhases, TheSimulatedHoldIsAnalysedByTheRecordingsFunctions) {
   }
 }
 
+// A simulated loading at 50 mm/s onto a d = 1.2 mm bead: `foot_mm` of travel at a constant
+// 0.05 mN after the solver's first contact force, then Hertz F = (Y*/3) sqrt(d) H^1.5 from the
+// end of the foot; `approach` samples at zero force before contact.
+stats::BeadSeries hertz_loading(double foot_mm, std::size_t approach) {
+  stats::BeadSeries s;
+  const double d = 1.2e-3, y = 3e5, speed = 0.05, dt = 1e-5, top0 = 1.3e-3;
+  const double bottom = top0 - approach * speed * dt - d;
+  for (std::size_t i = 0; i * speed * dt <= 0.5 * d + approach * speed * dt; ++i) {
+    const double travel = static_cast<double>(i) * speed * dt;
+    const double pressed = travel - static_cast<double>(approach) * speed * dt;  // since contact
+    const double h = pressed - foot_mm * 1e-3;
+    s.time_s.push_back(static_cast<double>(i) * dt);
+    s.top_wall_z_m.push_back(top0 - travel);
+    s.bottom_wall_z_m.push_back(bottom);
+    s.force_n.push_back(pressed < 0.0 ? 0.0
+                        : h <= 0.0    ? 5e-5
+                                      : 5e-5 + y / 3.0 * std::sqrt(d) * std::pow(h, 1.5));
+    s.phase.push_back(pressed < 0.0 ? 0 : 1);
+    s.strain.push_back(std::max(0.0, pressed) / d);
+  }
+  return s;
+}
+
+TEST(DiagnosePhases, TheSimulatedLoadingCurveIsMeasuredFromTheRecordingsContactPoint) {
+  recordings::AnalysisOptions options;
+  const double d = 1.2, y = 3e5;
+  for (const std::size_t approach : {std::size_t{60}, std::size_t{3}}) {
+    for (const double foot : {0.0, 0.005}) {
+      const auto test = simulated_test(hertz_loading(foot, approach), 1.0);
+      ASSERT_TRUE(test);
+      std::string why;
+      const auto curve = simulated_loading_curve(*test, 50.0, options, why);
+      ASSERT_TRUE(curve) << why;
+      // The analysis finds the Hertz onset at the foot's end and the diameter there: the curve
+      // on the grid is Hertz from that origin (within 1 %: the smoothing of the travel), F(e) =
+      // (Y*/3) sqrt(d') (e d')^1.5, d' = d - foot.
+      const double dd = d - foot;
+      std::size_t checked = 0;
+      for (const double strain : {0.1, 0.2, 0.3, 0.4}) {
+        const auto i = static_cast<std::size_t>(std::lround(strain / options.grid.step));
+        ASSERT_LT(i, curve->size());
+        ASSERT_TRUE((*curve)[i]) << strain;
+        // (The foot's constant force is the fitted force offset, which the analysis removes.)
+        const double expected = y / 3.0 * std::sqrt(dd * 1e-3) * std::pow(strain * dd * 1e-3, 1.5);
+        EXPECT_NEAR((*curve)[i].value() / expected, 1.0, 0.01)
+            << "foot " << foot << " approach " << approach << " strain " << strain;
+        ++checked;
+      }
+      EXPECT_EQ(checked, 4u);
+    }
+  }
+}
+
 TEST(DiagnosePhases, TheSimulatedCycleIsAnalysedByTheRecordingsFunctions) {
   // Loading F = k s^1.5 to s_max, unloading F = F_p ((s - s_r)/(s_max - s_r))^2, the solver
   // stopping at zero force; travel in mm, force in N.
