@@ -375,6 +375,12 @@ void add_synth_command(CLI::App& app, Context& context) {
       ->capture_default_str();
   synth->add_flag("--decimate", im.decimate,
                   "At slow rates keep one sample per displacement resolution step (smaller files)");
+  synth->add_option("--frame-stiffness", im.frame_stiffness_n_per_m,
+                    "Frame stiffness k_c [N/m]: the recorded travel includes the frame's "
+                    "deflection F / k_c (default 0: a rigid frame)");
+  synth->add_option("--stiffness-factor", o.stiffness_factor,
+                    "Every force of the truth times this, e.g. a batch stiffened by storage "
+                    "(default 1)");
   synth->add_option("--batch", o.batch, "Batch label")->capture_default_str();
   synth->add_option("--age-days", o.age_days, "Bead age [days]");
   synth->add_option("--poisson", o.apparent_poisson_ratio,

@@ -121,6 +121,28 @@ TEST(RecordingsSynth, InstrumentSamplesQuantisesAndMovesAsConfigured) {
   EXPECT_NEAR(rec.truth.contact_time_s, 0.05 / 0.2 + (0.18 - 0.05) / 1.0, 1e-12);
 }
 
+TEST(RecordingsSynth, FrameComplianceAddsTheDeflectionToTheRecordedTravel) {
+  // The same bead and noise stream on a rigid and on a compliant frame (k_c = 2e4 N/m): at every
+  // sample the travels differ by F / k_c, to the 1 um quantisation; the force program is the
+  // bead's, so the forces are the same.
+  const auto truth = make_paper_truth();
+  InstrumentModel rigid, compliant;
+  rigid.displacement_noise_mm = compliant.displacement_noise_mm = 0.0;
+  compliant.frame_stiffness_n_per_m = 2e4;
+  const auto [a, ma] = simulate(1.0, rigid, *truth);
+  const auto [b, mb] = simulate(1.0, compliant, *truth);
+  ASSERT_EQ(a.samples.size(), b.samples.size());
+  double largest = 0.0;
+  for (std::size_t i = 0; i < a.samples.size(); ++i) {
+    ASSERT_EQ(a.samples.force_n[i], b.samples.force_n[i]);
+    const double deflection = 1e3 * std::max(0.0, a.samples.force_n[i]) / 2e4;
+    ASSERT_NEAR(b.samples.displacement_mm[i] - a.samples.displacement_mm[i], deflection, 0.0011)
+        << i;
+    largest = std::max(largest, deflection);
+  }
+  EXPECT_GT(largest, 0.05);  // the paper bead's ~1-2 N at 60 % strain: 50-100 um
+}
+
 TEST(RecordingsSynth, StopForceEndsTheTest) {
   HertzLawParams stiff;
   stiff.reduced_modulus_pa = 5e9;  // reaches 100 N at ~7% strain

@@ -30,7 +30,8 @@ nlohmann::json InstrumentModel::to_json() const {
           {"precompression_speed_mm_s", precompression_speed_mm_s},
           {"precompression_travel_mm", precompression_travel_mm},
           {"start_height_mm", start_height_mm},
-          {"decimate", decimate}};
+          {"decimate", decimate},
+          {"frame_stiffness_n_per_m", frame_stiffness_n_per_m}};
 }
 
 nlohmann::json UnloadingModel::to_json() const {
@@ -185,8 +186,11 @@ SynthRecording simulate_recording(const BeadLaw& law, double d, const TestPlan& 
     const double measured_force =
         quantise(force + ringing + truth.force_offset_n + im.force_noise_n * normal(rng),
                  im.force_resolution_n);
+    const double deflection_mm =
+        im.frame_stiffness_n_per_m > 0.0 ? 1e3 * force / im.frame_stiffness_n_per_m : 0.0;
     const double measured_travel =
-        quantise(travel + im.displacement_noise_mm * normal(rng), im.displacement_resolution_mm);
+        quantise(travel + deflection_mm + im.displacement_noise_mm * normal(rng),
+                 im.displacement_resolution_mm);
     out.samples.push_back(t, measured_travel, measured_force);
     if (stop) break;
     ++i;

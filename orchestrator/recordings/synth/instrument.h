@@ -38,6 +38,10 @@ struct InstrumentModel {
   // speeds the 1 um resolution repeats the same displacement over several samples. Used to
   // keep shipped data small; off by default.
   bool decimate = false;
+  // Frame compliance: the recorded travel includes the frame's deflection F / k_c on top of the
+  // bead's compression (the probe's program is the bead's; a fraction of a percent off for the
+  // crosshead's speed). 0: a rigid frame (the default; the paper does not state it).
+  double frame_stiffness_n_per_m = 0.0;
 
   nlohmann::json to_json() const;
 };

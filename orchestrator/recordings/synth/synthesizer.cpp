@@ -57,6 +57,9 @@ SynthSummary write_synthetic_set(const Truth& truth, const SynthOptions& o, cons
   check(!o.rates_mm_s.empty(), "give at least one rate", issues);
   for (double rate : o.rates_mm_s) check(rate > 0.0, "rates must be positive", issues);
   check(o.max_strain > 0.0 && o.max_strain < 1.0, "--max-strain must lie in (0, 1)", issues);
+  check(o.stiffness_factor > 0.0, "--stiffness-factor must be positive", issues);
+  check(o.instrument.frame_stiffness_n_per_m >= 0.0,
+        "--frame-stiffness must be positive (or 0: a rigid frame)", issues);
   check(o.diameter_mean_mm > 0.0 && o.diameter_sd_mm >= 0.0,
         "the diameter mean must be positive and its sd non-negative", issues);
   if (o.diameters_from_truth) {
@@ -146,7 +149,12 @@ SynthSummary write_synthetic_set(const Truth& truth, const SynthOptions& o, cons
                            " mm) does not fit under the start height; lower --diameter-sd");
       }
       const StiffnessDraw draw = beads[static_cast<std::size_t>(k - 1)].stiffness;
-      const BeadLaw law = truth.replicate_bead(k, d, rate);
+      BeadLaw law = truth.replicate_bead(k, d, rate);
+      if (o.stiffness_factor != 1.0) {
+        law.force_n = [f = law.force_n, factor = o.stiffness_factor](double h) {
+          return factor * f(h);
+        };
+      }
       if (o.protocol.target_strain && *o.protocol.target_strain * d > law.max_compression_mm) {
         throw InvalidInput("--target-strain " + std::to_string(*o.protocol.target_strain) +
                            " lies beyond the truth's range");
@@ -216,6 +224,7 @@ SynthSummary write_synthetic_set(const Truth& truth, const SynthOptions& o, cons
                   {"cv_targets", o.cv_targets},
                   {"max_strain", o.max_strain},
                   {"match_moments", o.match_moments},
+                  {"stiffness_factor", o.stiffness_factor},
                   {"unloading", o.unloading.to_json()},
                   {"relaxation", o.relaxation.to_json()}}},
                 {"defaults", defaults_json},

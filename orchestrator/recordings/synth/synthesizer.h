@@ -30,6 +30,9 @@ struct SynthOptions {
   bool diameters_from_truth = false;
   // (strain, CV) targets of the replicate force scatter; empty: no stiffness scatter.
   std::vector<std::pair<double, double>> cv_targets;
+  // Every force of the truth times this (e.g. beads stiffened by storage, exp(beta (age -
+  // ref)), for a batch of another age); 1: the truth as it is.
+  double stiffness_factor = 1.0;
   InstrumentModel instrument;
   UnloadingModel unloading;
   RelaxationModel relaxation;
