@@ -4,6 +4,8 @@
 // scatter, and with what pattern), then Name / Model / Show at the screening level (which candidate
 // explains it on held-out recordings, its settings, the held-out RMSLE before and after by the
 // surrogate). orchestrator/diagnose, docs/diagnose.md.
+#include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <map>
 #include <memory>
@@ -11,6 +13,7 @@
 #include <stdexcept>
 
 #include "orchestrator/app/campaign_cli.h"
+#include "orchestrator/campaign/campaign.h"
 #include "orchestrator/diagnose/locate.h"
 #include "orchestrator/diagnose/locate_inputs.h"
 #include "orchestrator/diagnose/model.h"
@@ -72,9 +75,80 @@ diagnose::Diagnosis name_and_model(const diagnose::LocateResult& located,
   options.window_hi = locate_options.window_hi;
   d.name = diagnose::name_mechanism(groups, options);
   d.model = diagnose::model_settings(d.name, diagnose::model_inputs(groups));
-  // Step 4 proper (not done): a solver campaign with d.model[0].run_fragment at the held-out
-  // rates, compared like `query validation`, would replace the surrogate's rmsle_after here.
   return d;
+}
+
+// Step 4 proper, prepared: for each named solver mechanism a validation campaign, the model
+// campaign's run with the fitted mechanism switched on (and the cohesion scaled when the fit
+// says the baseline is the fast limit), at every rate of the recording set, written to the
+// report folder (checked by the campaign loader first). Running it puts the new parameter set
+// in the database; `query validation` then gives the solver's held-out RMSLE after.
+nlohmann::json prepare_verification(const diagnose::Diagnosis& d, const store::CampaignInfo& info,
+                                    const DiagnoseArgs& args, const Context& context) {
+  if (args.report.empty() || !d.name.possible || d.name.mechanism == diagnose::Mechanism::kNone)
+    return nullptr;
+  const nlohmann::json& model = info.record.definition;
+  if (!model.contains("run")) return nullptr;
+  nlohmann::json campaigns = nlohmann::json::array(), commands = nlohmann::json::array();
+  for (const diagnose::ModelSetting& m : d.model) {
+    if (m.run_fragment.is_null()) continue;
+    const std::string mechanism = diagnose::to_string(m.mechanism);
+    std::string name = info.record.name + "-verify-" + mechanism + "-" + args.recordings;
+    if (name.size() > 100) name.resize(100);
+    nlohmann::json run = model.at("run");
+    if (run.contains("protocol")) run["protocol"].erase("rate_mm_s");
+    run.merge_patch(m.run_fragment);
+    if (const auto scale = m.settings.find("cohesion_scale"); scale != m.settings.end()) {
+      for (const char* h : {"h11", "h22", "h12"}) {
+        auto& cohesion = run["overrides"]["cohesion"];
+        if (cohesion.contains(h)) cohesion[h] = cohesion[h].get<double>() * scale->get<double>();
+      }
+    }
+    nlohmann::json v = {
+        {"name", name},
+        {"kind", "validation"},
+        {"description", "tetragel diagnose: the solver verification of " + mechanism +
+                            " named against recording set '" + args.recordings + "': campaign '" +
+                            info.record.name +
+                            "''s run with the fitted mechanism switched on (report.json "
+                            "model.settings), at every monotonic rate of the set"},
+        {"run", run},
+        {"validation", {{"recordings", args.recordings}}}};
+    if (model.contains("seeds")) v["seeds"] = model.at("seeds");
+    if (model.contains("failure_policy")) v["failure_policy"] = model.at("failure_policy");
+    // The model was compared as quasi-static at its one rate: run the mechanism at that speed,
+    // its time constants scaled to each real rate (rate-time similarity).
+    if (args.quasi_static && model.at("run").contains("protocol") &&
+        model.at("run").at("protocol").contains("rate_mm_s"))
+      v["simulated_rate_mm_s"] = model.at("run").at("protocol").at("rate_mm_s");
+    const std::filesystem::path file =
+        std::filesystem::path(args.report) / ("verify-" + mechanism + ".json");
+    try {
+      campaign::load_campaign(json::parse_document(v.dump(2), file.string()), args.report);
+    } catch (const campaign::CampaignError& e) {
+      campaigns.push_back({{"mechanism", mechanism}, {"error", e.what()}});
+      continue;
+    }
+    std::filesystem::create_directories(args.report);
+    const std::filesystem::path temporary = file.string() + ".partial";
+    {
+      std::ofstream out(temporary, std::ios::trunc);
+      out << v.dump(2) << '\n';
+      if (!out) throw std::runtime_error("cannot write " + temporary.string());
+    }
+    std::filesystem::rename(temporary, file);
+    campaigns.push_back({{"mechanism", mechanism}, {"file", file.string()}, {"name", name}});
+    commands.push_back("tetragel run " + file.string() + " --db " + context.database);
+    commands.push_back("tetragel query validation --campaign " + name + " --db " +
+                       context.database);
+  }
+  if (campaigns.empty()) return nullptr;
+  return {{"status",
+           "prepared, not run: a validation campaign with the winner switched on is in the report "
+           "folder; run it and query its validation for the solver's RMSLE after (rmsle_after "
+           "here is the surrogate's)"},
+          {"campaigns", campaigns},
+          {"commands", commands}};
 }
 
 int run_diagnose(const DiagnoseArgs& args, const Context& context) {
@@ -111,7 +185,8 @@ int run_diagnose(const DiagnoseArgs& args, const Context& context) {
   const diagnose::ReportContext rc{info.record.name, args.recordings, inputs.not_compared};
   // Name runs whether or not Locate found something: Locate compares rate-group means, Name also
   // sees batches and the replicates' scatter.
-  const diagnose::Diagnosis diagnosis = name_and_model(result, inputs, args, options);
+  diagnose::Diagnosis diagnosis = name_and_model(result, inputs, args, options);
+  diagnosis.verification = prepare_verification(diagnosis, info, args, context);
   if (!args.report.empty()) diagnose::write_report(args.report, result, rc, &diagnosis);
   if (args.format == "json") {
     std::cout << diagnose::report_json(result, rc, &diagnosis).dump(2) << '\n';

@@ -522,7 +522,7 @@ Json report_json(const LocateResult& r, const ReportContext& c, const Diagnosis*
           {"rmsle_after", after},
           {"after_source", "surrogate"},
           {"after_note", kAfterNote},
-          {"verification", kVerification},
+          {"verification", d && !d->verification.is_null() ? d->verification : Json(kVerification)},
           {"evidence", evidence},
           {"model", model},
           {"name_rule", name_rule},
@@ -636,7 +636,14 @@ void diagnosis_sections(std::ostringstream& out, const LocateResult& r, const Di
     for (const std::string& note : m.notes)
       out << (markdown ? "  - " : "    note: ") << note << '\n';
   }
-  out << (markdown ? "\n**Verification:** " : "verification: ") << kVerification << ".\n";
+  out << (markdown ? "\n**Verification:** " : "verification: ");
+  if (d.verification.is_null()) {
+    out << kVerification << ".\n";
+    return;
+  }
+  out << d.verification.value("status", std::string()) << '\n';
+  for (const Json& c : d.verification.value("commands", Json::array()))
+    out << (markdown ? "    " : "  ") << c.get<std::string>() << '\n';
 }
 
 }  // namespace

@@ -28,6 +28,10 @@ struct Diagnosis {
   NameResult name;
   std::vector<ModelSetting> model;
   std::vector<std::string> notes;
+  // The solver verification of the winner: {"campaigns": [{mechanism, file, name}], "commands",
+  // "status"} when the command wrote verification campaigns; null: not prepared (the report
+  // says what would be done).
+  nlohmann::json verification;
 };
 
 // {"campaign", "recordings", "step": "locate" | "name", "mechanism": "none" | null | a name

@@ -1,0 +1,268 @@
+#!/usr/bin/python3
+"""The diagnosis proof (issue 8 section 4; docs/diagnosis-proof.md).
+
+Recording sets are synthesised by `tetragel synth --truth campaign` from solver runs with one
+hidden mechanism (or none), plus instrument, aging and size effects applied by the instrument
+simulator to the runs without one; each set is diagnosed with `tetragel diagnose --quasi-static`
+against the model campaign, which never sees the label. The script prints and writes the
+confusion matrix, the held-out RMSLE before and after, and whether each effect was concealed at
+every single rate (no significant window in any rate's own comparison).
+
+Everything goes through the real binaries and one SQLite store (default
+results/proof/tetragel.db); interrupt it at any moment and run it again: the campaigns resume,
+the sets are regenerated (deterministic seeds) and diagnosed again.
+
+  /usr/bin/python3 scripts/prove_diagnosis.py [--plan full|small] [--db PATH] [--out DIR]
+"""
+import argparse
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+MECHANISMS = ["none", "drainage", "viscoelastic", "compliance", "pre_compression", "aging",
+              "size_scatter"]
+
+# The instrument for the small bead (as scripts/recovery.sh): a 10x finer load cell than the
+# paper's texture analyser, since the bead's forces are mN; 5 kHz (decimated to one sample per
+# micrometre at slow rates).
+INSTRUMENT = ["--replicates", "4", "--max-strain", "0.5", "--sample-rate", "5000", "--decimate",
+              "--force-resolution", "0.0001", "--force-offset-sd", "0.0002",
+              "--force-noise", "0.00003"]
+
+# beta [1/day] of the aging sets; the two batches' ages [days] and their reference (mean).
+AGES = (30.0, 320.0)
+
+
+# Every truth is two campaigns of 4 beads per rate each (proof-truth-T and proof-truth-T-more):
+# a set's part is synthesised from each.
+def parts(truth, extra, **kw):
+    """Both campaigns of a truth of the full plan."""
+    return [dict(truth=t, extra=list(extra), **kw) for t in (truth, truth + "-more")]
+
+
+def aging(beta, young, old):
+    ref = 0.5 * (AGES[0] + AGES[1])
+    factor = lambda age: ["--start-height", "1.5",
+                          "--stiffness-factor", "%.6g" % math.exp(beta * (age - ref))]
+    return {"label": "aging", "amplitude": "beta = %g / day (ages %g, %g days)" % (beta, *AGES),
+            "parts": parts(young, factor(AGES[0]), batch="young", age=AGES[0]) +
+                     parts(old, factor(AGES[1]), batch="old", age=AGES[1])}
+
+
+def plain(truth, label, amplitude, extra=(), start_height="1.5"):
+    return {"label": label, "amplitude": amplitude,
+            "parts": parts(truth, ["--start-height", start_height] + list(extra))}
+
+
+PLANS = {
+    # The in-suite version (tests/integration/diagnosis_proof_test.cpp): 3 rates x 3 beads, one
+    # hidden solver mechanism, the instrument's compliance, and none.
+    "small": {
+        "dir": "campaigns/proof/small",
+        "model": "proof-small-model",
+        "prefix": "proof-small-truth-",
+        "sets": {
+            "none": {"label": "none", "amplitude": "-",
+                     "parts": [{"truth": "none", "extra": ["--start-height", "1.5"]}]},
+            "viscoelastic": {"label": "viscoelastic", "amplitude": "Maxwell ratio 10, tau 0.3 s",
+                             "parts": [{"truth": "viscoelastic",
+                                        "extra": ["--start-height", "1.5"]}]},
+            "compliance": {"label": "compliance", "amplitude": "k_c = 500 N/m",
+                           "parts": [{"truth": "none", "extra": ["--start-height", "1.5",
+                                                                  "--frame-stiffness", "500"]}]},
+        },
+    },
+    "full": {
+        "dir": "campaigns/proof",
+        "prefix": "proof-truth-",
+        "model": "proof-model",
+        "sets": {
+            "none-a": plain("none-a", "none", "-"),
+            "none-b": plain("none-b", "none", "-"),
+            "viscoelastic-a": plain("viscoelastic-a", "viscoelastic",
+                                    "Maxwell ratio 5, tau 1 s"),
+            "viscoelastic-b": plain("viscoelastic-b", "viscoelastic",
+                                    "Maxwell ratio 3, tau 0.3 s"),
+            "drainage-a": plain("drainage-a", "drainage", "k = 1e-13 m^2, K = 1e6 Pa"),
+            "drainage-b": plain("drainage-b", "drainage", "k = 2e-13 m^2, K = 1e6 Pa"),
+            "compliance-a": plain("none-a", "compliance", "k_c = 1000 N/m",
+                                  ["--frame-stiffness", "1000"]),
+            "compliance-b": plain("none-b", "compliance", "k_c = 1500 N/m",
+                                  ["--frame-stiffness", "1500"]),
+            "aging-a": aging(0.002, "none-a", "none-b"),
+            "aging-b": aging(-0.0015, "none-b", "none-a"),
+            "size_scatter-a": plain("none-a", "size_scatter", "diameter sd 0.30 mm",
+                                    ["--diameter", "1.33", "--diameter-sd", "0.30"], "2.6"),
+            "size_scatter-b": plain("none-b", "size_scatter", "diameter sd 0.25 mm",
+                                    ["--diameter", "1.33", "--diameter-sd", "0.25"], "2.4"),
+        },
+    },
+}
+
+
+def run(argv, **kw):
+    p = subprocess.run(argv, cwd=ROOT, text=True, capture_output=True, **kw)
+    if p.returncode != 0:
+        sys.exit("failed (%d): %s\n%s%s" % (p.returncode, " ".join(argv), p.stdout, p.stderr))
+    return p.stdout
+
+
+def make_set(args, name, spec):
+    """Synthesise the set's parts, merge them into one folder and import it."""
+    out = os.path.join(args.out, "recordings", name)
+    shutil.rmtree(out, ignore_errors=True)
+    os.makedirs(out)
+    merged = None
+    for i, part in enumerate(spec["parts"]):
+        tmp = out + ".part%d" % i
+        shutil.rmtree(tmp, ignore_errors=True)
+        argv = [args.bin + "/tetragel", "synth", "--truth", "campaign",
+                "--campaign", args.prefix + part["truth"], "--db", args.db, "--out", tmp,
+                "--seed", str(17 + 1000 * i + sum(map(ord, name))),
+                "--description", "diagnosis proof set " + name] + INSTRUMENT + part["extra"]
+        if "batch" in part:
+            argv += ["--batch", part["batch"], "--age-days", str(part["age"])]
+        run(argv)
+        manifest = json.load(open(os.path.join(tmp, "manifest.json")))
+        for entry in manifest["recordings"]:
+            new = "p%d_%s" % (i, entry["file"])
+            shutil.move(os.path.join(tmp, entry["file"]), os.path.join(out, new))
+            entry["file"] = new
+            entry["replicate"] = "p%d%s" % (i, entry["replicate"])
+            if "batch" in part:
+                entry["batch"] = part["batch"]
+                entry["age_days"] = part["age"]
+        if merged is None:
+            merged = manifest
+            merged["provenance"] = {"parts": [manifest["provenance"]]}
+        else:
+            merged["recordings"] += manifest["recordings"]
+            merged["provenance"]["parts"].append(manifest["provenance"])
+        shutil.rmtree(tmp)
+    with open(os.path.join(out, "manifest.json"), "w") as f:
+        json.dump(merged, f, indent=1)
+    run([args.bin + "/tetragel", "recordings", "import", out, "--name", "proof-" + name,
+         "--replace", "--db", args.db])
+
+
+def summarise(report):
+    """The numbers of one diagnosis report."""
+    def mean(rows, key):
+        values = [r[key] for r in rows if r.get(key) is not None]
+        return sum(values) / len(values) if values else None
+    per_rate_windows = sum(len(g["windows"]) for g in report["groups"])
+    return {
+        "named": report["mechanism"],
+        "confidence": report.get("confidence"),
+        "located": len(report["located"]),
+        "patterns": sorted({l["pattern"] for l in report["located"]}),
+        # Concealed: no single rate's comparison has a significant window (only the
+        # across-rates tests, or Name's held-out scores, can see the effect).
+        "concealed": per_rate_windows == 0,
+        "max_abs_z_single_rate": max(g["max_abs_z"] or 0.0 for g in report["groups"]),
+        "z_crit_single_rate": report["groups"][0]["z_crit"] if report["groups"] else None,
+        "before_relative": mean(report["rmsle_before"], "relative"),
+        "after_relative": mean(report["rmsle_after"], "relative"),
+        "before_log1p": mean(report["rmsle_before"], "log1p"),
+        "after_log1p": mean(report["rmsle_after"], "log1p"),
+        "deltas": {e["mechanism"]: e.get("delta") for e in report["evidence"]},
+        "parameters": report.get("parameters"),
+    }
+
+
+def correct(label, named):
+    return named == label
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--plan", default="full", choices=sorted(PLANS))
+    parser.add_argument("--db", default=os.path.join(ROOT, "results/proof/tetragel.db"))
+    parser.add_argument("--out", default=None, help="default: the database's folder")
+    parser.add_argument("--bin", default=os.path.join(ROOT, "build/bin"))
+    parser.add_argument("--workers", default="2")
+    parser.add_argument("--only", nargs="*", help="diagnose only these sets")
+    parser.add_argument("--no-run", action="store_true",
+                        help="do not run the campaigns (they must be done already)")
+    args = parser.parse_args()
+    args.db = os.path.abspath(args.db)
+    args.out = os.path.abspath(args.out or os.path.dirname(args.db))
+    plan = PLANS[args.plan]
+    os.makedirs(args.out, exist_ok=True)
+
+    args.prefix = plan["prefix"]
+    truths = sorted({p["truth"] for spec in plan["sets"].values() for p in spec["parts"]})
+    campaigns = [plan["model"]] + [plan["prefix"] + t for t in truths]
+    for campaign in [] if args.no_run else campaigns:
+        path = os.path.join(plan["dir"], campaign + ".json")
+        print("== run %s" % path, flush=True)
+        run([args.bin + "/tetragel", "run", path, "--db", args.db, "--workers", args.workers,
+             "--quiet"])
+
+    results = {}
+    for name, spec in plan["sets"].items():
+        if args.only and name not in args.only:
+            continue
+        make_set(args, name, spec)
+        report_dir = os.path.join(args.out, "reports", name)
+        report = json.loads(run([args.bin + "/tetragel", "diagnose", "--campaign", plan["model"],
+                                 "--recordings", "proof-" + name, "--quasi-static",
+                                 "--format", "json", "--report", report_dir, "--db", args.db]))
+        s = summarise(report)
+        s.update({"set": name, "truth": spec["label"], "amplitude": spec["amplitude"]})
+        results[name] = s
+        print("%-16s truth %-13s named %-26s conf %.2f  concealed %-5s  RMSLE %.3f -> %.3f" % (
+            name, spec["label"], s["named"], s["confidence"] or 0.0, s["concealed"],
+            s["before_relative"] or float("nan"), s["after_relative"] or float("nan")),
+            flush=True)
+
+    labels = [m for m in MECHANISMS if any(r["truth"] == m for r in results.values())]
+    named = sorted({r["named"] for r in results.values()} - set(MECHANISMS))
+    columns = MECHANISMS + named
+    matrix = {t: {c: 0 for c in columns} for t in labels}
+    for r in results.values():
+        matrix[r["truth"]][r["named"]] += 1
+    right = sum(correct(r["truth"], r["named"]) for r in results.values())
+    false_on_none = sum(r["named"] != "none" for r in results.values() if r["truth"] == "none")
+    halved = [r["set"] for r in results.values()
+              if r["truth"] != "none" and correct(r["truth"], r["named"])
+              and r["after_relative"] is not None
+              and r["after_relative"] <= 0.5 * r["before_relative"]]
+    summary = {"plan": args.plan, "sets": results, "matrix": matrix, "columns": columns,
+               "correct": right, "total": len(results), "false_on_none": false_on_none,
+               "halved": halved}
+    with open(os.path.join(args.out, "proof.json"), "w") as f:
+        json.dump(summary, f, indent=1)
+
+    lines = ["| truth \\ named | " + " | ".join(columns) + " |",
+             "|---|" + "---|" * len(columns)]
+    for t in labels:
+        lines.append("| %s | " % t + " | ".join(str(matrix[t][c] or "") for c in columns) + " |")
+    lines += ["", "| set | amplitude | named | confidence | concealed at every rate (max z / z_crit) "
+              "| held-out RMSLE before -> after (relative; log1p) |", "|---|---|---|---|---|---|"]
+    for r in results.values():
+        lines.append("| %s | %s | %s | %.2f | %s (%.1f / %.1f) | %.3f -> %.3f; %.4f -> %.4f |" % (
+            r["set"], r["amplitude"], r["named"], r["confidence"] or 0.0,
+            "yes" if r["concealed"] else "no", r["max_abs_z_single_rate"],
+            r["z_crit_single_rate"] or 0.0, r["before_relative"] or 0.0,
+            r["after_relative"] or 0.0, r["before_log1p"] or 0.0, r["after_log1p"] or 0.0))
+    lines.append("")
+    lines.append("%d / %d named correctly; %d false mechanism(s) on the none sets; held-out RMSLE "
+                 "halved on %d of the %d correctly named effect sets." % (
+                     right, len(results), false_on_none, len(halved),
+                     sum(correct(r["truth"], r["named"]) for r in results.values()
+                         if r["truth"] != "none")))
+    text = "\n".join(lines) + "\n"
+    with open(os.path.join(args.out, "proof.md"), "w") as f:
+        f.write(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
