@@ -30,7 +30,9 @@ MECHANISMS = ["none", "drainage", "viscoelastic", "compliance", "pre_compression
 # The instrument for the small bead (as scripts/recovery.sh): a 10x finer load cell than the
 # paper's texture analyser, since the bead's forces are mN; 5 kHz (decimated to one sample per
 # micrometre at slow rates).
-INSTRUMENT = ["--replicates", "4", "--max-strain", "0.5", "--sample-rate", "5000", "--decimate",
+# One recording per bead: --replicates is each truth campaign's beads per rate (a replicate k
+# beyond them would take bead k mod n again).
+INSTRUMENT = ["--max-strain", "0.5", "--sample-rate", "5000", "--decimate",
               "--force-resolution", "0.0001", "--force-offset-sd", "0.0002",
               "--force-noise", "0.00003"]
 
@@ -61,17 +63,17 @@ def plain(truth, label, amplitude, extra=(), start_height="1.5"):
 
 PLANS = {
     # The in-suite version (tests/integration/diagnosis_proof_test.cpp): 3 rates x 3 beads, one
-    # hidden solver mechanism, the instrument's compliance, and none.
+    # hidden solver mechanism (drainage), the instrument's compliance, and none.
     "small": {
         "dir": "campaigns/proof/small",
+        "beads_per_rate": 3,
         "model": "proof-small-model",
         "prefix": "proof-small-truth-",
         "sets": {
             "none": {"label": "none", "amplitude": "-",
                      "parts": [{"truth": "none", "extra": ["--start-height", "1.5"]}]},
-            "viscoelastic": {"label": "viscoelastic", "amplitude": "Maxwell ratio 10, tau 0.3 s",
-                             "parts": [{"truth": "viscoelastic",
-                                        "extra": ["--start-height", "1.5"]}]},
+            "drainage": {"label": "drainage", "amplitude": "k = 5e-13 m^2, K = 1e6 Pa",
+                         "parts": [{"truth": "drainage", "extra": ["--start-height", "1.5"]}]},
             "compliance": {"label": "compliance", "amplitude": "k_c = 500 N/m",
                            "parts": [{"truth": "none", "extra": ["--start-height", "1.5",
                                                                   "--frame-stiffness", "500"]}]},
@@ -79,6 +81,7 @@ PLANS = {
     },
     "full": {
         "dir": "campaigns/proof",
+        "beads_per_rate": 4,
         "prefix": "proof-truth-",
         "model": "proof-model",
         "sets": {
@@ -124,7 +127,8 @@ def make_set(args, name, spec):
         argv = [args.bin + "/tetragel", "synth", "--truth", "campaign",
                 "--campaign", args.prefix + part["truth"], "--db", args.db, "--out", tmp,
                 "--seed", str(17 + 1000 * i + sum(map(ord, name))),
-                "--description", "diagnosis proof set " + name] + INSTRUMENT + part["extra"]
+                "--description", "diagnosis proof set " + name,
+                "--replicates", str(args.beads_per_rate)] + INSTRUMENT + part["extra"]
         if "batch" in part:
             argv += ["--batch", part["batch"], "--age-days", str(part["age"])]
         run(argv)
@@ -197,6 +201,7 @@ def main():
     os.makedirs(args.out, exist_ok=True)
 
     args.prefix = plan["prefix"]
+    args.beads_per_rate = plan["beads_per_rate"]
     truths = sorted({p["truth"] for spec in plan["sets"].values() for p in spec["parts"]})
     campaigns = [plan["model"]] + [plan["prefix"] + t for t in truths]
     for campaign in [] if args.no_run else campaigns:
@@ -211,6 +216,7 @@ def main():
             continue
         make_set(args, name, spec)
         report_dir = os.path.join(args.out, "reports", name)
+        shutil.rmtree(report_dir, ignore_errors=True)  # no verification file of an earlier run
         report = json.loads(run([args.bin + "/tetragel", "diagnose", "--campaign", plan["model"],
                                  "--recordings", "proof-" + name, "--quasi-static",
                                  "--format", "json", "--report", report_dir, "--db", args.db]))

@@ -623,8 +623,8 @@ void diagnosis_sections(std::ostringstream& out, const LocateResult& r, const Di
     }
   }
   out << (markdown ? "\n## Model\n\n"
-                   : "\nmodel (written to report.json, not stored: the "
-                     "database has no parameter-set table)\n");
+                   : "\nmodel (in report.json; with --report, a verification campaign that "
+                     "switches it on, below)\n");
   if (d.model.empty()) out << (markdown ? "Nothing to switch on (mechanism none).\n" : "  none\n");
   for (const ModelSetting& m : d.model) {
     out << (markdown ? "- **" : "  ") << to_string(m.mechanism) << (markdown ? "** (" : " (")

@@ -16,11 +16,14 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-// Digits after the point that print `step` exactly (0.002 -> 3, 0.001 -> 3, 0.0005 -> 4).
+// Digits after the point that print `step` exactly (0.002 -> 3, 0.001 -> 3, 0.0005 -> 4); 9 for
+// a step of no quantisation (0) or one finer than that. (A step below 1e-6 used to count as
+// "a whole number of units" at 0 digits, and every value was printed rounded to an integer.)
 int decimals_for(double step) {
+  if (!(step > 0.0)) return 9;
   for (int d = 0; d <= 9; ++d) {
     const double scaled = step * std::pow(10.0, d);
-    if (std::abs(scaled - std::round(scaled)) < 1e-6 * std::max(1.0, scaled)) return d;
+    if (scaled >= 0.5 && std::abs(scaled - std::round(scaled)) < 1e-6 * scaled) return d;
   }
   return 9;
 }
