@@ -91,6 +91,8 @@ PLANS = {
                                     "Maxwell ratio 5, tau 1 s"),
             "viscoelastic-b": plain("viscoelastic-b", "viscoelastic",
                                     "Maxwell ratio 3, tau 0.3 s"),
+            "viscoelastic-c": plain("viscoelastic-c", "viscoelastic",
+                                    "Maxwell ratio 30, tau 1 s"),
             "drainage-a": plain("drainage-a", "drainage", "k = 1e-13 m^2, K = 1e6 Pa"),
             "drainage-b": plain("drainage-b", "drainage", "k = 2e-13 m^2, K = 1e6 Pa"),
             "compliance-a": plain("none-a", "compliance", "k_c = 1000 N/m",
