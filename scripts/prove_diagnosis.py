@@ -103,8 +103,10 @@ PLANS = {
             "aging-b": aging(-0.0015, "none-b", "none-a"),
             "size_scatter-a": plain("none-a", "size_scatter", "diameter sd 0.30 mm",
                                     ["--diameter", "1.33", "--diameter-sd", "0.30"], "2.6"),
-            "size_scatter-b": plain("none-b", "size_scatter", "diameter sd 0.25 mm",
-                                    ["--diameter", "1.33", "--diameter-sd", "0.25"], "2.4"),
+            # (seed 1456 draws a bead of 0.41 mm, below half the mean: the next seed)
+            "size_scatter-b": dict(plain("none-b", "size_scatter", "diameter sd 0.22 mm",
+                                         ["--diameter", "1.33", "--diameter-sd", "0.22"], "2.3"),
+                                   seed_offset=1),
         },
     },
 }
@@ -128,7 +130,7 @@ def make_set(args, name, spec):
         shutil.rmtree(tmp, ignore_errors=True)
         argv = [args.bin + "/tetragel", "synth", "--truth", "campaign",
                 "--campaign", args.prefix + part["truth"], "--db", args.db, "--out", tmp,
-                "--seed", str(17 + 1000 * i + sum(map(ord, name))),
+                "--seed", str(17 + 1000 * i + sum(map(ord, name)) + spec.get("seed_offset", 0)),
                 "--description", "diagnosis proof set " + name,
                 "--replicates", str(args.beads_per_rate)] + INSTRUMENT + part["extra"]
         if "batch" in part:
@@ -162,6 +164,7 @@ def summarise(report):
         values = [r[key] for r in rows if r.get(key) is not None]
         return sum(values) / len(values) if values else None
     per_rate_windows = sum(len(g["windows"]) for g in report["groups"])
+    worst = max(report["groups"], key=lambda g: g["max_abs_z"] or 0.0, default=None)
     return {
         "named": report["mechanism"],
         "confidence": report.get("confidence"),
@@ -170,8 +173,10 @@ def summarise(report):
         # Concealed: no single rate's comparison has a significant window (only the
         # across-rates tests, or Name's held-out scores, can see the effect).
         "concealed": per_rate_windows == 0,
-        "max_abs_z_single_rate": max(g["max_abs_z"] or 0.0 for g in report["groups"]),
-        "z_crit_single_rate": report["groups"][0]["z_crit"] if report["groups"] else None,
+        # The rate with the largest pointwise |z|, and that rate's critical value (a window needs
+        # 10 consecutive points beyond it).
+        "max_abs_z_single_rate": worst["max_abs_z"] if worst else None,
+        "z_crit_single_rate": worst["z_crit"] if worst else None,
         "before_relative": mean(report["rmsle_before"], "relative"),
         "after_relative": mean(report["rmsle_after"], "relative"),
         "before_log1p": mean(report["rmsle_before"], "log1p"),

@@ -149,7 +149,9 @@ SynthSummary write_synthetic_set(const Truth& truth, const SynthOptions& o, cons
       if (!o.diameters_from_truth &&
           !(d > 0.5 * o.diameter_mean_mm && d < o.instrument.start_height_mm)) {
         throw InvalidInput("a drawn bead diameter (" + std::to_string(d) +
-                           " mm) does not fit under the start height; lower --diameter-sd");
+                           " mm) lies outside half the mean diameter to the start height (" +
+                           std::to_string(o.instrument.start_height_mm) +
+                           " mm); lower --diameter-sd");
       }
       const StiffnessDraw draw = beads[static_cast<std::size_t>(k - 1)].stiffness;
       BeadLaw law = truth.replicate_bead(k, d, rate);
