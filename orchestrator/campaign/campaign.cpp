@@ -270,8 +270,7 @@ Campaign load_campaign(const json::Document& document,
   if (c.seed_stride > 0) {
     const std::size_t rates = std::max<std::size_t>(1, c.rates_mm_s.size());
     const std::uint64_t largest = *std::max_element(c.seeds.begin(), c.seeds.end());
-    if (c.seed_stride > 0 &&
-        (std::numeric_limits<std::uint64_t>::max() - largest) / c.seed_stride < rates - 1) {
+    if ((std::numeric_limits<std::uint64_t>::max() - largest) / c.seed_stride < rates - 1) {
       fail(c.source, {"/seeds/distinct_per_rate", "maximum",
                       "the seeds shifted per rate exceed the largest 64-bit seed"});
     }
