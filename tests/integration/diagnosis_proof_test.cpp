@@ -19,85 +19,78 @@ namespace {
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
 
-class DiagnosisProof : public ::testing::Test {
- protected:
-  static void SetUpTestSuite() {
-    dir_ = fs::temp_directory_path() / ("tetragel_proof_" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-    const test::Exit e = test::run_in(
-        TETRAGEL_SOURCE_DIR,
-        {"/usr/bin/python3", std::string(TETRAGEL_SOURCE_DIR) + "/scripts/prove_diagnosis.py",
-         "--plan", "small", "--db", (dir_ / "tetragel.db").string(), "--bin",
-         std::string(TETRAGEL_BINARY_DIR) + "/bin", "--workers", "2"});
-    ASSERT_EQ(e.code, 0) << e.out << e.err;
-    summary_ = Json::parse(test::read_text(dir_ / "proof.json"));
+// One test: gtest_discover_tests runs every TEST of a file as its own process, so a fixture
+// would run the whole harness once per test.
+TEST(DiagnosisProof, SmallPlanNamesWhatItCanAndNothingFalse) {
+  const fs::path dir = fs::temp_directory_path() / ("tetragel_proof_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const test::Exit e = test::run_in(
+      TETRAGEL_SOURCE_DIR,
+      {"/usr/bin/python3", std::string(TETRAGEL_SOURCE_DIR) + "/scripts/prove_diagnosis.py",
+       "--plan", "small", "--db", (dir / "tetragel.db").string(), "--bin",
+       std::string(TETRAGEL_BINARY_DIR) + "/bin", "--workers", "2"});
+  ASSERT_EQ(e.code, 0) << e.out << e.err;
+  const Json summary = Json::parse(test::read_text(dir / "proof.json"));
+  const auto set = [&](const std::string& name) -> const Json& {
+    return summary.at("sets").at(name);
+  };
+
+  {
+    SCOPED_TRACE("no hidden mechanism: none, and nothing to improve");
+    const Json& s = set("none");
+    EXPECT_EQ(s.at("named"), "none") << s.dump();
+    EXPECT_EQ(summary.at("false_on_none"), 0);
+    EXPECT_DOUBLE_EQ(s.at("after_relative").get<double>(), s.at("before_relative").get<double>());
   }
-  static void TearDownTestSuite() {
-    if (!::testing::UnitTest::GetInstance()->Failed()) fs::remove_all(dir_);
+  {
+    // The drag stiffens the fast rates (measured when this was written: F_sim/F_rec 1.03, 0.88,
+    // 0.72 at 0.3, 3, 30 mm/s), but three beads per rate do not make that significant, and the
+    // diagnosis says `none` (the full plan, 8 beads per rate: docs/diagnosis-proof.md). What
+    // must hold whatever the beads: nothing but drainage (alone, or tied with viscoelastic
+    // bonds, which one bead size cannot tell apart) is named, and a named fit improves.
+    SCOPED_TRACE("hidden drainage: not mistaken for another mechanism");
+    const Json& s = set("drainage");
+    const std::string named = s.at("named").get<std::string>();
+    EXPECT_TRUE(named == "none" || named == "drainage" || named == "drainage|viscoelastic" ||
+                named == "viscoelastic|drainage")
+        << s.dump();
+    if (named != "none") {
+      EXPECT_LT(s.at("after_relative").get<double>(), s.at("before_relative").get<double>())
+          << s.dump();
+    }
   }
-  static const Json& set(const std::string& name) { return summary_.at("sets").at(name); }
-
-  static fs::path dir_;
-  static Json summary_;
-};
-
-fs::path DiagnosisProof::dir_;
-Json DiagnosisProof::summary_;
-
-TEST_F(DiagnosisProof, NoHiddenMechanismIsNamedNone) {
-  const Json& s = set("none");
-  EXPECT_EQ(s.at("named"), "none") << s.dump();
-  EXPECT_EQ(summary_.at("false_on_none"), 0);
-  // Nothing to improve: after equals before.
-  EXPECT_DOUBLE_EQ(s.at("after_relative").get<double>(), s.at("before_relative").get<double>());
-}
-
-TEST_F(DiagnosisProof, HiddenDrainageIsNotMistakenForAnotherMechanism) {
-  // The drag stiffens the fast rates (measured when this was written: F_sim/F_rec 1.03, 0.88,
-  // 0.72 at 0.3, 3, 30 mm/s), but three beads per rate do not make that significant, and the
-  // diagnosis says `none` (the full plan, 8 beads per rate, is docs/diagnosis-proof.md). What
-  // must hold whatever the beads: nothing but drainage (alone, or tied with viscoelastic bonds,
-  // which one bead size cannot tell apart) is named, and a named fit improves held out.
-  const Json& s = set("drainage");
-  const std::string named = s.at("named").get<std::string>();
-  EXPECT_TRUE(named == "none" || named == "drainage" || named == "drainage|viscoelastic" ||
-              named == "viscoelastic|drainage")
-      << s.dump();
-  if (named != "none") {
-    EXPECT_LT(s.at("after_relative").get<double>(), s.at("before_relative").get<double>())
+  {
+    // k_c = 500 N/m: F / k_c reaches ~0.1 strain at the small bead's peak force; measured when
+    // this was written: Delta 13.8 over none, held-out RMSLE 0.45 -> 0.22 (relative).
+    SCOPED_TRACE("frame compliance: named, the held-out fit improves");
+    const Json& s = set("compliance");
+    EXPECT_EQ(s.at("named"), "compliance") << s.dump();
+    EXPECT_LE(s.at("after_relative").get<double>(), 0.7 * s.at("before_relative").get<double>())
         << s.dump();
   }
-}
-
-TEST_F(DiagnosisProof, FrameComplianceIsNamedAndTheHeldOutFitImproves) {
-  // k_c = 500 N/m: F / k_c reaches ~0.1 strain at the small bead's peak force; measured when this
-  // was written: Delta 13.8 over none, held-out RMSLE 0.45 -> 0.22 (relative).
-  const Json& s = set("compliance");
-  EXPECT_EQ(s.at("named"), "compliance") << s.dump();
-  EXPECT_LE(s.at("after_relative").get<double>(), 0.7 * s.at("before_relative").get<double>())
-      << s.dump();
-}
-
-TEST_F(DiagnosisProof, TheReportFolderHoldsAVerificationCampaignForASolverMechanism) {
-  const fs::path reports = dir_ / "reports";
-  for (const std::string name : {"none", "drainage", "compliance"}) {
-    EXPECT_TRUE(fs::exists(reports / name / "report.json")) << name;
-    EXPECT_TRUE(fs::exists(reports / name / "report.md")) << name;
+  {
+    SCOPED_TRACE("the report folders");
+    const fs::path reports = dir / "reports";
+    for (const std::string name : {"none", "drainage", "compliance"}) {
+      EXPECT_TRUE(fs::exists(reports / name / "report.json")) << name;
+      EXPECT_TRUE(fs::exists(reports / name / "report.md")) << name;
+    }
+    // Compliance is an instrument effect: no solver run switches it on.
+    EXPECT_FALSE(fs::exists(reports / "compliance" / "verify-compliance.json"));
+    const fs::path verify = reports / "drainage" / "verify-drainage.json";
+    if (set("drainage").at("named").get<std::string>() == "none") {
+      EXPECT_FALSE(fs::exists(verify));
+    } else {
+      ASSERT_TRUE(fs::exists(verify));
+      const Json v = Json::parse(test::read_text(verify));
+      EXPECT_EQ(v.at("kind"), "validation");
+      EXPECT_EQ(v.at("validation").at("recordings"), "proof-drainage");
+      EXPECT_TRUE(v.at("run").at("mechanisms").contains("drainage")) << v.dump();
+      EXPECT_EQ(v.at("simulated_rate_mm_s"), 100);
+    }
   }
-  // Compliance is an instrument effect: no solver run switches it on.
-  EXPECT_FALSE(fs::exists(reports / "compliance" / "verify-compliance.json"));
-  const fs::path verify = reports / "drainage" / "verify-drainage.json";
-  if (set("drainage").at("named").get<std::string>() == "none") {
-    EXPECT_FALSE(fs::exists(verify));
-    return;
-  }
-  ASSERT_TRUE(fs::exists(verify));
-  const Json v = Json::parse(test::read_text(verify));
-  EXPECT_EQ(v.at("kind"), "validation");
-  EXPECT_EQ(v.at("validation").at("recordings"), "proof-drainage");
-  EXPECT_TRUE(v.at("run").at("mechanisms").contains("drainage")) << v.dump();
-  EXPECT_EQ(v.at("simulated_rate_mm_s"), 100);
+  if (!::testing::Test::HasFailure()) fs::remove_all(dir);
 }
 
 }  // namespace
