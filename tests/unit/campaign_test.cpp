@@ -106,8 +106,14 @@ TEST(ExampleCampaigns, PaperRateSweepIsTwentySeedsAtEachOfTheSixPaperRates) {
 
 TEST(ExampleCampaigns, EveryFileInCampaignsValidates) {
   int files = 0;
-  for (const auto& entry : std::filesystem::directory_iterator(kCampaignDir)) {
-    if (entry.path().extension() != ".json") continue;
+  // campaigns/ and its subfolders (the proof's), less runs/ (RUN.json files) and data/
+  // (recording sets).
+  for (const auto& entry : std::filesystem::recursive_directory_iterator(kCampaignDir)) {
+    const std::string relative =
+        std::filesystem::relative(entry.path(), kCampaignDir).generic_string();
+    if (entry.path().extension() != ".json" || relative.rfind("runs/", 0) == 0 ||
+        relative.rfind("data/", 0) == 0)
+      continue;
     ++files;
     EXPECT_NO_THROW({
       Campaign c = load_campaign_file(entry.path());
@@ -116,7 +122,7 @@ TEST(ExampleCampaigns, EveryFileInCampaignsValidates) {
       expand(c);
     }) << entry.path();
   }
-  EXPECT_GE(files, 3);
+  EXPECT_GE(files, 20);
 }
 
 TEST(Kinds, CalibrationGetsTable2BoundsAndAddsJobsPerPoint) {
