@@ -5,7 +5,6 @@
 // explains it on held-out recordings, its settings, the held-out RMSLE before and after by the
 // surrogate). orchestrator/diagnose, docs/diagnose.md.
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <map>
 #include <memory>
@@ -129,14 +128,7 @@ nlohmann::json prepare_verification(const diagnose::Diagnosis& d, const store::C
       campaigns.push_back({{"mechanism", mechanism}, {"error", e.what()}});
       continue;
     }
-    std::filesystem::create_directories(args.report);
-    const std::filesystem::path temporary = file.string() + ".partial";
-    {
-      std::ofstream out(temporary, std::ios::trunc);
-      out << v.dump(2) << '\n';
-      if (!out) throw std::runtime_error("cannot write " + temporary.string());
-    }
-    std::filesystem::rename(temporary, file);
+    diagnose::write_report_file(args.report, file.filename().string(), v.dump(2) + "\n");
     campaigns.push_back({{"mechanism", mechanism}, {"file", file.string()}, {"name", name}});
     commands.push_back("tetragel run " + file.string() + " --db " + context.database);
     commands.push_back("tetragel query validation --campaign " + name + " --db " +

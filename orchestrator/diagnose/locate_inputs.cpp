@@ -72,17 +72,15 @@ std::vector<SimulatedTest> simulated_tests(store::Database& db, std::int64_t cam
 // through the recordings' contact analysis (simulated_loading_curve): mean and CV per point
 // where every analysed curve has a value. `why_not` says which realisations were left out (all
 // of them: the envelope is empty).
-std::vector<std::optional<PointStats>> aligned_envelope(store::Database& db,
-                                                        std::int64_t campaign_id,
-                                                        const stats::StoredGroup& g,
+std::vector<std::optional<PointStats>> aligned_envelope(const std::vector<SimulatedTest>& tests,
+                                                        std::vector<std::string> problems,
+                                                        double rate_mm_s,
                                                         const recordings::AnalysisOptions& options,
                                                         std::size_t points, std::string& why_not) {
-  std::vector<std::string> problems;
-  const std::vector<SimulatedTest> tests = simulated_tests(db, campaign_id, g, problems);
   std::vector<std::vector<std::optional<double>>> curves;
   for (const SimulatedTest& t : tests) {
     std::string reason;
-    if (auto curve = simulated_loading_curve(t, g.key.rate_mm_s, options, reason)) {
+    if (auto curve = simulated_loading_curve(t, rate_mm_s, options, reason)) {
       curve->resize(points);
       curves.push_back(std::move(*curve));
     } else {
@@ -127,14 +125,13 @@ void add_problems(PhaseGroupInput& in, const std::vector<std::string>& problems)
                      " realisation(s) left out of the phase metrics: " + problems.front());
 }
 
-std::optional<PhaseGroupInput> hold_input(store::Database& db, std::int64_t campaign_id,
+std::optional<PhaseGroupInput> hold_input(const std::vector<SimulatedTest>& tests,
+                                          std::vector<std::string> problems,
                                           const stats::StoredGroup& g,
                                           const recordings::RateGroup& match,
                                           const recordings::RecordingSet& set,
                                           const recordings::SetAnalysis& analysis,
                                           std::string& why_not) {
-  std::vector<std::string> problems;
-  const std::vector<SimulatedTest> tests = simulated_tests(db, campaign_id, g, problems);
   std::vector<std::pair<const SimulatedTest*, recordings::RelaxationMetrics>> sim;
   for (const SimulatedTest& t : tests) {
     if (auto m = simulated_relaxation(t, std::nullopt)) {
@@ -203,13 +200,12 @@ std::optional<PhaseGroupInput> hold_input(store::Database& db, std::int64_t camp
   return in;
 }
 
-std::optional<PhaseGroupInput> unloading_input(store::Database& db, std::int64_t campaign_id,
+std::optional<PhaseGroupInput> unloading_input(const std::vector<SimulatedTest>& tests,
+                                               std::vector<std::string> problems,
                                                const stats::StoredGroup& g,
                                                const recordings::RateGroup& match,
                                                const recordings::SetAnalysis& analysis,
                                                std::string& why_not) {
-  std::vector<std::string> problems;
-  const std::vector<SimulatedTest> tests = simulated_tests(db, campaign_id, g, problems);
   std::vector<recordings::CyclicMetrics> sim, rec;
   for (const SimulatedTest& t : tests) {
     if (auto m = simulated_cycle(t, analysis.options.cyclic)) {
@@ -294,9 +290,12 @@ LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
                                                   : "no done realisation"});
       continue;
     }
+    // Every done realisation's result file, read once for the loading, hold and unloading.
+    std::vector<std::string> read_problems;
+    const std::vector<SimulatedTest> tests = simulated_tests(db, campaign_id, g, read_problems);
     std::string why_not;
     std::vector<std::optional<PointStats>> simulated =
-        aligned_envelope(db, campaign_id, g, options, grid.points, why_not);
+        aligned_envelope(tests, read_problems, g.key.rate_mm_s, options, grid.points, why_not);
     if (!why_not.empty())
       out.not_compared.push_back({g.key.protocol, "loading", g.key.rate_mm_s, why_not});
     if (std::none_of(simulated.begin(), simulated.end(),
@@ -367,8 +366,8 @@ LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
       }
       std::string note;
       std::optional<PhaseGroupInput> phase =
-          hold ? hold_input(db, campaign_id, g, *match, set, analysis, note)
-               : unloading_input(db, campaign_id, g, *match, analysis, note);
+          hold ? hold_input(tests, read_problems, g, *match, set, analysis, note)
+               : unloading_input(tests, read_problems, g, *match, analysis, note);
       if (phase) {
         out.phases.push_back(std::move(*phase));
       } else {

@@ -798,22 +798,24 @@ std::string report_markdown(const LocateResult& r, const ReportContext& c, const
   return out.str();
 }
 
+void write_report_file(const std::filesystem::path& dir, const std::string& name,
+                       const std::string& text) {
+  std::filesystem::create_directories(dir);
+  const std::filesystem::path final_path = dir / name;
+  const std::filesystem::path temp = dir / ("." + name + ".tmp." + std::to_string(::getpid()));
+  {
+    std::ofstream out(temp, std::ios::binary | std::ios::trunc);
+    out << text;
+    out.flush();
+    if (!out) throw std::runtime_error("cannot write " + temp.string());
+  }
+  std::filesystem::rename(temp, final_path);
+}
+
 void write_report(const std::filesystem::path& dir, const LocateResult& result,
                   const ReportContext& context, const Diagnosis* diagnosis) {
-  std::filesystem::create_directories(dir);
-  auto write = [&](const std::string& name, const std::string& text) {
-    const std::filesystem::path final_path = dir / name;
-    const std::filesystem::path temp = dir / ("." + name + ".tmp." + std::to_string(::getpid()));
-    {
-      std::ofstream out(temp, std::ios::binary | std::ios::trunc);
-      out << text;
-      out.flush();
-      if (!out) throw std::runtime_error("cannot write " + temp.string());
-    }
-    std::filesystem::rename(temp, final_path);
-  };
-  write("report.json", report_json(result, context, diagnosis).dump(2) + "\n");
-  write("report.md", report_markdown(result, context, diagnosis));
+  write_report_file(dir, "report.json", report_json(result, context, diagnosis).dump(2) + "\n");
+  write_report_file(dir, "report.md", report_markdown(result, context, diagnosis));
 }
 
 }  // namespace tetragel::diagnose

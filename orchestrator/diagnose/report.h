@@ -53,7 +53,11 @@ std::string report_text(const LocateResult& result, const ReportContext& context
                         const Diagnosis* diagnosis = nullptr);
 std::string report_markdown(const LocateResult& result, const ReportContext& context,
                             const Diagnosis* diagnosis = nullptr);
-// report.json and report.md in `dir` (created), each written under a temporary name and renamed.
+// `text` as `dir`/`name` (dir created), written under a temporary name and renamed, so that no
+// half-written file ever has the final name.
+void write_report_file(const std::filesystem::path& dir, const std::string& name,
+                       const std::string& text);
+// report.json and report.md in `dir` (created), each written by write_report_file.
 void write_report(const std::filesystem::path& dir, const LocateResult& result,
                   const ReportContext& context, const Diagnosis* diagnosis = nullptr);
 
