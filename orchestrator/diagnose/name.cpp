@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <boost/math/distributions/fisher_f.hpp>
 #include <boost/math/distributions/normal.hpp>
+#include <boost/math/distributions/students_t.hpp>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -246,7 +247,13 @@ struct Cell {
   std::size_t n_sim = 0;
   bool scatter = false;  // the scatter test applies (n_sim >= 2, n_cell >= 2)
   double mean_diameter_mm = 0.0;
+  // The diameter-trend test applies: enough members whose measured diameters differ.
+  bool diameter_trend = false;
 };
+
+// The diameter-trend test: at least this many members, and a spread of ln d above this (sd).
+constexpr std::size_t kTrendMembers = 4;
+constexpr double kTrendLogDiameterSd = 0.03;
 
 struct CellScore {
   double chi2 = 0.0;
@@ -285,6 +292,14 @@ std::vector<Cell> make_cells(const std::vector<NameGroup>& groups, const SetRefe
         c.log_rec.push_back(std::move(l));
       }
       c.mean_diameter_mm = std::exp(log_d / static_cast<double>(members.size()));
+      double sxx = 0.0;
+      for (const ReplicateContext& x : c.contexts) {
+        const double dx = std::log(x.diameter_mm / c.mean_diameter_mm);
+        sxx += dx * dx;
+      }
+      c.diameter_trend =
+          members.size() >= kTrendMembers &&
+          sxx / static_cast<double>(members.size()) > kTrendLogDiameterSd * kTrendLogDiameterSd;
       cells.push_back(std::move(c));
     }
   }
@@ -352,8 +367,42 @@ void finish_cells(std::vector<Cell>& cells, const std::vector<NameGroup>& groups
       cells.end());
 }
 
-// The cell's observations under a candidate: the mean z^2 of its log residuals and, where it
-// applies, the squared z of its scatter test. `stride` thins the points (the fit).
+// The diameter-trend test: the members' residuals u_r (ln F_rec - ln F_hat, averaged over the
+// scored points) regressed on ln d_r; the slope's t (n - 2 degrees of freedom) as a normal z.
+// A candidate that predicts how force goes with diameter leaves no trend; one that does not
+// leaves the recordings' own F ~ d^p in its residuals. Each member's curve is mostly one factor
+// (docs/diagnose.md), so a member is one observation of the regression.
+double diameter_trend_z(const Cell& c, const std::vector<double>& u) {
+  const double n = static_cast<double>(u.size());
+  double mx = 0.0, mu = 0.0;
+  for (std::size_t r = 0; r < u.size(); ++r) {
+    mx += std::log(c.contexts[r].diameter_mm);
+    mu += u[r];
+  }
+  mx /= n;
+  mu /= n;
+  double sxx = 0.0, sxu = 0.0;
+  for (std::size_t r = 0; r < u.size(); ++r) {
+    const double dx = std::log(c.contexts[r].diameter_mm) - mx;
+    sxx += dx * dx;
+    sxu += dx * (u[r] - mu);
+  }
+  const double slope = sxu / sxx;
+  double ss = 0.0;
+  for (std::size_t r = 0; r < u.size(); ++r) {
+    const double e = u[r] - mu - slope * (std::log(c.contexts[r].diameter_mm) - mx);
+    ss += e * e;
+  }
+  const double se = std::sqrt(ss / (n - 2.0) / sxx);
+  if (!(se > 0.0)) return slope == 0.0 ? 0.0 : kMaxScatterZ;
+  const boost::math::students_t t(n - 2.0);
+  const double p = std::clamp(boost::math::cdf(t, slope / se), 1e-15, 1.0 - 1e-15);
+  return std::clamp(normal_quantile(p), -kMaxScatterZ, kMaxScatterZ);
+}
+
+// The cell's observations under a candidate: the mean z^2 of its log residuals and, where they
+// apply, the squared z of its scatter test and of its diameter-trend test. `stride` thins the
+// points (the fit).
 CellScore score_cell(const Cell& c, Mechanism m, const std::vector<double>& theta,
                      const NameOptions& o, const SetReference& ref, std::size_t stride) {
   std::vector<std::vector<std::optional<double>>> pred;
@@ -363,6 +412,7 @@ CellScore score_cell(const Cell& c, Mechanism m, const std::vector<double>& thet
   double sum_z2 = 0.0, residual_variance = 0.0, sim_variance = 0.0;
   std::size_t counted = 0, wanted = 0;
   const double n = static_cast<double>(c.contexts.size());
+  std::vector<double> member_residual(c.contexts.size(), 0.0);
   for (std::size_t k = 0; k < c.points.size(); k += stride) {
     ++wanted;
     const std::size_t i = c.points[k];
@@ -379,6 +429,8 @@ CellScore score_cell(const Cell& c, Mechanism m, const std::vector<double>& thet
       sum_u2 += u * u;
     }
     if (!all) continue;
+    for (std::size_t r = 0; r < pred.size(); ++r)
+      member_residual[r] += *c.log_rec[r][i] - *pred[r][i];
     const double z = (c.rec_log_mean[k] - std::log(sum / n)) / c.se[k];
     sum_z2 += z * z;
     ++counted;
@@ -388,7 +440,7 @@ CellScore score_cell(const Cell& c, Mechanism m, const std::vector<double>& thet
     }
   }
   CellScore s;
-  s.observations = c.scatter ? 2 : 1;
+  s.observations = 1 + (c.scatter ? 1 : 0) + (c.diameter_trend ? 1 : 0);
   // A cell the candidate cannot predict on most of its points scores as clearly wrong.
   if (counted == 0 || 2 * counted < wanted) {
     s.chi2 = kUnpredictableCell * static_cast<double>(s.observations);
@@ -400,6 +452,11 @@ CellScore score_cell(const Cell& c, Mechanism m, const std::vector<double>& thet
     const boost::math::fisher_f f(n - 1.0, static_cast<double>(c.n_sim - 1));
     const double p = std::clamp(boost::math::cdf(f, ratio), 1e-15, 1.0 - 1e-15);
     const double z = std::clamp(normal_quantile(p), -kMaxScatterZ, kMaxScatterZ);
+    s.chi2 += z * z;
+  }
+  if (c.diameter_trend) {
+    for (double& u : member_residual) u /= static_cast<double>(counted);
+    const double z = diameter_trend_z(c, member_residual);
     s.chi2 += z * z;
   }
   return s;

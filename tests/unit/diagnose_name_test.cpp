@@ -352,6 +352,37 @@ TEST(DiagnoseName, AgingAndSizeNeedTheirMetadata) {
   EXPECT_EQ(r.mechanism, Mechanism::kNone) << evidence_table(r);
 }
 
+// Size scatter inside one batch, as the proof's sets have it (docs/diagnosis-proof.md): one
+// nominal size, diameters scattered by 15 % per replicate, a bead-to-bead scatter of 35 % in the
+// recordings and the simulation alike. The variance test alone misses it (2 of these 3 seeds
+// named none when the trend test was switched off): the size adds 30 % to a 35 % scatter. The
+// diameter-trend test (each replicate's residual against ln d) sees F ~ d^2, and finds nothing
+// when the same diameters carry no effect.
+TEST(DiagnoseName, SizeScatterWithinOneBatchIsNamedFromTheDiameterTrend) {
+  Design d = one_size();
+  d.replicates_per_batch = 8;
+  d.diameter_cv = 0.15;
+  d.bead_cv = 0.35;
+  d.sim_cv = 0.35;
+  d.n_sim = 24;
+  for (std::size_t k = 0; k < 3; ++k) {
+    const NameResult size = name_set(Mechanism::kSizeScatter, k, d);
+    ASSERT_TRUE(size.possible) << size.reason;
+    // Every cell adds its residual, its scatter test and its diameter trend.
+    EXPECT_EQ(size.observations, 3 * size.cells);
+    EXPECT_EQ(size.mechanism, Mechanism::kSizeScatter) << evidence_table(size);
+    EXPECT_NEAR(parameter(size, Mechanism::kSizeScatter, "p").value, 2.0, 0.7)
+        << evidence_table(size);
+    const NameResult none = name_set(Mechanism::kNone, k, d);
+    EXPECT_EQ(none.mechanism, Mechanism::kNone) << evidence_table(none);
+    EXPECT_LT(none.of(Mechanism::kSizeScatter).delta, 0.0) << evidence_table(none);
+  }
+  // Diameters within 3 % (sd of ln d): no trend test, two observations per cell.
+  d.diameter_cv = 0.01;
+  const NameResult narrow = name_set(Mechanism::kNone, 0, d);
+  EXPECT_EQ(narrow.observations, 2 * narrow.cells);
+}
+
 // Candidates x seeds: >= 90 % named correctly and no false mechanism on the none sets.
 TEST(DiagnoseName, ConfusionMatrix) {
   constexpr std::size_t kSeeds = 3;
