@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <sstream>
 #include <stdexcept>
@@ -125,12 +126,69 @@ void add_problems(PhaseGroupInput& in, const std::vector<std::string>& problems)
                      " realisation(s) left out of the phase metrics: " + problems.front());
 }
 
+// A simulated hold relaxed by more than this (1 - F(end)/F(t0), ensemble mean) is not taken as
+// rate-independent under --quasi-static.
+constexpr double kQuasiStaticHoldRelaxation = 0.05;
+
+// --quasi-static holds: a rate-independent model's hold is the same on every time scale, so each
+// simulated hold's time axis is stretched (from the hold's start) to the shortest recorded hold of
+// the group, and the two are compared over the same real seconds. Refused (nullopt, `why_not`)
+// when the simulated holds relax by more than kQuasiStaticHoldRelaxation: then the model has a
+// time scale of its own and its holds must be run at the recorded rates.
+std::optional<std::vector<SimulatedTest>> stretched_holds(const std::vector<SimulatedTest>& tests,
+                                                          const recordings::RateGroup& match,
+                                                          const recordings::SetAnalysis& analysis,
+                                                          std::string& note, std::string& why_not) {
+  double recorded = std::numeric_limits<double>::infinity();
+  for (const std::size_t m : match.members) {
+    if (analysis.recordings[m].relaxation)
+      recorded = std::min(recorded, analysis.recordings[m].relaxation->hold_duration_s);
+  }
+  if (!std::isfinite(recorded)) {
+    why_not = "no recording with a hold";
+    return std::nullopt;
+  }
+  std::vector<SimulatedTest> out;
+  double relaxed = 0.0, simulated = std::numeric_limits<double>::infinity();
+  for (const SimulatedTest& t : tests) {
+    const std::optional<recordings::RelaxationMetrics> m = simulated_relaxation(t, std::nullopt);
+    if (!m || !(m->hold_duration_s > 0.0)) continue;
+    const double factor = recorded / m->hold_duration_s;
+    SimulatedTest stretched = t;
+    for (double& time : stretched.time_s) {
+      if (time > m->hold_start_time_s)
+        time = m->hold_start_time_s + (time - m->hold_start_time_s) * factor;
+    }
+    relaxed += 1.0 - m->final_ratio;
+    simulated = std::min(simulated, m->hold_duration_s);
+    out.push_back(std::move(stretched));
+  }
+  if (out.empty()) {
+    why_not = "the campaign's result files give no simulated hold";
+    return std::nullopt;
+  }
+  relaxed /= static_cast<double>(out.size());
+  std::ostringstream words;
+  if (relaxed > kQuasiStaticHoldRelaxation) {
+    words << "--quasi-static: the model's own holds relax by " << relaxed
+          << " (1 - F(end)/F(t0), mean) over " << simulated
+          << " s: not rate-independent on hold; run the holds at the recorded rates";
+    why_not = words.str();
+    return std::nullopt;
+  }
+  words << "--quasi-static: the model's holds (" << simulated << " s, relaxed by " << relaxed
+        << ") stretched to the recordings' " << recorded
+        << " s (a rate-independent model's hold is the same on every time scale)";
+  note = words.str();
+  return out;
+}
+
 std::optional<PhaseGroupInput> hold_input(const std::vector<SimulatedTest>& tests,
                                           std::vector<std::string> problems,
                                           const stats::StoredGroup& g,
                                           const recordings::RateGroup& match,
                                           const recordings::RecordingSet& set,
-                                          const recordings::SetAnalysis& analysis,
+                                          const recordings::SetAnalysis& analysis, double rate_mm_s,
                                           std::string& why_not) {
   std::vector<std::pair<const SimulatedTest*, recordings::RelaxationMetrics>> sim;
   for (const SimulatedTest& t : tests) {
@@ -184,7 +242,7 @@ std::optional<PhaseGroupInput> hold_input(const std::vector<SimulatedTest>& test
   in.param_set_id = g.key.param_set_id;
   in.protocol = g.key.protocol;
   in.phase = "hold";
-  in.rate_mm_s = g.key.rate_mm_s;
+  in.rate_mm_s = rate_mm_s;
   in.target_strain = analysis.recordings[rec.front()].metadata.protocol.target_strain;
   in.window_lo = 0.0;
   in.window_hi = common;
@@ -205,7 +263,7 @@ std::optional<PhaseGroupInput> unloading_input(const std::vector<SimulatedTest>&
                                                const stats::StoredGroup& g,
                                                const recordings::RateGroup& match,
                                                const recordings::SetAnalysis& analysis,
-                                               std::string& why_not) {
+                                               double rate_mm_s, std::string& why_not) {
   std::vector<recordings::CyclicMetrics> sim, rec;
   for (const SimulatedTest& t : tests) {
     if (auto m = simulated_cycle(t, analysis.options.cyclic)) {
@@ -228,7 +286,7 @@ std::optional<PhaseGroupInput> unloading_input(const std::vector<SimulatedTest>&
   in.param_set_id = g.key.param_set_id;
   in.protocol = g.key.protocol;
   in.phase = "unloading";
-  in.rate_mm_s = g.key.rate_mm_s;
+  in.rate_mm_s = rate_mm_s;
   in.target_strain = analysis.recordings[match.members.front()].metadata.protocol.target_strain;
   in.window_lo = 0.0;
   in.window_hi = match.max_strain.mean;
@@ -346,6 +404,7 @@ LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
       }
       if (sim_diameter_mm) named.sim_diameter_mm = *sim_diameter_mm;
       if (sim_reduced_modulus_pa) named.sim_reduced_modulus_pa = *sim_reduced_modulus_pa;
+      const double in_rate = in.rate_mm_s;
       out.groups.push_back(std::move(in));
       out.name_groups.push_back(std::move(named));
       // The hold and the unloading branch: the recordings' metrics against the same metrics of
@@ -354,24 +413,30 @@ LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
           match->protocol != recordings::ProtocolKind::kCyclic)
         continue;
       const bool hold = match->protocol == recordings::ProtocolKind::kRelaxation;
-      if (gather.quasi_static) {
-        // A simulated hold lasts its own time scale's real seconds: one accelerated run does not
-        // stand for the holds of every rate.
-        out.not_compared.push_back(
-            {g.key.protocol, hold ? "hold" : "unloading", match->rate_mm_s,
-             recorded_summary(*match) +
-                 "; --quasi-static compares the loading branch only (a simulated hold or "
-                 "unloading is at its own run's rate and time scale)"});
-        continue;
+      std::string note, quasi_static_note;
+      std::optional<PhaseGroupInput> phase;
+      if (hold && gather.quasi_static) {
+        // The simulated holds on the recordings' clock; an unloading branch of a rate-independent
+        // model is the same at every rate and is compared as it is.
+        if (const auto stretched =
+                stretched_holds(tests, *match, analysis, quasi_static_note, note))
+          phase = hold_input(*stretched, read_problems, g, *match, set, analysis, in_rate, note);
+      } else {
+        phase = hold ? hold_input(tests, read_problems, g, *match, set, analysis, in_rate, note)
+                     : unloading_input(tests, read_problems, g, *match, analysis, in_rate, note);
       }
-      std::string note;
-      std::optional<PhaseGroupInput> phase =
-          hold ? hold_input(tests, read_problems, g, *match, set, analysis, note)
-               : unloading_input(tests, read_problems, g, *match, analysis, note);
       if (phase) {
+        if (!quasi_static_note.empty())
+          phase->notes.insert(phase->notes.begin(), quasi_static_note);
+        if (gather.quasi_static && !hold) {
+          std::ostringstream words;
+          words << "--quasi-static: the model's unloading branch at its own rate ("
+                << g.key.rate_mm_s << " mm/s) stands for this rate's";
+          phase->notes.insert(phase->notes.begin(), words.str());
+        }
         out.phases.push_back(std::move(*phase));
       } else {
-        out.not_compared.push_back({g.key.protocol, hold ? "hold" : "unloading", g.key.rate_mm_s,
+        out.not_compared.push_back({g.key.protocol, hold ? "hold" : "unloading", in_rate,
                                     recorded_summary(*match) + "; " + note});
       }
     }

@@ -38,9 +38,11 @@ struct LocateInputs {
 struct GatherOptions {
   // The model is rate-independent (quasi-static; docs/bead.md): the campaign's one simulated
   // rate per parameter set and protocol stands for every recorded rate of that protocol, so an
-  // accelerated ensemble is compared with recordings at all rates. Holds and unloading are not
-  // compared then (a simulated hold is at its own run's time scale). A campaign with several
-  // rates of one parameter set and protocol is refused (std::invalid_argument).
+  // accelerated ensemble is compared with recordings at all rates. Its unloading branch is
+  // compared as it is; each simulated hold is stretched in time to the recordings' hold (the
+  // same on every time scale when the model is rate-independent), and not compared when the
+  // model's own holds relax by more than 5 % (then it is not). A campaign with several rates of
+  // one parameter set and protocol is refused (std::invalid_argument).
   bool quasi_static = false;
 };
 

@@ -73,7 +73,9 @@ SynthRecording simulate_recording(const BeadLaw& law, double d, const TestPlan& 
                                  ? plan.max_strain
                                  : plan.protocol.target_strain.value_or(0.3);
   const double turn_travel = gap + std::min(turn_strain * d, law.max_compression_mm);
-  const double residual_strain = unloading.residual_fraction * turn_strain;
+  // The truth's own unloading branch ends where its force returned to zero.
+  const double residual_strain = law.unloading_force_n ? law.unloading_zero_compression_mm / d
+                                                       : unloading.residual_fraction * turn_strain;
   const double dt = 1.0 / im.sample_rate_hz;
 
   const auto loading_force = [&](double travel) {
@@ -165,9 +167,14 @@ SynthRecording simulate_recording(const BeadLaw& law, double d, const TestPlan& 
     const double strain = (travel - gap) / d;
     if (phase == Phase::kApproach || phase == Phase::kDown) {
       force = loading_force(travel);
+    } else if (phase == Phase::kUnload && law.unloading_force_n) {
+      // The truth's own branch, with the bead's stiffness draw at the turn (continuous there).
+      force = law.unloading_force_n(travel - gap) * draw.factor(scatter, turn_strain);
     } else if (phase == Phase::kUnload) {
       const double x = (strain - residual_strain) / (turn_strain - residual_strain);
       force = x > 0.0 ? peak_force * std::pow(std::min(x, 1.0), unloading.exponent) : 0.0;
+    } else if (phase == Phase::kHold && law.hold_force_n) {
+      force = law.hold_force_n(std::max(0.0, t - turn_time)) * draw.factor(scatter, turn_strain);
     } else if (phase == Phase::kHold) {
       const double th = std::max(0.0, t - turn_time);
       force = peak_force * (relaxation.remaining_fraction +

@@ -26,14 +26,86 @@ using nlohmann::json;
 // result's bead of initial height d0 (same strain H/d, force times (d/d0)^2).
 BeadLaw curve_law(const std::shared_ptr<const SolverCurve>& curve, double d, double scale) {
   const double size = (d / curve->initial_height_mm) * (d / curve->initial_height_mm);
-  return {[curve, d, factor = scale * size](double h) {
-            if (h <= 0.0) return 0.0;
-            const auto f = interpolate(curve->strain, curve->force_n, h / d);
-            // Solver forces can dip below zero (a dynamic bead bouncing off the wall); the
-            // instrument's load cell sees the bead pressing, never pulling.
-            return f ? factor * std::max(0.0, *f) : 0.0;
-          },
-          curve->strain.back() * d};
+  const double factor = scale * size;
+  BeadLaw law;
+  law.force_n = [curve, d, factor](double h) {
+    if (h <= 0.0) return 0.0;
+    const auto f = interpolate(curve->strain, curve->force_n, h / d);
+    // Solver forces can dip below zero (a dynamic bead bouncing off the wall); the
+    // instrument's load cell sees the bead pressing, never pulling.
+    return f ? factor * std::max(0.0, *f) : 0.0;
+  };
+  law.max_compression_mm = curve->strain.back() * d;
+  if (curve->unloading_strain.size() >= 2) {
+    law.unloading_turn_compression_mm = curve->unloading_strain.back() * d;
+    law.unloading_zero_compression_mm = curve->unloading_strain.front() * d;
+    law.unloading_force_n = [curve, d, factor](double h) {
+      if (h <= curve->unloading_strain.front() * d) return 0.0;
+      const double strain = std::min(h / d, curve->unloading_strain.back());
+      const auto f = interpolate(curve->unloading_strain, curve->unloading_force_n, strain);
+      return f ? factor * std::max(0.0, *f) : 0.0;
+    };
+  }
+  if (curve->hold_time_s.size() >= 2) {
+    law.hold_duration_s = curve->hold_time_s.back();
+    law.hold_compression_mm = curve->hold_strain * d;
+    law.hold_force_n = [curve, factor](double t) {
+      const double clamped = std::clamp(t, 0.0, curve->hold_time_s.back());
+      const auto f = interpolate(curve->hold_time_s, curve->hold_force_n, clamped);
+      return f ? factor * std::max(0.0, *f) : 0.0;
+    };
+  }
+  return law;
+}
+
+// A cyclic or relaxation run's own unloading branch or hold, from its /series (phase 2: the
+// upper wall going back up until the force is zero; phase 3: the wall at rest). The turning
+// point (the last loading sample) opens both.
+void read_branches(const std::string& name, const stats::ResultFile& result, SolverCurve& c) {
+  if (c.protocol != "cyclic" && c.protocol != "relaxation") return;
+  stats::BeadSeries series;
+  try {
+    series = stats::read_bead_series(name);
+  } catch (const stats::ResultFileError& error) {
+    fail(name, error.what());
+  }
+  double alpha = 1.0;
+  if (result.derived.contains("time_scale") && result.derived["time_scale"].is_number())
+    alpha = result.derived["time_scale"].get<double>();
+  const int wanted = c.protocol == "cyclic" ? 2 : 3;
+  std::size_t first = series.phase.size();
+  for (std::size_t i = 0; i < series.phase.size(); ++i) {
+    if (series.phase[i] == wanted) {
+      first = i;
+      break;
+    }
+  }
+  if (first == series.phase.size() || first == 0) {
+    fail(name, std::string("a ") + c.protocol + " run whose /series has no " +
+                   (wanted == 2 ? "unloading (phase 2)" : "hold (phase 3)") +
+                   " samples (did it end early?)");
+  }
+  const std::size_t turn = first - 1;
+  std::vector<double> x, f;
+  for (std::size_t i = turn; i < series.phase.size(); ++i) {
+    if (i > turn && series.phase[i] != wanted) break;
+    if (!std::isfinite(series.force_n[i]) || !std::isfinite(series.strain[i])) break;
+    x.push_back(wanted == 2 ? series.strain[i] : alpha * (series.time_s[i] - series.time_s[turn]));
+    f.push_back(series.force_n[i]);
+  }
+  if (wanted == 3) {
+    c.hold_time_s = std::move(x);
+    c.hold_force_n = std::move(f);
+    c.hold_strain = series.strain[turn];
+    return;
+  }
+  // By increasing strain; a sample that does not lower the strain (the wall at its turn) is
+  // left out, so that the interpolation's abscissae increase strictly.
+  for (std::size_t k = x.size(); k-- > 0;) {
+    if (!c.unloading_strain.empty() && !(x[k] > c.unloading_strain.back())) continue;
+    c.unloading_strain.push_back(x[k]);
+    c.unloading_force_n.push_back(f[k]);
+  }
 }
 
 class SolverTruth final : public Truth {
@@ -73,21 +145,28 @@ class SolverTruth final : public Truth {
       if (!c->job_id.empty()) r["job_id"] = c->job_id;
       realisations.push_back(std::move(r));
     }
-    return {{"law", "solver"},
-            {"description",
-             "loading curve(s) of tetragel-solver bead results (/curve/strain, /curve/force); "
-             "compression = strain x initial height; other diameters by similarity (same "
-             "strain, force times (d/d0)^2)"},
-            {"source", source_},
-            {"rate_mm_s", mean_->rate_mm_s},
-            {"protocol", mean_->protocol},
-            {"replicates",
-             use_ == RealisationUse::kCycle
-                 ? "cycle: replicate k takes realisation (k - 1) mod n, at its initial height"
-                 : "mean: every replicate takes the mean curve at the mean initial height"},
-            {"mean_initial_height_mm", mean_->initial_height_mm},
-            {"realisations", realisations},
-            {"rate_law", rate_.to_json()}};
+    return {
+        {"law", "solver"},
+        {"description",
+         "loading curve(s) of tetragel-solver bead results (/curve/strain, /curve/force); "
+         "compression = strain x initial height; other diameters by similarity (same "
+         "strain, force times (d/d0)^2)"},
+        {"source", source_},
+        {"rate_mm_s", mean_->rate_mm_s},
+        {"protocol", mean_->protocol},
+        {"replicates",
+         use_ == RealisationUse::kCycle
+             ? "cycle: replicate k takes realisation (k - 1) mod n, at its initial height"
+             : "mean: every replicate takes the mean curve at the mean initial height"},
+        {"mean_initial_height_mm", mean_->initial_height_mm},
+        {"unloading", use_ == RealisationUse::kCycle && !curves_.front()->unloading_strain.empty()
+                          ? "the realisation's own (/series phase 2)"
+                          : "none of its own: the instrument simulator's unloading model"},
+        {"hold", use_ == RealisationUse::kCycle && !curves_.front()->hold_time_s.empty()
+                     ? "the realisation's own (/series phase 3, real time)"
+                     : "none of its own: the instrument simulator's relaxation model"},
+        {"realisations", realisations},
+        {"rate_law", rate_.to_json()}};
   }
 
  private:
@@ -177,6 +256,7 @@ SolverCurve read_solver_curve(const fs::path& path) {
     c.force_n.push_back(result.curve_force[i]);
   }
   if (c.strain.size() < 2) fail(name, "/curve holds fewer than two points with a finite force");
+  read_branches(name, result, c);
   return c;
 }
 

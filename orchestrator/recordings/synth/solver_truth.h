@@ -4,6 +4,12 @@
 // initial_height), either one file or the done realisations of one group of a campaign
 // (param set x rate x protocol) found through the results database.
 //
+// Cyclic and relaxation runs also give their own unloading branch and hold (from /series), which
+// the instrument simulator then replays instead of its assumed unloading and relaxation shapes:
+// a truth with a hidden mechanism carries its hysteresis and its relaxation into the recordings.
+// The hold's time is the run's real time (time_scale x simulated); it is not rescaled with the
+// diameter (no law says how a solver bead's relaxation time goes with size).
+//
 // The bead diameter of a result is its initial height (the gap between the plates at first
 // contact, from which the solver's strain is measured): compression H = strain x initial
 // height. Other diameters follow by similarity, as for the CSV truth (same strain, force times
@@ -33,6 +39,13 @@ struct SolverCurve {
   // The loading curve up to its last finite force (a curve that ended early has NaN beyond the
   // strain it reached); strictly increasing strain from >= 0, force [N].
   std::vector<double> strain, force_n;
+  // A cyclic run's own unloading branch (/series samples of phase 2 and the turning point before
+  // them), by increasing strain: from where the force returned to zero up to the turn.
+  std::vector<double> unloading_strain, unloading_force_n;
+  // A relaxation run's own hold (/series phase 3 and the turning point before it): real time
+  // since the hold began (time_scale x simulated time) and force, at hold_strain.
+  std::vector<double> hold_time_s, hold_force_n;
+  double hold_strain = 0.0;
 };
 
 // Reads a bead result file. Throws InvalidInput naming the file for anything that is not a

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <fstream>
 #include <random>
+#include <sstream>
 
 #include "orchestrator/recordings/csv.h"
 #include "orchestrator/recordings/issues.h"
@@ -39,6 +40,47 @@ void write_file(const fs::path& path, const std::string& text) {
     if (!out) throw std::runtime_error("cannot write " + temporary.string());
   }
   fs::rename(temporary, path);
+}
+
+std::string number(double x) {
+  std::ostringstream out;
+  out << x;
+  return out.str();
+}
+
+// A truth with its own unloading branch or hold (a solver run's, solver_truth.h) is replayed
+// as it is: the test must turn or hold where the runs did, hold no longer than they held, and
+// be of the same kind (the other kind would fall back on an assumed shape behind a real run).
+void check_own_branches(const BeadLaw& law, const Protocol& protocol, double d) {
+  const double target = protocol.target_strain.value_or(0.3);
+  if (law.unloading_force_n) {
+    if (protocol.kind == ProtocolKind::kRelaxation)
+      throw InvalidInput(
+          "the truth's runs are cyclic (they unload, they do not hold): a relaxation test needs "
+          "truth runs with a hold");
+    const double turn = law.unloading_turn_compression_mm / d;
+    if (protocol.kind == ProtocolKind::kCyclic && std::abs(turn - target) > 0.01)
+      throw InvalidInput("--target-strain " + number(target) +
+                         ": the truth's runs turned at strain " + number(turn) +
+                         " and their unloading branch starts there; synthesise at that strain");
+  }
+  if (law.hold_force_n) {
+    if (protocol.kind == ProtocolKind::kCyclic)
+      throw InvalidInput(
+          "the truth's runs are relaxation tests (they hold, they do not unload): a cyclic test "
+          "needs cyclic truth runs");
+    if (protocol.kind != ProtocolKind::kRelaxation) return;
+    const double held = law.hold_compression_mm / d;
+    if (std::abs(held - target) > 0.01)
+      throw InvalidInput("--target-strain " + number(target) +
+                         ": the truth's runs held at strain " + number(held) +
+                         "; synthesise at that strain");
+    const double wanted = protocol.hold_time_s.value_or(0.0);
+    if (wanted > 1.02 * law.hold_duration_s)
+      throw InvalidInput("--hold-time " + number(wanted) +
+                         " s is longer than the truth's own hold (" + number(law.hold_duration_s) +
+                         " s of real time, time_scale x simulated); ask for at most that");
+  }
 }
 
 void check(bool ok, const std::string& message, std::vector<Issue>& issues) {
@@ -156,10 +198,15 @@ SynthSummary write_synthetic_set(const Truth& truth, const SynthOptions& o, cons
       const StiffnessDraw draw = beads[static_cast<std::size_t>(k - 1)].stiffness;
       BeadLaw law = truth.replicate_bead(k, d, rate);
       if (o.stiffness_factor != 1.0) {
-        law.force_n = [f = law.force_n, factor = o.stiffness_factor](double h) {
-          return factor * f(h);
+        const auto scaled = [factor = o.stiffness_factor](std::function<double(double)> f) {
+          return std::function<double(double)>(
+              [f = std::move(f), factor](double x) { return factor * f(x); });
         };
+        law.force_n = scaled(law.force_n);
+        if (law.unloading_force_n) law.unloading_force_n = scaled(law.unloading_force_n);
+        if (law.hold_force_n) law.hold_force_n = scaled(law.hold_force_n);
       }
+      check_own_branches(law, o.protocol, d);
       if (o.protocol.target_strain && *o.protocol.target_strain * d > law.max_compression_mm) {
         throw InvalidInput("--target-strain " + std::to_string(*o.protocol.target_strain) +
                            " lies beyond the truth's range");

@@ -9,14 +9,28 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <utility>
 
 namespace tetragel::recordings {
 
 // Force [N] against compression H [mm] (total, both plates) for one bead at one rate, defined
 // for 0 <= H <= max_compression_mm; 0 for H <= 0.
 struct BeadLaw {
+  BeadLaw() = default;
+  BeadLaw(std::function<double(double)> force, double max_compression)
+      : force_n(std::move(force)), max_compression_mm(max_compression) {}
+
   std::function<double(double compression_mm)> force_n;
   double max_compression_mm = 0.0;
+  // The truth's own unloading branch after a cyclic test's turning point (a solver run's):
+  // force against compression, turning at unloading_turn_compression_mm and zero at and below
+  // unloading_zero_compression_mm. Empty: the instrument simulator's UnloadingModel.
+  std::function<double(double compression_mm)> unloading_force_n;
+  double unloading_turn_compression_mm = 0.0, unloading_zero_compression_mm = 0.0;
+  // The truth's own hold (a solver run's): force against the real time since the hold began,
+  // for 0 <= t <= hold_duration_s, at hold_compression_mm. Empty: the RelaxationModel.
+  std::function<double(double since_hold_s)> hold_force_n;
+  double hold_duration_s = 0.0, hold_compression_mm = 0.0;
 };
 
 class Truth {

@@ -1,0 +1,213 @@
+// Holds and unloading branches through real solver runs, synth and diagnose:
+//   (a) `tetragel synth --truth campaign` replays a cyclic run's own unloading branch and a
+//       relaxation run's own hold (not the simulator's assumed shapes): compared with the
+//       campaign it came from, nothing is located, and the recorded residual strain is the
+//       solver's (~0.27 of 0.30 on this plastic bead, where the assumed shape gives 0.09);
+//   (b) `diagnose --quasi-static` compares one accelerated model's unloading branch and hold
+//       with every recorded rate's (the hold stretched to the recordings' clock), and refuses a
+//       hold when the model's own holds relax (Maxwell bonds: not rate-independent);
+//   (c) synth refuses what would mix a replayed branch with an assumed one or outrun it.
+// One TEST: the solver runs (9 small beads) are shared by every check.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <tuple>
+#include <vector>
+
+#include "tests/support/process.h"
+
+namespace tetragel {
+namespace {
+
+namespace fs = std::filesystem;
+using Json = nlohmann::json;
+using test::Exit;
+
+const fs::path kBin = fs::path(TETRAGEL_BINARY_DIR) / "bin";
+
+struct Dir {
+  fs::path path;
+  Exit run(std::vector<std::string> argv) const { return test::run_in(path, std::move(argv)); }
+  Exit tetragel(std::vector<std::string> args) const {
+    args.insert(args.begin(), (kBin / "tetragel").string());
+    args.insert(args.end(), {"--db", (path / "t.db").string()});
+    return run(args);
+  }
+  void write(const std::string& name, const std::string& text) const {
+    std::ofstream(path / name) << text;
+  }
+};
+
+// A small coarse bead campaign: an ensemble at 100 mm/s, or real rates 10 and 20 mm/s run at
+// 100 mm/s by rate-time similarity with beads of their own.
+std::string campaign(const std::string& name, const std::string& protocol, bool sweep,
+                     const std::string& extra = "") {
+  std::string run = R"({"preset": "small", "lambda": 2, "diameter_ratio": 0.6, "protocol": )" +
+                    protocol + extra + "}";
+  if (!sweep)
+    return R"({"name": ")" + name + R"(", "kind": "ensemble", "run": )" + run +
+           R"(, "seeds": {"count": 2, "first": 1}})";
+  return R"({"name": ")" + name + R"(", "kind": "rate_sweep", "run": )" + run +
+         R"(, "rates_mm_s": [10, 20], "simulated_rate_mm_s": 100,
+             "seeds": {"count": 2, "first": 101, "distinct_per_rate": true}})";
+}
+
+std::vector<std::string> synth_args(const std::string& campaign, const std::string& out,
+                                    const std::string& protocol,
+                                    const std::string& target_strain = "0.3") {
+  return {(kBin / "tetragel").string(), "synth", "--truth", "campaign", "--campaign", campaign,
+          "--out", out, "--protocol", protocol, "--target-strain", target_strain, "--replicates",
+          "2", "--seed", "5",
+          // The small bead's mN forces: a fine load cell; no ringing (its 20 Hz would be a
+          // drift over these 20 ms holds).
+          "--sample-rate", "50000", "--start-height", "1.4", "--force-resolution", "0.0001",
+          "--force-offset-sd", "0.0002", "--force-noise", "0.00003", "--ringing", "0"};
+}
+
+Json diagnose(const Dir& dir, const std::string& campaign, const std::string& recordings,
+              bool quasi_static) {
+  std::vector<std::string> args{"diagnose", "--campaign", campaign, "--recordings",
+                                recordings, "--format",   "json"};
+  if (quasi_static) args.push_back("--quasi-static");
+  const Exit e = dir.tetragel(args);
+  EXPECT_EQ(e.code, 0) << e.out << e.err;
+  return e.code == 0 ? Json::parse(e.out) : Json::object();
+}
+
+const Json& metric(const Json& group, const std::string& name) {
+  for (const Json& m : group.at("metrics")) {
+    if (m.at("metric") == name) return m;
+  }
+  throw std::out_of_range(name);
+}
+
+bool any_note(const Json& group, const std::string& text) {
+  for (const Json& n : group.at("notes")) {
+    if (n.get<std::string>().find(text) != std::string::npos) return true;
+  }
+  return false;
+}
+
+TEST(DiagnosePhasesQuasiStatic, ReplayedBranchesAndOneAcceleratedModelForEveryRate) {
+  Dir dir{fs::temp_directory_path() / ("tetragel_phases_qs_" + std::to_string(::getpid()))};
+  fs::remove_all(dir.path);
+  fs::create_directories(dir.path);
+  const std::string cyclic = R"({"kind": "cyclic", "target_strain": 0.3)";
+  const std::string relax = R"({"kind": "relaxation", "target_strain": 0.3)";
+  dir.write("model-cycle.json", campaign("model-cycle", cyclic + R"(, "rate_mm_s": 100})", false));
+  dir.write("truth-cycle.json", campaign("truth-cycle", cyclic + "}", true));
+  dir.write("model-hold.json",
+            campaign("model-hold", relax + R"(, "rate_mm_s": 100, "hold_time_s": 0.002})", false));
+  dir.write("truth-hold.json", campaign("truth-hold", relax + R"(, "hold_time_s": 0.02})", true));
+  // Maxwell bonds (ratio 10, tau 1 ms): holds that relax by tens of per cent.
+  dir.write("model-maxwell.json",
+            R"({"name": "model-maxwell", "kind": "ensemble",
+  "run": {"preset": "small", "lambda": 2, "diameter_ratio": 0.6,
+          "protocol": {"kind": "relaxation", "target_strain": 0.3, "rate_mm_s": 100,
+                       "hold_time_s": 0.004},
+          "mechanisms": {"maxwell": {"stiffness_ratio": 10, "relaxation_time_s": 0.001}}},
+  "seeds": {"count": 1, "first": 1}})");
+  for (const char* c :
+       {"model-cycle", "truth-cycle", "model-hold", "truth-hold", "model-maxwell"}) {
+    const Exit e =
+        dir.tetragel({"run", (dir.path / (std::string(c) + ".json")).string(), "--quiet"});
+    ASSERT_EQ(e.code, 0) << c << "\n" << e.out << e.err;
+  }
+  const std::string db = (dir.path / "t.db").string();
+  for (const auto& [truth, out, protocol, hold] :
+       std::vector<std::tuple<std::string, std::string, std::string, std::string>>{
+           {"truth-cycle", "rec-cycle", "cyclic", ""},
+           {"truth-hold", "rec-hold", "relaxation", "0.02"}}) {
+    std::vector<std::string> argv = synth_args(truth, (dir.path / out).string(), protocol);
+    if (!hold.empty()) argv.insert(argv.end(), {"--hold-time", hold});
+    argv.insert(argv.end(), {"--db", db});
+    Exit e = dir.run(argv);
+    ASSERT_EQ(e.code, 0) << e.out << e.err;
+    e = dir.tetragel({"recordings", "import", (dir.path / out).string(), "--name", out});
+    ASSERT_EQ(e.code, 0) << e.out << e.err;
+  }
+  const Json manifest = Json::parse(test::read_text(dir.path / "rec-cycle" / "manifest.json"));
+  EXPECT_NE(manifest.dump().find("the realisation's own (/series phase 2)"), std::string::npos);
+
+  // (a) The cyclic truth against its own recordings: the same unloading, the solver's residual
+  // strain.
+  Json j = diagnose(dir, "truth-cycle", "rec-cycle", false);
+  ASSERT_EQ(j.at("phase_groups").size(), 2u) << j.dump();
+  for (const Json& g : j.at("phase_groups")) {
+    EXPECT_EQ(g.at("phase"), "unloading");
+    const Json& residual = metric(g, "residual_strain");
+    EXPECT_GT(residual.at("recorded").at("mean").get<double>(), 0.2) << residual.dump();
+    EXPECT_NEAR(residual.at("recorded").at("mean").get<double>(),
+                residual.at("simulated").at("mean").get<double>(), 0.03)
+        << residual.dump();
+    for (const Json& m : g.at("metrics")) EXPECT_FALSE(m.at("significant").get<bool>()) << m;
+  }
+  EXPECT_TRUE(j.at("located").empty()) << j.at("located").dump();
+  j = diagnose(dir, "truth-hold", "rec-hold", false);
+  ASSERT_EQ(j.at("phase_groups").size(), 2u) << j.dump();
+  EXPECT_TRUE(j.at("located").empty()) << j.at("located").dump();
+
+  // (b) One model at 100 mm/s for both recorded rates, unloading and hold.
+  j = diagnose(dir, "model-cycle", "rec-cycle", true);
+  ASSERT_EQ(j.at("phase_groups").size(), 2u) << j.dump();
+  std::vector<double> rates;
+  for (const Json& g : j.at("phase_groups")) {
+    rates.push_back(g.at("rate").get<double>());
+    EXPECT_TRUE(any_note(g, "stands for this rate's")) << g.at("notes");
+  }
+  std::sort(rates.begin(), rates.end());
+  EXPECT_EQ(rates, (std::vector<double>{10.0, 20.0}));
+  EXPECT_TRUE(j.at("located").empty()) << j.at("located").dump();
+  j = diagnose(dir, "model-hold", "rec-hold", true);
+  ASSERT_EQ(j.at("phase_groups").size(), 2u) << j.dump();
+  for (const Json& g : j.at("phase_groups")) {
+    EXPECT_EQ(g.at("phase"), "hold");
+    EXPECT_TRUE(any_note(g, "stretched to the recordings'")) << g.at("notes");
+    // Compared over the recordings' 20 ms, not the model's own 2 ms.
+    EXPECT_GT(g.at("window").at(1).get<double>(), 0.015) << g.at("window");
+    EXPECT_TRUE(metric(g, "final_ratio").at("compared").get<bool>());
+  }
+  // (Not asserted: that nothing is located. The model's and the recordings' beads differ, two
+  // a side, and at 100 mm/s a small bead settles by 3-36 % in the first simulated millisecond
+  // after the wall stops; two beads do not pin that scatter down.)
+  // A model whose holds relax is not rate-independent on hold: not compared, and says why.
+  j = diagnose(dir, "model-maxwell", "rec-hold", true);
+  EXPECT_TRUE(j.at("phase_groups").empty()) << j.at("phase_groups").dump();
+  std::size_t refused = 0;
+  for (const Json& n : j.at("not_compared")) {
+    if (n.at("phase") == "hold" &&
+        n.at("note").get<std::string>().find("not rate-independent on hold") != std::string::npos)
+      ++refused;
+  }
+  EXPECT_EQ(refused, 2u) << j.at("not_compared").dump();
+
+  // (c) Refusals, each naming the rule, nothing written.
+  const auto refused_synth = [&](std::vector<std::string> argv, const std::string& message) {
+    argv.insert(argv.end(), {"--db", db});
+    const Exit e = dir.run(argv);
+    EXPECT_EQ(e.code, 2) << e.out << e.err;
+    EXPECT_NE(e.err.find(message), std::string::npos) << e.err;
+  };
+  const auto bad = [&](const char* name) { return (dir.path / name).string(); };
+  std::vector<std::string> argv = synth_args("truth-cycle", bad("bad1"), "relaxation");
+  argv.insert(argv.end(), {"--hold-time", "0.02"});
+  refused_synth(argv, "a relaxation test needs");
+  argv = synth_args("truth-hold", bad("bad2"), "relaxation");
+  argv.insert(argv.end(), {"--hold-time", "0.05"});
+  refused_synth(argv, "longer than the truth's own hold");
+  refused_synth(synth_args("truth-cycle", bad("bad3"), "cyclic", "0.25"),
+                "the truth's runs turned at strain");
+  for (const char* name : {"bad1", "bad2", "bad3"}) {
+    EXPECT_FALSE(fs::exists(dir.path / name / "manifest.json")) << name;
+  }
+  if (!::testing::Test::HasFailure()) fs::remove_all(dir.path);
+}
+
+}  // namespace
+}  // namespace tetragel
