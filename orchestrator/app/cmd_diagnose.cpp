@@ -1,15 +1,18 @@
-// tetragel diagnose --campaign SIM --recordings SET [--holdout rate|protocol|none] [--report DIR]
-//                   [--format table|json]
+// tetragel diagnose --campaign SIM [--campaign SIM2 ...] --recordings SET
+//                   [--holdout rate|protocol|none] [--report DIR] [--format table|json]
 // Issue 8 §3: Locate (where the campaign's ensembles and the recordings differ beyond their
 // scatter, and with what pattern), then Name / Model / Show at the screening level (which candidate
 // explains it on held-out recordings, its settings, the held-out RMSLE before and after by the
 // surrogate). orchestrator/diagnose, docs/diagnose.md.
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <iostream>
 #include <map>
 #include <memory>
 #include <set>
 #include <stdexcept>
+#include <tuple>
 
 #include "orchestrator/app/campaign_cli.h"
 #include "orchestrator/campaign/campaign.h"
@@ -24,7 +27,9 @@ namespace tetragel::app {
 namespace {
 
 struct DiagnoseArgs {
-  std::string campaign, recordings, report, format = "table", holdout = "rate";
+  // One model campaign per protocol, or one for all (a campaign has one protocol).
+  std::vector<std::string> campaigns;
+  std::string recordings, report, format = "table", holdout = "rate";
   std::vector<double> window;
   std::size_t min_run = 10;
   double alpha = 0.05;
@@ -143,6 +148,37 @@ nlohmann::json prepare_verification(const diagnose::Diagnosis& d, const store::C
           {"commands", commands}};
 }
 
+// The inputs of several model campaigns (one per protocol) as one.
+void merge_inputs(diagnose::LocateInputs& into, diagnose::LocateInputs&& from) {
+  for (auto& g : from.groups) into.groups.push_back(std::move(g));
+  for (auto& g : from.name_groups) into.name_groups.push_back(std::move(g));
+  for (auto& p : from.phases) into.phases.push_back(std::move(p));
+  for (auto& n : from.not_compared) into.not_compared.push_back(std::move(n));
+}
+
+// A recorded protocol and rate that one campaign lacks but another compares is not "in the
+// recordings only"; with several campaigns each one's gather lists the others' groups so.
+void drop_compared_elsewhere(diagnose::LocateInputs& inputs) {
+  const auto compared = [&](const diagnose::PhaseNote& n) {
+    if (n.phase != "loading" || n.note.rfind("in the recordings only", 0) != 0) return false;
+    for (const diagnose::GroupInput& g : inputs.groups) {
+      if (g.protocol == n.protocol &&
+          std::abs(g.rate_mm_s - n.rate_mm_s) <= 1e-9 * std::max(1.0, n.rate_mm_s))
+        return true;
+    }
+    return false;
+  };
+  std::vector<diagnose::PhaseNote> kept;
+  std::set<std::tuple<std::string, std::string, double, std::string>> seen;
+  for (diagnose::PhaseNote& n : inputs.not_compared) {
+    if (compared(n)) continue;
+    // The same recordings-only group, listed by every campaign: once.
+    if (!seen.insert({n.protocol, n.phase, n.rate_mm_s, n.note}).second) continue;
+    kept.push_back(std::move(n));
+  }
+  inputs.not_compared = std::move(kept);
+}
+
 int run_diagnose(const DiagnoseArgs& args, const Context& context) {
   diagnose::LocateOptions options;
   if (!args.window.empty()) {
@@ -156,25 +192,51 @@ int run_diagnose(const DiagnoseArgs& args, const Context& context) {
   options.alpha = args.alpha;
   store::Database db = open_existing_database(context);
   store::JobStore store(db);
-  const store::CampaignInfo info = resolve_campaign(store, args.campaign);
+  std::vector<store::CampaignInfo> infos;
+  for (const std::string& name :
+       args.campaigns.empty() ? std::vector<std::string>{""} : args.campaigns) {
+    infos.push_back(resolve_campaign(store, name));
+    for (std::size_t k = 0; k + 1 < infos.size(); ++k) {
+      if (infos[k].id == infos.back().id)
+        throw UsageError("campaign '" + infos.back().record.name + "' is given twice");
+    }
+  }
   const stats::StrainGrid grid;
   options.grid_start = grid.start;
   options.grid_step = grid.step;
   diagnose::LocateInputs inputs;
+  std::string names;
   try {
     diagnose::GatherOptions gather;
     gather.quasi_static = args.quasi_static;
-    inputs = diagnose::gather_inputs(db, info.id, args.recordings, grid, gather);
+    for (const store::CampaignInfo& info : infos) {
+      diagnose::LocateInputs one =
+          diagnose::gather_inputs(db, info.id, args.recordings, grid, gather);
+      merge_inputs(inputs, std::move(one));
+      names += (names.empty() ? "" : ", ") + info.record.name;
+    }
   } catch (const std::invalid_argument& e) {
     throw UsageError(e.what());
   }
+  drop_compared_elsewhere(inputs);
   if (inputs.groups.empty()) {
-    throw UsageError("campaign '" + info.record.name + "' and recording set '" + args.recordings +
+    throw UsageError("campaign '" + names + "' and recording set '" + args.recordings +
                      "' have no protocol and rate in common (with done realisations and analysed "
                      "recordings)");
   }
+  // The verification campaign is built on the model's monotonic run when there is one.
+  const store::CampaignInfo* model = &infos.front();
+  for (const store::CampaignInfo& info : infos) {
+    const nlohmann::json& def = info.record.definition;
+    if (def.contains("run") && def["run"].contains("protocol") &&
+        def["run"]["protocol"].value("kind", std::string("monotonic")) == "monotonic") {
+      model = &info;
+      break;
+    }
+  }
+  const store::CampaignInfo& info = *model;
   const diagnose::LocateResult result = diagnose::locate(inputs.groups, inputs.phases, options);
-  const diagnose::ReportContext rc{info.record.name, args.recordings, inputs.not_compared};
+  const diagnose::ReportContext rc{names, args.recordings, inputs.not_compared};
   // Name runs whether or not Locate found something: Locate compares rate-group means, Name also
   // sees batches and the replicates' scatter.
   diagnose::Diagnosis diagnosis = name_and_model(result, inputs, args, options);
@@ -200,7 +262,10 @@ void add_diagnose_command(CLI::App& app, Context& context) {
       "missing physics from a registry of candidates scored on held-out recordings, give its "
       "settings and the held-out RMSLE before and after (screening level: surrogates, no solver "
       "run)");
-  cmd->add_option("--campaign", args->campaign, "Campaign name (optional with one campaign)");
+  cmd->add_option("--campaign", args->campaigns,
+                  "Model campaign (optional with one campaign in the store); repeat it for one "
+                  "campaign per protocol (monotonic, cyclic, relaxation) of the same model")
+      ->take_all();
   cmd->add_option("--recordings", args->recordings, "Recording set to compare with")->required();
   cmd->add_option("--report", args->report, "Folder for report.json and report.md");
   cmd->add_option("--format", args->format, "table (default) or json")
@@ -216,10 +281,10 @@ void add_diagnose_command(CLI::App& app, Context& context) {
                   "What Name holds out to score the candidates: rate (leave-one-rate-out, "
                   "default), protocol (leave-one-protocol-out) or none (in sample)")
       ->check(CLI::IsMember({"rate", "protocol", "none"}));
-  cmd->add_flag(
-      "--quasi-static", args->quasi_static,
-      "The model is rate-independent (verify it: docs/bead.md): the campaign's one "
-      "simulated rate per protocol stands for every recorded rate (loading branches only)");
+  cmd->add_flag("--quasi-static", args->quasi_static,
+                "The model is rate-independent (verify it: docs/bead.md): the campaign's one "
+                "simulated rate per protocol stands for every recorded rate (loading and unloading "
+                "branches as they are, holds stretched to the recordings' clock)");
   add_database_option(*cmd, context);
   cmd->callback([args, &context] {
     context.action = [args, &context] { return run_diagnose(*args, context); };

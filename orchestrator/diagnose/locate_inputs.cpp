@@ -183,13 +183,38 @@ std::optional<std::vector<SimulatedTest>> stretched_holds(const std::vector<Simu
   return out;
 }
 
-std::optional<PhaseGroupInput> hold_input(const std::vector<SimulatedTest>& tests,
-                                          std::vector<std::string> problems,
-                                          const stats::StoredGroup& g,
-                                          const recordings::RateGroup& match,
-                                          const recordings::RecordingSet& set,
-                                          const recordings::SetAnalysis& analysis, double rate_mm_s,
-                                          std::string& why_not) {
+// ln F(t_c)/F(t0) of both sides, for Name's hold test; nullopt when a side has no positive ratio.
+std::optional<HoldEvidence> hold_evidence(const std::vector<recordings::RelaxationMetrics>& sim,
+                                          const std::vector<recordings::RelaxationMetrics>& rec,
+                                          double duration_s, double strain) {
+  const auto stats = [](const std::vector<recordings::RelaxationMetrics>& side, double& mean,
+                        double& var, std::size_t& n) {
+    std::vector<double> logs;
+    for (const recordings::RelaxationMetrics& m : side) {
+      if (m.final_ratio > 0.0) logs.push_back(std::log(m.final_ratio));
+    }
+    n = logs.size();
+    mean = var = 0.0;
+    if (n == 0) return;
+    for (const double x : logs) mean += x;
+    mean /= static_cast<double>(n);
+    for (const double x : logs) var += (x - mean) * (x - mean);
+    var = n >= 2 ? var / static_cast<double>(n - 1) : 0.0;
+  };
+  HoldEvidence h;
+  h.duration_s = duration_s;
+  h.strain = strain;
+  stats(sim, h.sim_mean, h.sim_var, h.n_sim);
+  stats(rec, h.rec_mean, h.rec_var, h.n_rec);
+  if (h.n_sim == 0 || h.n_rec == 0) return std::nullopt;
+  return h;
+}
+
+std::optional<PhaseGroupInput> hold_input(
+    const std::vector<SimulatedTest>& tests, std::vector<std::string> problems,
+    const stats::StoredGroup& g, const recordings::RateGroup& match,
+    const recordings::RecordingSet& set, const recordings::SetAnalysis& analysis, double rate_mm_s,
+    std::optional<HoldEvidence>& evidence, std::string& why_not) {
   std::vector<std::pair<const SimulatedTest*, recordings::RelaxationMetrics>> sim;
   for (const SimulatedTest& t : tests) {
     if (auto m = simulated_relaxation(t, std::nullopt)) {
@@ -248,6 +273,7 @@ std::optional<PhaseGroupInput> hold_input(const std::vector<SimulatedTest>& test
   in.window_hi = common;
   in.window_unit = "s";
   in.metrics = hold_metrics(sim_metrics, rec_metrics);
+  evidence = hold_evidence(sim_metrics, rec_metrics, common, in.target_strain.value_or(0.3));
   if (longer(sim_longest) || longer(rec_longest)) {
     std::ostringstream note;
     note << "compared over the first " << common << " s of the hold (the longest simulated hold "
@@ -415,16 +441,20 @@ LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
       const bool hold = match->protocol == recordings::ProtocolKind::kRelaxation;
       std::string note, quasi_static_note;
       std::optional<PhaseGroupInput> phase;
+      std::optional<HoldEvidence> evidence;
       if (hold && gather.quasi_static) {
         // The simulated holds on the recordings' clock; an unloading branch of a rate-independent
         // model is the same at every rate and is compared as it is.
         if (const auto stretched =
                 stretched_holds(tests, *match, analysis, quasi_static_note, note))
-          phase = hold_input(*stretched, read_problems, g, *match, set, analysis, in_rate, note);
+          phase = hold_input(*stretched, read_problems, g, *match, set, analysis, in_rate, evidence,
+                             note);
+      } else if (hold) {
+        phase = hold_input(tests, read_problems, g, *match, set, analysis, in_rate, evidence, note);
       } else {
-        phase = hold ? hold_input(tests, read_problems, g, *match, set, analysis, in_rate, note)
-                     : unloading_input(tests, read_problems, g, *match, analysis, in_rate, note);
+        phase = unloading_input(tests, read_problems, g, *match, analysis, in_rate, note);
       }
+      if (phase && evidence) out.name_groups.back().hold = evidence;
       if (phase) {
         if (!quasi_static_note.empty())
           phase->notes.insert(phase->notes.begin(), quasi_static_note);

@@ -137,6 +137,10 @@ constexpr double kMmToM = 1e-3;
 constexpr double kUnpredictableCell = 1e4;
 // The scatter test's z is taken no further than this (p-values beyond 1e-15 are roundoff).
 constexpr double kMaxScatterZ = 8.0;
+// The hold test's z is taken no further than this: a hold the model misses by tens of standard
+// errors is "clearly wrong" whatever the number; the cap keeps it from swamping every loading
+// observation of the fit.
+constexpr double kMaxHoldZ = 30.0;
 // Diameter ratio (largest / smallest cell mean) under which the set has "one bead size".
 constexpr double kOneSizeRatio = 1.15;
 
@@ -155,13 +159,34 @@ std::optional<double> log_force_at(const std::vector<std::optional<double>>& log
   return *log_f[i] + t * (*log_f[i + 1] - *log_f[i]);
 }
 
+// The rate factor at the end of loading and its relaxed limit: A >= 0, the baseline is the
+// relaxed limit (1); A < 0, the baseline is the fast limit and the relaxed one is 1 + A.
+double rate_factor(double amplitude, double y);
+
 // ln of the rate-stiffening factor with y = t_load / t_relax (0 at the onset of loading).
-double log_rate_factor(double amplitude, double y) {
-  const double m = amplitude >= 0.0 ? 1.0 + amplitude / (1.0 + y) : 1.0 + amplitude * y / (1.0 + y);
-  return std::log(m);
+double log_rate_factor(double amplitude, double y) { return std::log(rate_factor(amplitude, y)); }
+
+// The rate factor at the end of loading and its relaxed limit: A >= 0, the baseline is the
+// relaxed limit (1); A < 0, the baseline is the fast limit and the relaxed one is 1 + A.
+double rate_factor(double amplitude, double y) {
+  return amplitude >= 0.0 ? 1.0 + amplitude / (1.0 + y) : 1.0 + amplitude * y / (1.0 + y);
 }
 
 }  // namespace
+
+double predict_hold_log_shift(Mechanism mechanism, const std::vector<double>& theta, double strain,
+                              double duration_s, const ReplicateContext& c,
+                              const SetReference& ref) {
+  if (mechanism != Mechanism::kDrainage && mechanism != Mechanism::kViscoelastic) return 0.0;
+  const double d = c.diameter_mm > 0.0 ? c.diameter_mm : ref.diameter_mm;
+  double t_relax = theta.at(1);
+  if (mechanism == Mechanism::kDrainage) t_relax *= (d / ref.diameter_mm) * (d / ref.diameter_mm);
+  const double amplitude = theta.at(0);
+  const double loaded = rate_factor(amplitude, strain * d / c.rate_mm_s / t_relax);
+  const double relaxed = amplitude >= 0.0 ? 1.0 : 1.0 + amplitude;
+  const double held = relaxed + (loaded - relaxed) * std::exp(-duration_s / t_relax);
+  return std::log(held / loaded);
+}
 
 std::vector<std::optional<double>> predict_log_force(
     Mechanism mechanism, const std::vector<double>& theta,
@@ -249,6 +274,8 @@ struct Cell {
   double mean_diameter_mm = 0.0;
   // The diameter-trend test applies: enough members whose measured diameters differ.
   bool diameter_trend = false;
+  // The group's hold test, on the group's first cell.
+  const HoldEvidence* hold = nullptr;
 };
 
 // The diameter-trend test: at least this many members, and a spread of ln d above this (sd).
@@ -267,8 +294,13 @@ std::vector<Cell> make_cells(const std::vector<NameGroup>& groups, const SetRefe
     std::map<std::string, std::vector<std::size_t>> by_batch;
     for (std::size_t i = 0; i < in.replicates.size(); ++i)
       by_batch[in.replicates[i].batch].push_back(i);
+    bool first = true;
     for (const auto& [batch, members] : by_batch) {
       Cell c;
+      if (first && in.hold && in.hold->n_rec >= 1 && in.hold->n_sim >= 1 &&
+          in.hold->rec_var + in.hold->sim_var > 0.0)
+        c.hold = &*in.hold;
+      first = false;
       c.group = g;
       c.protocol = in.protocol;
       c.batch = batch;
@@ -440,7 +472,7 @@ CellScore score_cell(const Cell& c, Mechanism m, const std::vector<double>& thet
     }
   }
   CellScore s;
-  s.observations = 1 + (c.scatter ? 1 : 0) + (c.diameter_trend ? 1 : 0);
+  s.observations = 1 + (c.scatter ? 1 : 0) + (c.diameter_trend ? 1 : 0) + (c.hold ? 1 : 0);
   // A cell the candidate cannot predict on most of its points scores as clearly wrong.
   if (counted == 0 || 2 * counted < wanted) {
     s.chi2 = kUnpredictableCell * static_cast<double>(s.observations);
@@ -457,6 +489,15 @@ CellScore score_cell(const Cell& c, Mechanism m, const std::vector<double>& thet
   if (c.diameter_trend) {
     for (double& u : member_residual) u /= static_cast<double>(counted);
     const double z = diameter_trend_z(c, member_residual);
+    s.chi2 += z * z;
+  }
+  if (c.hold) {
+    const HoldEvidence& h = *c.hold;
+    const ReplicateContext ctx{c.rate_mm_s, c.mean_diameter_mm, std::nullopt};
+    const double shift = predict_hold_log_shift(m, theta, h.strain, h.duration_s, ctx, ref);
+    const double se = std::sqrt(h.rec_var / static_cast<double>(h.n_rec) +
+                                h.sim_var / static_cast<double>(h.n_sim));
+    const double z = std::clamp((h.rec_mean - h.sim_mean - shift) / se, -kMaxHoldZ, kMaxHoldZ);
     s.chi2 += z * z;
   }
   return s;
@@ -745,7 +786,12 @@ Evidence evaluate(const Candidate& cand, const std::vector<NameGroup>& groups,
 }
 
 // Evidence against "none", the Schwarz weights, the winner and its ties (the rule in name.h).
-void decide(NameResult& out, const NameOptions& o) {
+// `one_size`: every cell's mean diameter within kOneSizeRatio. Drainage and viscoelastic bonds
+// then predict the same curves and holds up to the diameters' scatter about one size, so a gap
+// between their scores says nothing about which it is (with a model far off, a few per cent of
+// diameter scatter moves a chi2 of thousands by more than the tie): the other is tied with the
+// winner whenever it clears the margin too.
+void decide(NameResult& out, const NameOptions& o, bool one_size) {
   const double chi2_none = out.of(Mechanism::kNone).heldout_chi2;
   double top = 0.0;
   for (Evidence& e : out.evidence) {
@@ -773,7 +819,11 @@ void decide(NameResult& out, const NameOptions& o) {
   out.confidence = best->weight;
   for (const Evidence& e : out.evidence) {
     if (!e.applicable || &e == best || e.mechanism == Mechanism::kNone) continue;
-    if (e.delta >= o.margin && best->delta - e.delta < o.tie) {
+    const bool relaxation_pair =
+        one_size &&
+        (best->mechanism == Mechanism::kDrainage || best->mechanism == Mechanism::kViscoelastic) &&
+        (e.mechanism == Mechanism::kDrainage || e.mechanism == Mechanism::kViscoelastic);
+    if (e.delta >= o.margin && (best->delta - e.delta < o.tie || relaxation_pair)) {
       out.tied.push_back(e.mechanism);
       out.confidence += e.weight;
     }
@@ -830,6 +880,14 @@ std::vector<std::string> notes_on(const std::vector<Cell>& cells, const NameOpti
         "the simulation's scatter is unknown (one realisation per rate): no scatter test, and "
         "the residuals use the recordings' scatter only");
   }
+  const std::size_t holds = static_cast<std::size_t>(
+      std::count_if(cells.begin(), cells.end(), [](const Cell& c) { return c.hold != nullptr; }));
+  if (holds > 0) {
+    notes.push_back(std::to_string(holds) +
+                    " hold(s) scored: ln F(t_c)/F(t0) against the model's, shifted by each "
+                    "candidate's relaxation (drainage, viscoelastic); one observation per "
+                    "relaxation group");
+  }
   if (o.holdout == Holdout::kNone) {
     notes.push_back(
         "--holdout none: every score is in sample (the penalty is the only guard against "
@@ -866,7 +924,12 @@ NameResult name_mechanism(const std::vector<NameGroup>& groups, const NameOption
         evaluate(c, groups, cells, held, o, out.reference, fold_theta[c.mechanism]));
   }
   out.observations = out.of(Mechanism::kNone).heldout_observations;
-  decide(out, o);
+  double d_lo = std::numeric_limits<double>::infinity(), d_hi = 0.0;
+  for (const Cell& c : cells) {
+    d_lo = std::min(d_lo, c.mean_diameter_mm);
+    d_hi = std::max(d_hi, c.mean_diameter_mm);
+  }
+  decide(out, o, d_hi < kOneSizeRatio * d_lo);
   out.rmsle =
       before_after(groups, cells, held, out.mechanism, fold_theta[out.mechanism], o, out.reference);
   out.notes = notes_on(cells, o);

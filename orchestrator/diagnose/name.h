@@ -19,6 +19,10 @@
 // scatter test: the replicates' residual variance around their own predictions against the
 // simulation's, z_scat = Phi^-1(F_{n_cell-1, n_sim-1}(ratio)).
 //
+// A relaxation group with a hold on both sides adds one observation to its first cell, the hold
+// test: z = (mean ln r_rec - mean ln r_sim - shift_c) / se, r = F(t_c)/F(t0), se^2 = the two
+// sides' variances over their counts, shift_c from predict_hold_log_shift (at most +-kMaxHoldZ).
+//
 // Fit: weighted least squares of the log residuals (the sum of the observations' z^2) on the
 // training cells, within the prior ranges (NLopt BOBYQA from a fixed grid of starts).
 // Score: the same sum on held-out cells (leave-one-rate-out, leave-one-protocol-out, or in
@@ -74,6 +78,15 @@ struct ReplicateCurve {
   std::string batch;  // empty: the set gives none
 };
 
+// A relaxation group's hold, as Name scores it: ln F(t_c)/F(t0) over the common hold duration
+// t_c (the simulated holds stretched to it under --quasi-static), per side its mean, variance
+// and count (phase_metrics.h computes the ratios).
+struct HoldEvidence {
+  double duration_s = 0.0, strain = 0.0;  // t_c and the hold strain
+  double rec_mean = 0.0, rec_var = 0.0, sim_mean = 0.0, sim_var = 0.0;
+  std::size_t n_rec = 0, n_sim = 0;
+};
+
 // A rate group of one protocol: the baseline envelope and the recordings.
 struct NameGroup {
   std::string param_set_id, protocol;
@@ -82,6 +95,8 @@ struct NameGroup {
   std::vector<ReplicateCurve> replicates;
   // The simulated bead (stored scalars), for Model; nullopt when not stored.
   std::optional<double> sim_diameter_mm, sim_reduced_modulus_pa;
+  // Relaxation groups: the hold, when both sides have one.
+  std::optional<HoldEvidence> hold;
 };
 
 // What a surrogate reads besides the baseline: the recording's test and the set's references.
@@ -93,6 +108,14 @@ struct SetReference {
   double diameter_mm = 0.0;        // geometric mean diameter of the set's replicates
   std::optional<double> age_days;  // mean age, when ages are given
 };
+
+// The surrogate's change of a hold's ln F(t_c)/F(t0) against the baseline's, for a bead loaded
+// to `strain` at the context's rate and held for `duration_s`: the relaxation mechanisms
+// (drainage, viscoelastic: a standard-linear-solid reading of their rate factor, the excess over
+// the relaxed limit decaying as exp(-t / t_relax)); 0 for the others.
+double predict_hold_log_shift(Mechanism mechanism, const std::vector<double>& parameters,
+                              double strain, double duration_s, const ReplicateContext& context,
+                              const SetReference& reference);
 
 // The surrogate's prediction ln F_hat on every grid point of `log_baseline` (ln F_sim, nullopt
 // where the baseline has no positive value); nullopt where it cannot predict.

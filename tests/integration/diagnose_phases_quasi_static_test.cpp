@@ -6,7 +6,8 @@
 //   (b) `diagnose --quasi-static` compares one accelerated model's unloading branch and hold
 //       with every recorded rate's (the hold stretched to the recordings' clock), and refuses a
 //       hold when the model's own holds relax (Maxwell bonds: not rate-independent);
-//   (c) synth refuses what would mix a replayed branch with an assumed one or outrun it.
+//   (c) synth refuses what would mix a replayed branch with an assumed one or outrun it;
+//   and one model campaign per protocol (--campaign repeated) for a set with both protocols.
 // One TEST: the solver runs (9 small beads) are shared by every check.
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -186,6 +187,42 @@ TEST(DiagnosePhasesQuasiStatic, ReplayedBranchesAndOneAcceleratedModelForEveryRa
       ++refused;
   }
   EXPECT_EQ(refused, 2u) << j.at("not_compared").dump();
+
+  // One model campaign per protocol, one recording set with both protocols: every protocol and
+  // rate compared once, nothing listed as "in the recordings only".
+  {
+    Json merged = Json::parse(test::read_text(dir.path / "rec-cycle" / "manifest.json"));
+    merged["recordings"] = Json::array();
+    fs::create_directories(dir.path / "both");
+    for (const char* part : {"rec-cycle", "rec-hold"}) {
+      const Json m = Json::parse(test::read_text(dir.path / part / "manifest.json"));
+      for (Json entry : m.at("recordings")) {
+        entry["protocol"] = m.at("defaults").at("protocol");
+        entry["replicate"] = std::string(part) + "-" + entry.at("replicate").get<std::string>();
+        fs::copy_file(dir.path / part / entry.at("file").get<std::string>(),
+                      dir.path / "both" / entry.at("file").get<std::string>());
+        merged["recordings"].push_back(entry);
+      }
+    }
+    merged["defaults"].erase("protocol");
+    std::ofstream(dir.path / "both" / "manifest.json") << merged.dump(1);
+    Exit e = dir.tetragel({"recordings", "import", (dir.path / "both").string(), "--name", "both"});
+    ASSERT_EQ(e.code, 0) << e.out << e.err;
+    e = dir.tetragel({"diagnose", "--campaign", "model-cycle", "--campaign", "model-hold",
+                      "--recordings", "both", "--quasi-static", "--format", "json"});
+    ASSERT_EQ(e.code, 0) << e.out << e.err;
+    j = Json::parse(e.out);
+    EXPECT_EQ(j.at("campaign"), "model-cycle, model-hold");
+    EXPECT_EQ(j.at("groups").size(), 4u);
+    EXPECT_EQ(j.at("phase_groups").size(), 4u);
+    EXPECT_TRUE(j.at("not_compared").empty()) << j.at("not_compared").dump();
+    // Name sees both protocols' loading branches: 2 rates x 2 protocols.
+    EXPECT_TRUE(j.at("named").get<bool>()) << j.at("naming");
+    e = dir.tetragel({"diagnose", "--campaign", "model-hold", "--campaign", "model-hold",
+                      "--recordings", "both"});
+    EXPECT_EQ(e.code, 2) << e.out << e.err;
+    EXPECT_NE(e.err.find("given twice"), std::string::npos) << e.err;
+  }
 
   // (c) Refusals, each naming the rule, nothing written.
   const auto refused_synth = [&](std::vector<std::string> argv, const std::string& message) {

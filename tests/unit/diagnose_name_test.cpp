@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <iostream>
 #include <map>
 #include <random>
@@ -381,6 +382,79 @@ TEST(DiagnoseName, SizeScatterWithinOneBatchIsNamedFromTheDiameterTrend) {
   d.diameter_cv = 0.01;
   const NameResult narrow = name_set(Mechanism::kNone, 0, d);
   EXPECT_EQ(narrow.observations, 2 * narrow.cells);
+}
+
+// The set's rate groups again as relaxation tests (the same loading curves) with a hold of
+// `duration` s at eps = 0.3: the model's ln F(t_c)/F(t0) = -0.02 (sd 0.01 over 10 beads), the
+// recordings' that plus `recorded_shift` (sd 0.01 over their replicates).
+std::vector<NameGroup> with_holds(std::vector<NameGroup> set, double duration,
+                                  const std::function<double(double rate)>& recorded_shift) {
+  const std::size_t n = set.size();
+  for (std::size_t k = 0; k < n; ++k) {
+    NameGroup g = set[k];
+    g.protocol = "relaxation";
+    HoldEvidence h;
+    h.duration_s = duration;
+    h.strain = 0.3;
+    h.sim_mean = -0.02;
+    h.sim_var = 1e-4;
+    h.n_sim = 10;
+    h.rec_mean = -0.02 + recorded_shift(g.rate_mm_s);
+    h.rec_var = 1e-4;
+    h.n_rec = g.replicates.size();
+    g.hold = h;
+    set.push_back(std::move(g));
+  }
+  return set;
+}
+
+// The hold of a standard linear solid read as the surrogates read a rate factor (written out
+// here, not through predict_hold_log_shift): loaded to eps = 0.3 of a d = 2.2 mm bead at the
+// rate, the factor 1 + A / (1 + t_L / tau) relaxes towards 1 as exp(-t / tau).
+double sls_hold_shift(double a, double tau, double rate, double duration) {
+  const double t_load = 0.3 * kDiameterRef / rate;
+  const double loaded = 1.0 + a / (1.0 + t_load / tau);
+  return std::log((1.0 + (loaded - 1.0) * std::exp(-duration / tau)) / loaded);
+}
+
+TEST(DiagnoseName, HoldsAreScoredAgainstEachCandidatesRelaxation) {
+  const Design d = one_size();
+  // No effect, holds like the model's: none, one more observation per relaxation group.
+  const auto plain = make_set(hidden(Mechanism::kNone, 0), d, 77);
+  const auto held = with_holds(plain, 10.0, [](double) { return 0.0; });
+  auto stripped = held;
+  for (NameGroup& g : stripped) g.hold.reset();
+  const NameResult none = name_mechanism(held);
+  EXPECT_EQ(none.mechanism, Mechanism::kNone) << evidence_table(none);
+  EXPECT_EQ(none.observations, name_mechanism(stripped).observations + kRates.size())
+      << evidence_table(none);
+  ASSERT_FALSE(none.notes.empty());
+  EXPECT_NE(none.notes.back().find("hold(s) scored"), std::string::npos) << none.notes.back();
+  // Stiffening with rate (A = 0.3, tau = 1 s) whose holds relax as the same relaxation predicts:
+  // the relaxation candidates gain on none, more than from the loading curves alone.
+  const Hidden visco{Mechanism::kViscoelastic, 0.3, 1.0};
+  const auto stiff = with_holds(make_set(visco, d, 78), 2.0,
+                                [](double rate) { return sls_hold_shift(0.3, 1.0, rate, 2.0); });
+  auto stiff_stripped = stiff;
+  for (NameGroup& g : stiff_stripped) g.hold.reset();
+  const NameResult loading_only = name_mechanism(stiff_stripped);
+  const NameResult with = name_mechanism(stiff);
+  EXPECT_TRUE(with.mechanism == Mechanism::kViscoelastic || with.mechanism == Mechanism::kDrainage)
+      << evidence_table(with);
+  EXPECT_GT(with.of(Mechanism::kViscoelastic).delta,
+            loading_only.of(Mechanism::kViscoelastic).delta + 10.0)
+      << evidence_table(loading_only) << evidence_table(with);
+  // Holds that relax by 30 % more than the model's while the loading curves match it at every
+  // rate: no candidate explains both, and none's held-out score shows the misfit.
+  const NameResult relaxing =
+      name_mechanism(with_holds(plain, 10.0, [](double) { return std::log(0.7); }));
+  EXPECT_GT(relaxing.of(Mechanism::kNone).heldout_score, 10.0) << evidence_table(relaxing);
+  EXPECT_LT(none.of(Mechanism::kNone).heldout_score, 2.5) << evidence_table(none);
+  std::cout << "viscoelastic delta: loading only "
+            << loading_only.of(Mechanism::kViscoelastic).delta << ", with holds "
+            << with.of(Mechanism::kViscoelastic).delta << "; none held-out score: matching holds "
+            << none.of(Mechanism::kNone).heldout_score << ", relaxing holds "
+            << relaxing.of(Mechanism::kNone).heldout_score << "\n";
 }
 
 // Candidates x seeds: >= 90 % named correctly and no false mechanism on the none sets.
