@@ -209,9 +209,22 @@ int run_diagnose(const DiagnoseArgs& args, const Context& context) {
   try {
     diagnose::GatherOptions gather;
     gather.quasi_static = args.quasi_static;
+    // Which campaign compares each parameter set, protocol and (recorded) rate: two campaigns of
+    // one model and protocol would compare the same recordings twice.
+    std::map<std::tuple<std::string, std::string, double>, std::string> owner;
     for (const store::CampaignInfo& info : infos) {
       diagnose::LocateInputs one =
           diagnose::gather_inputs(db, info.id, args.recordings, grid, gather);
+      for (const diagnose::GroupInput& g : one.groups) {
+        const auto [it, fresh] = owner.emplace(
+            std::make_tuple(g.param_set_id, g.protocol, g.rate_mm_s), info.record.name);
+        if (!fresh && it->second != info.record.name)
+          throw UsageError("campaigns '" + it->second + "' and '" + info.record.name +
+                           "' both compare the " + g.protocol +
+                           " recordings of one parameter set: give one campaign per protocol "
+                           "(mechanisms are not part of the parameter set: diagnose a model with "
+                           "a mechanism on its own)");
+      }
       merge_inputs(inputs, std::move(one));
       names += (names.empty() ? "" : ", ") + info.record.name;
     }

@@ -150,9 +150,13 @@ std::optional<std::vector<SimulatedTest>> stretched_holds(const std::vector<Simu
   }
   std::vector<SimulatedTest> out;
   double relaxed = 0.0, simulated = std::numeric_limits<double>::infinity();
+  std::size_t without = 0;
   for (const SimulatedTest& t : tests) {
     const std::optional<recordings::RelaxationMetrics> m = simulated_relaxation(t, std::nullopt);
-    if (!m || !(m->hold_duration_s > 0.0)) continue;
+    if (!m || !(m->hold_duration_s > 0.0)) {
+      ++without;
+      continue;
+    }
     const double factor = recorded / m->hold_duration_s;
     SimulatedTest stretched = t;
     for (double& time : stretched.time_s) {
@@ -169,16 +173,19 @@ std::optional<std::vector<SimulatedTest>> stretched_holds(const std::vector<Simu
   }
   relaxed /= static_cast<double>(out.size());
   std::ostringstream words;
+  words.precision(3);
   if (relaxed > kQuasiStaticHoldRelaxation) {
-    words << "--quasi-static: the model's own holds relax by " << relaxed
-          << " (1 - F(end)/F(t0), mean) over " << simulated
-          << " s: not rate-independent on hold; run the holds at the recorded rates";
+    words << "--quasi-static: the model's own holds relax by " << 100.0 * relaxed
+          << " % (1 - F(end)/F(t0), ensemble mean) over " << simulated << " s, more than "
+          << 100.0 * kQuasiStaticHoldRelaxation
+          << " %: not rate-independent on hold; run the holds at the recorded rates";
     why_not = words.str();
     return std::nullopt;
   }
-  words << "--quasi-static: the model's holds (" << simulated << " s, relaxed by " << relaxed
-        << ") stretched to the recordings' " << recorded
+  words << "--quasi-static: the model's holds (" << simulated << " s, relaxed by "
+        << 100.0 * relaxed << " %) stretched to the recordings' " << recorded
         << " s (a rate-independent model's hold is the same on every time scale)";
+  if (without > 0) words << "; " << without << " realisation(s) without a hold left out";
   note = words.str();
   return out;
 }
@@ -273,7 +280,9 @@ std::optional<PhaseGroupInput> hold_input(
   in.window_hi = common;
   in.window_unit = "s";
   in.metrics = hold_metrics(sim_metrics, rec_metrics);
-  evidence = hold_evidence(sim_metrics, rec_metrics, common, in.target_strain.value_or(0.3));
+  // Name's hold test needs the hold strain for the loading time before the hold.
+  if (in.target_strain)
+    evidence = hold_evidence(sim_metrics, rec_metrics, common, *in.target_strain);
   if (longer(sim_longest) || longer(rec_longest)) {
     std::ostringstream note;
     note << "compared over the first " << common << " s of the hold (the longest simulated hold "

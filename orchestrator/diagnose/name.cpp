@@ -137,10 +137,6 @@ constexpr double kMmToM = 1e-3;
 constexpr double kUnpredictableCell = 1e4;
 // The scatter test's z is taken no further than this (p-values beyond 1e-15 are roundoff).
 constexpr double kMaxScatterZ = 8.0;
-// The hold test's z is taken no further than this: a hold the model misses by tens of standard
-// errors is "clearly wrong" whatever the number; the cap keeps it from swamping every loading
-// observation of the fit.
-constexpr double kMaxHoldZ = 30.0;
 // Diameter ratio (largest / smallest cell mean) under which the set has "one bead size".
 constexpr double kOneSizeRatio = 1.15;
 
@@ -274,8 +270,10 @@ struct Cell {
   double mean_diameter_mm = 0.0;
   // The diameter-trend test applies: enough members whose measured diameters differ.
   bool diameter_trend = false;
-  // The group's hold test, on the group's first cell.
+  // The group's hold test, on the group's first cell that has scored points, and the group's
+  // mean diameter (over every batch, as the hold's ratios are).
   const HoldEvidence* hold = nullptr;
+  double hold_diameter_mm = 0.0;
 };
 
 // The diameter-trend test: at least this many members, and a spread of ln d above this (sd).
@@ -294,13 +292,8 @@ std::vector<Cell> make_cells(const std::vector<NameGroup>& groups, const SetRefe
     std::map<std::string, std::vector<std::size_t>> by_batch;
     for (std::size_t i = 0; i < in.replicates.size(); ++i)
       by_batch[in.replicates[i].batch].push_back(i);
-    bool first = true;
     for (const auto& [batch, members] : by_batch) {
       Cell c;
-      if (first && in.hold && in.hold->n_rec >= 1 && in.hold->n_sim >= 1 &&
-          in.hold->rec_var + in.hold->sim_var > 0.0)
-        c.hold = &*in.hold;
-      first = false;
       c.group = g;
       c.protocol = in.protocol;
       c.batch = batch;
@@ -397,6 +390,25 @@ void finish_cells(std::vector<Cell>& cells, const std::vector<NameGroup>& groups
   cells.erase(
       std::remove_if(cells.begin(), cells.end(), [](const Cell& c) { return c.points.empty(); }),
       cells.end());
+  // Each group's hold on its first surviving cell; a side needs two values for its variance.
+  for (std::size_t g = 0; g < groups.size(); ++g) {
+    const std::optional<HoldEvidence>& h = groups[g].hold;
+    if (!h || h->n_rec < 2 || h->n_sim < 2 || !(h->rec_var + h->sim_var > 0.0)) continue;
+    double log_d = 0.0;
+    std::size_t n = 0;
+    Cell* first = nullptr;
+    for (Cell& c : cells) {
+      if (c.group != g) continue;
+      if (!first) first = &c;
+      for (const ReplicateContext& x : c.contexts) {
+        log_d += std::log(x.diameter_mm);
+        ++n;
+      }
+    }
+    if (!first) continue;
+    first->hold = &*h;
+    first->hold_diameter_mm = std::exp(log_d / static_cast<double>(n));
+  }
 }
 
 // The diameter-trend test: the members' residuals u_r (ln F_rec - ln F_hat, averaged over the
@@ -426,7 +438,8 @@ double diameter_trend_z(const Cell& c, const std::vector<double>& u) {
     ss += e * e;
   }
   const double se = std::sqrt(ss / (n - 2.0) / sxx);
-  if (!(se > 0.0)) return slope == 0.0 ? 0.0 : kMaxScatterZ;
+  // An exact line: no trend unless the slope is more than roundoff.
+  if (!(se > 0.0)) return std::abs(slope) < 1e-9 ? 0.0 : std::copysign(kMaxScatterZ, slope);
   const boost::math::students_t t(n - 2.0);
   const double p = std::clamp(boost::math::cdf(t, slope / se), 1e-15, 1.0 - 1e-15);
   return std::clamp(normal_quantile(p), -kMaxScatterZ, kMaxScatterZ);
@@ -492,12 +505,19 @@ CellScore score_cell(const Cell& c, Mechanism m, const std::vector<double>& thet
     s.chi2 += z * z;
   }
   if (c.hold) {
+    // Welch's t of the two sides' mean ln ratio about the candidate's shift, as a normal z.
     const HoldEvidence& h = *c.hold;
-    const ReplicateContext ctx{c.rate_mm_s, c.mean_diameter_mm, std::nullopt};
+    const ReplicateContext ctx{c.rate_mm_s, c.hold_diameter_mm, std::nullopt};
     const double shift = predict_hold_log_shift(m, theta, h.strain, h.duration_s, ctx, ref);
-    const double se = std::sqrt(h.rec_var / static_cast<double>(h.n_rec) +
-                                h.sim_var / static_cast<double>(h.n_sim));
-    const double z = std::clamp((h.rec_mean - h.sim_mean - shift) / se, -kMaxHoldZ, kMaxHoldZ);
+    const double a = h.rec_var / static_cast<double>(h.n_rec);
+    const double b = h.sim_var / static_cast<double>(h.n_sim);
+    const double df =
+        (a + b) * (a + b) /
+        (a * a / static_cast<double>(h.n_rec - 1) + b * b / static_cast<double>(h.n_sim - 1));
+    const double t = (h.rec_mean - h.sim_mean - shift) / std::sqrt(a + b);
+    const double p =
+        std::clamp(boost::math::cdf(boost::math::students_t(df), t), 1e-15, 1.0 - 1e-15);
+    const double z = std::clamp(normal_quantile(p), -kMaxScatterZ, kMaxScatterZ);
     s.chi2 += z * z;
   }
   return s;
@@ -872,7 +892,7 @@ std::vector<std::string> notes_on(const std::vector<Cell>& cells, const NameOpti
         "one bead size (cell mean diameters within " +
         std::to_string(static_cast<int>(std::lround((kOneSizeRatio - 1.0) * 100))) +
         " %): drainage (t_d grows as d^2) and viscoelastic bonds (tau independent of d) predict "
-        "the same monotonic curves; bead batches of different diameters, or holds, tell them "
+        "the same curves and holds; bead batches of different diameters tell them "
         "apart");
   }
   if (std::none_of(cells.begin(), cells.end(), [](const Cell& c) { return c.scatter; })) {

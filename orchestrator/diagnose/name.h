@@ -19,9 +19,9 @@
 // scatter test: the replicates' residual variance around their own predictions against the
 // simulation's, z_scat = Phi^-1(F_{n_cell-1, n_sim-1}(ratio)).
 //
-// A relaxation group with a hold on both sides adds one observation to its first cell, the hold
-// test: z = (mean ln r_rec - mean ln r_sim - shift_c) / se, r = F(t_c)/F(t0), se^2 = the two
-// sides' variances over their counts, shift_c from predict_hold_log_shift (at most +-kMaxHoldZ).
+// A relaxation group with a hold on both sides (two or more values each) adds one observation to
+// its first cell, the hold test: Welch's t of (mean ln r_rec - mean ln r_sim - shift_c),
+// r = F(t_c)/F(t0), shift_c from predict_hold_log_shift, as a normal z (at most +-8).
 //
 // Fit: weighted least squares of the log residuals (the sum of the observations' z^2) on the
 // training cells, within the prior ranges (NLopt BOBYQA from a fixed grid of starts).

@@ -218,10 +218,17 @@ TEST(DiagnosePhasesQuasiStatic, ReplayedBranchesAndOneAcceleratedModelForEveryRa
     EXPECT_TRUE(j.at("not_compared").empty()) << j.at("not_compared").dump();
     // Name sees both protocols' loading branches: 2 rates x 2 protocols.
     EXPECT_TRUE(j.at("named").get<bool>()) << j.at("naming");
+    EXPECT_EQ(j.at("name_rule").at("cells"), 4) << j.at("name_rule").dump();
     e = dir.tetragel({"diagnose", "--campaign", "model-hold", "--campaign", "model-hold",
                       "--recordings", "both"});
     EXPECT_EQ(e.code, 2) << e.out << e.err;
     EXPECT_NE(e.err.find("given twice"), std::string::npos) << e.err;
+    // Two campaigns of one parameter set and protocol (the mechanism is not part of it): the
+    // same recordings would be compared twice.
+    e = dir.tetragel({"diagnose", "--campaign", "model-hold", "--campaign", "model-maxwell",
+                      "--recordings", "rec-hold", "--quasi-static"});
+    EXPECT_EQ(e.code, 2) << e.out << e.err;
+    EXPECT_NE(e.err.find("both compare the relaxation recordings"), std::string::npos) << e.err;
   }
 
   // (c) Refusals, each naming the rule, nothing written.
@@ -235,12 +242,13 @@ TEST(DiagnosePhasesQuasiStatic, ReplayedBranchesAndOneAcceleratedModelForEveryRa
   std::vector<std::string> argv = synth_args("truth-cycle", bad("bad1"), "relaxation");
   argv.insert(argv.end(), {"--hold-time", "0.02"});
   refused_synth(argv, "a relaxation test needs");
+  refused_synth(synth_args("truth-hold", bad("bad4"), "cyclic"), "a cyclic test needs");
   argv = synth_args("truth-hold", bad("bad2"), "relaxation");
   argv.insert(argv.end(), {"--hold-time", "0.05"});
   refused_synth(argv, "longer than the truth's own hold");
-  refused_synth(synth_args("truth-cycle", bad("bad3"), "cyclic", "0.25"),
+  refused_synth(synth_args("truth-cycle", bad("bad3"), "cyclic", "0.295"),
                 "the truth's runs turned at strain");
-  for (const char* name : {"bad1", "bad2", "bad3"}) {
+  for (const char* name : {"bad1", "bad2", "bad3", "bad4"}) {
     EXPECT_FALSE(fs::exists(dir.path / name / "manifest.json")) << name;
   }
   if (!::testing::Test::HasFailure()) fs::remove_all(dir.path);

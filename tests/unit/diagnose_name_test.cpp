@@ -445,10 +445,17 @@ TEST(DiagnoseName, HoldsAreScoredAgainstEachCandidatesRelaxation) {
             loading_only.of(Mechanism::kViscoelastic).delta + 10.0)
       << evidence_table(loading_only) << evidence_table(with);
   // Holds that relax by 30 % more than the model's while the loading curves match it at every
-  // rate: no candidate explains both, and none's held-out score shows the misfit.
+  // rate: no candidate explains both, and none's held-out chi2 carries the misfit.
   const NameResult relaxing =
       name_mechanism(with_holds(plain, 10.0, [](double) { return std::log(0.7); }));
-  EXPECT_GT(relaxing.of(Mechanism::kNone).heldout_score, 10.0) << evidence_table(relaxing);
+  // Every hold is off by its cap (z = 8, z^2 = 64) under none.
+  EXPECT_GT(relaxing.of(Mechanism::kNone).heldout_chi2 - none.of(Mechanism::kNone).heldout_chi2,
+            6 * 50.0)
+      << evidence_table(relaxing);
+  // No relaxation candidate can relax the holds without stiffening the loading curves, which
+  // match the model: none stays named (the misfit is the report's, Locate's "relaxation too
+  // small").
+  EXPECT_EQ(relaxing.mechanism, Mechanism::kNone) << evidence_table(relaxing);
   EXPECT_LT(none.of(Mechanism::kNone).heldout_score, 2.5) << evidence_table(none);
   std::cout << "viscoelastic delta: loading only "
             << loading_only.of(Mechanism::kViscoelastic).delta << ", with holds "

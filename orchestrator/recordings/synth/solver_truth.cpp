@@ -80,11 +80,9 @@ void read_branches(const std::string& name, const stats::ResultFile& result, Sol
       break;
     }
   }
-  if (first == series.phase.size() || first == 0) {
-    fail(name, std::string("a ") + c.protocol + " run whose /series has no " +
-                   (wanted == 2 ? "unloading (phase 2)" : "hold (phase 3)") +
-                   " samples (did it end early?)");
-  }
+  // A run that ended before its unloading or hold has none (a truth that replays branches
+  // refuses it; a mean-curve truth does not use them).
+  if (first == series.phase.size() || first == 0) return;
   const std::size_t turn = first - 1;
   std::vector<double> x, f;
   for (std::size_t i = turn; i < series.phase.size(); ++i) {
@@ -113,6 +111,16 @@ class SolverTruth final : public Truth {
   SolverTruth(std::vector<SolverCurve> curves, RealisationUse use, RateLaw rate, json source)
       : use_(use), rate_(rate), source_(std::move(source)) {
     for (SolverCurve& c : curves) {
+      // Replayed branches must come from every realisation: a replicate would otherwise fall back
+      // on the assumed shape behind a real run.
+      if (use == RealisationUse::kCycle && (c.protocol == "cyclic" || c.protocol == "relaxation") &&
+          (c.protocol == "cyclic" ? c.unloading_strain.size() : c.hold_time_s.size()) < 2) {
+        fail(c.file,
+             "a " + c.protocol + " run whose /series has no " +
+                 (c.protocol == "cyclic" ? "unloading branch (phase 2)" : "hold (phase 3)") +
+                 " to replay (did it end early?); --realisations mean uses the assumed "
+                 "shape instead");
+      }
       curves_.push_back(std::make_shared<const SolverCurve>(std::move(c)));
     }
     mean_ = std::make_shared<const SolverCurve>(mean_curve());

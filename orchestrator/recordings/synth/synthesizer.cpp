@@ -48,6 +48,12 @@ std::string number(double x) {
   return out.str();
 }
 
+// How far a test's turning or hold strain may lie from the truth runs' own: the replayed branch
+// starts at the runs' strain, so a test that turns elsewhere would jump there by the loading
+// curve's slope times the difference (~1 % of the force at 0.002 on a bead stiffening as e^(6
+// eps)).
+constexpr double kBranchStrainTolerance = 0.002;
+
 // A truth with its own unloading branch or hold (a solver run's, solver_truth.h) is replayed
 // as it is: the test must turn or hold where the runs did, hold no longer than they held, and
 // be of the same kind (the other kind would fall back on an assumed shape behind a real run).
@@ -59,7 +65,7 @@ void check_own_branches(const BeadLaw& law, const Protocol& protocol, double d) 
           "the truth's runs are cyclic (they unload, they do not hold): a relaxation test needs "
           "truth runs with a hold");
     const double turn = law.unloading_turn_compression_mm / d;
-    if (protocol.kind == ProtocolKind::kCyclic && std::abs(turn - target) > 0.01)
+    if (protocol.kind == ProtocolKind::kCyclic && std::abs(turn - target) > kBranchStrainTolerance)
       throw InvalidInput("--target-strain " + number(target) +
                          ": the truth's runs turned at strain " + number(turn) +
                          " and their unloading branch starts there; synthesise at that strain");
@@ -71,7 +77,7 @@ void check_own_branches(const BeadLaw& law, const Protocol& protocol, double d) 
           "needs cyclic truth runs");
     if (protocol.kind != ProtocolKind::kRelaxation) return;
     const double held = law.hold_compression_mm / d;
-    if (std::abs(held - target) > 0.01)
+    if (std::abs(held - target) > kBranchStrainTolerance)
       throw InvalidInput("--target-strain " + number(target) +
                          ": the truth's runs held at strain " + number(held) +
                          "; synthesise at that strain");
