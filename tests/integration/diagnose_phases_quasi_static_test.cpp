@@ -8,7 +8,7 @@
 //       hold when the model's own holds relax (Maxwell bonds: not rate-independent);
 //   (c) synth refuses what would mix a replayed branch with an assumed one or outrun it;
 //   and one model campaign per protocol (--campaign repeated) for a set with both protocols.
-// One TEST: the solver runs (9 small beads) are shared by every check.
+// One TEST: the solver runs (13 small beads) are shared by every check.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
