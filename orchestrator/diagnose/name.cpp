@@ -155,17 +155,22 @@ std::optional<double> log_force_at(const std::vector<std::optional<double>>& log
   return *log_f[i] + t * (*log_f[i + 1] - *log_f[i]);
 }
 
-// The rate factor at the end of loading and its relaxed limit: A >= 0, the baseline is the
-// relaxed limit (1); A < 0, the baseline is the fast limit and the relaxed one is 1 + A.
-double rate_factor(double amplitude, double y);
-
-// ln of the rate-stiffening factor with y = t_load / t_relax (0 at the onset of loading).
-double log_rate_factor(double amplitude, double y) { return std::log(rate_factor(amplitude, y)); }
-
-// The rate factor at the end of loading and its relaxed limit: A >= 0, the baseline is the
-// relaxed limit (1); A < 0, the baseline is the fast limit and the relaxed one is 1 + A.
+// The rate-stiffening factor with y = t_load / t_relax (0 at the onset of loading): A >= 0, the
+// baseline is the relaxed limit (1); A < 0, the baseline is the fast limit and the relaxed one is
+// 1 + A.
 double rate_factor(double amplitude, double y) {
   return amplitude >= 0.0 ? 1.0 + amplitude / (1.0 + y) : 1.0 + amplitude * y / (1.0 + y);
+}
+
+double log_rate_factor(double amplitude, double y) { return std::log(rate_factor(amplitude, y)); }
+
+// The relaxation time of drainage (t_d_ref (d / d_ref)^2) or viscoelastic bonds (tau) for a bead
+// of diameter d.
+double relaxation_time(Mechanism mechanism, const std::vector<double>& theta, double d,
+                       const SetReference& ref) {
+  const double t = theta.at(1);
+  return mechanism == Mechanism::kDrainage ? t * ((d / ref.diameter_mm) * (d / ref.diameter_mm))
+                                           : t;
 }
 
 }  // namespace
@@ -175,8 +180,7 @@ double predict_hold_log_shift(Mechanism mechanism, const std::vector<double>& th
                               const SetReference& ref) {
   if (mechanism != Mechanism::kDrainage && mechanism != Mechanism::kViscoelastic) return 0.0;
   const double d = c.diameter_mm > 0.0 ? c.diameter_mm : ref.diameter_mm;
-  double t_relax = theta.at(1);
-  if (mechanism == Mechanism::kDrainage) t_relax *= (d / ref.diameter_mm) * (d / ref.diameter_mm);
+  const double t_relax = relaxation_time(mechanism, theta, d, ref);
   const double amplitude = theta.at(0);
   const double loaded = rate_factor(amplitude, strain * d / c.rate_mm_s / t_relax);
   const double relaxed = amplitude >= 0.0 ? 1.0 : 1.0 + amplitude;
@@ -195,9 +199,7 @@ std::vector<std::optional<double>> predict_log_force(
       return log_baseline;
     case Mechanism::kDrainage:
     case Mechanism::kViscoelastic: {
-      double t_relax = theta.at(1);
-      if (mechanism == Mechanism::kDrainage)
-        t_relax *= (d / ref.diameter_mm) * (d / ref.diameter_mm);
+      const double t_relax = relaxation_time(mechanism, theta, d, ref);
       for (std::size_t i = 0; i < out.size(); ++i) {
         if (!log_baseline[i]) continue;
         const double t_load = grid.strain(i) * d / c.rate_mm_s;  // mm / (mm/s)
@@ -805,6 +807,16 @@ Evidence evaluate(const Candidate& cand, const std::vector<NameGroup>& groups,
   return e;
 }
 
+// Every cell's mean diameter within kOneSizeRatio of the others'.
+bool one_bead_size(const std::vector<Cell>& cells) {
+  double d_lo = std::numeric_limits<double>::infinity(), d_hi = 0.0;
+  for (const Cell& c : cells) {
+    d_lo = std::min(d_lo, c.mean_diameter_mm);
+    d_hi = std::max(d_hi, c.mean_diameter_mm);
+  }
+  return d_hi < kOneSizeRatio * d_lo;
+}
+
 // Evidence against "none", the Schwarz weights, the winner and its ties (the rule in name.h).
 // `one_size`: every cell's mean diameter within kOneSizeRatio. Drainage and viscoelastic bonds
 // then predict the same curves and holds up to the diameters' scatter about one size, so a gap
@@ -882,12 +894,7 @@ std::vector<RmsleRow> before_after(const std::vector<NameGroup>& groups,
 // What the set can and cannot tell apart.
 std::vector<std::string> notes_on(const std::vector<Cell>& cells, const NameOptions& o) {
   std::vector<std::string> notes;
-  double d_lo = std::numeric_limits<double>::infinity(), d_hi = 0.0;
-  for (const Cell& c : cells) {
-    d_lo = std::min(d_lo, c.mean_diameter_mm);
-    d_hi = std::max(d_hi, c.mean_diameter_mm);
-  }
-  if (d_hi < kOneSizeRatio * d_lo) {
+  if (one_bead_size(cells)) {
     notes.push_back(
         "one bead size (cell mean diameters within " +
         std::to_string(static_cast<int>(std::lround((kOneSizeRatio - 1.0) * 100))) +
@@ -944,12 +951,7 @@ NameResult name_mechanism(const std::vector<NameGroup>& groups, const NameOption
         evaluate(c, groups, cells, held, o, out.reference, fold_theta[c.mechanism]));
   }
   out.observations = out.of(Mechanism::kNone).heldout_observations;
-  double d_lo = std::numeric_limits<double>::infinity(), d_hi = 0.0;
-  for (const Cell& c : cells) {
-    d_lo = std::min(d_lo, c.mean_diameter_mm);
-    d_hi = std::max(d_hi, c.mean_diameter_mm);
-  }
-  decide(out, o, d_hi < kOneSizeRatio * d_lo);
+  decide(out, o, one_bead_size(cells));
   out.rmsle =
       before_after(groups, cells, held, out.mechanism, fold_theta[out.mechanism], o, out.reference);
   out.notes = notes_on(cells, o);
