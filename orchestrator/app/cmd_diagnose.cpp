@@ -209,21 +209,36 @@ int run_diagnose(const DiagnoseArgs& args, const Context& context) {
   try {
     diagnose::GatherOptions gather;
     gather.quasi_static = args.quasi_static;
-    // Which campaign compares each parameter set, protocol and (recorded) rate: two campaigns of
-    // one model and protocol would compare the same recordings twice.
-    std::map<std::tuple<std::string, std::string, double>, std::string> owner;
+    // Models of several bead sizes: each recording meets the model of its size.
+    for (const store::CampaignInfo& info : infos) {
+      for (const double d : diagnose::model_diameters_mm(db, info.id, grid))
+        gather.model_diameters_mm.push_back(d);
+    }
+    // Which campaign compares each parameter set, protocol, (recorded) rate and bead size: two
+    // campaigns of one model, protocol and size would compare the same recordings twice.
+    struct Owner {
+      std::string param_set_id, protocol;
+      double rate_mm_s = 0.0, diameter_mm = 0.0;
+      std::string campaign;
+    };
+    std::vector<Owner> owners;
     for (const store::CampaignInfo& info : infos) {
       diagnose::LocateInputs one =
           diagnose::gather_inputs(db, info.id, args.recordings, grid, gather);
       for (const diagnose::GroupInput& g : one.groups) {
-        const auto [it, fresh] = owner.emplace(
-            std::make_tuple(g.param_set_id, g.protocol, g.rate_mm_s), info.record.name);
-        if (!fresh && it->second != info.record.name)
-          throw UsageError("campaigns '" + it->second + "' and '" + info.record.name +
-                           "' both compare the " + g.protocol +
-                           " recordings of one parameter set: give one campaign per protocol "
-                           "(mechanisms are not part of the parameter set: diagnose a model with "
-                           "a mechanism on its own)");
+        const double d = g.sim_size_mm.value_or(0.0);
+        for (const Owner& o : owners) {
+          if (o.campaign != info.record.name && o.param_set_id == g.param_set_id &&
+              o.protocol == g.protocol &&
+              std::abs(o.rate_mm_s - g.rate_mm_s) <= 1e-9 * std::max(1.0, g.rate_mm_s) &&
+              diagnose::same_bead_size(o.diameter_mm, d))
+            throw UsageError("campaigns '" + o.campaign + "' and '" + info.record.name +
+                             "' both compare the " + g.protocol +
+                             " recordings of one parameter set and bead size: give one campaign "
+                             "per protocol and size (mechanisms are not part of the parameter "
+                             "set: diagnose a model with a mechanism on its own)");
+        }
+        owners.push_back({g.param_set_id, g.protocol, g.rate_mm_s, d, info.record.name});
       }
       merge_inputs(inputs, std::move(one));
       names += (names.empty() ? "" : ", ") + info.record.name;

@@ -109,6 +109,7 @@ GroupResult residuals(const GroupInput& in, const LocateOptions& o) {
   g.protocol = in.protocol;
   g.phase = in.phase;
   g.rate_mm_s = in.rate_mm_s;
+  g.sim_size_mm = in.sim_size_mm;
   const std::size_t n = std::min(in.simulated.size(), in.recorded.size());
   std::size_t without_scatter = 0;
   for (std::size_t i = 0; i < n; ++i) {

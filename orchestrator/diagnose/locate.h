@@ -41,6 +41,9 @@ struct GroupInput {
   double rate_mm_s = 0.0;
   // Per grid point; nullopt where a side has no value (beyond its shortest curve).
   std::vector<std::optional<PointStats>> simulated, recorded;
+  // The simulated bead's size [mm]: its mean initial height between the plates, the diameter
+  // its strain refers to (and a solver truth's recordings get); recordings are matched to it.
+  std::optional<double> sim_size_mm;
 };
 
 struct LocateOptions {
@@ -74,6 +77,7 @@ std::string to_string(StrainExtent extent);
 struct GroupResult {
   std::string param_set_id, protocol, phase;
   double rate_mm_s = 0.0;
+  std::optional<double> sim_size_mm;     // the simulated bead's (GroupInput)
   std::size_t n_sim = 0, n_rec = 0;      // curves (the largest n over the compared points)
   bool recordings_scatter_only = false;  // n_sim = 1: the z uses the recordings' scatter alone
   std::vector<PointResidual> points;     // the compared points

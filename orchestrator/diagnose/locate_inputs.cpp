@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <deque>
 #include <limits>
 #include <map>
 #include <sstream>
@@ -19,6 +20,30 @@ namespace tetragel::diagnose {
 namespace {
 
 bool same_rate(double a, double b) { return std::abs(a - b) <= 1e-9 * std::max(1.0, std::abs(b)); }
+
+// Model bead diameters within this ratio are one size (the group means of one nominal bead differ
+// by a per cent or two between protocols and seeds).
+constexpr double kSameSizeRatio = 1.05;
+
+bool several_sizes(const std::vector<double>& diameters_mm) {
+  if (diameters_mm.empty()) return false;
+  const auto [lo, hi] = std::minmax_element(diameters_mm.begin(), diameters_mm.end());
+  return !same_bead_size(*lo, *hi);
+}
+
+// Is `own` (a model's bead diameter) of the size nearest to a recording of diameter d: the same
+// size as the model diameter nearest d in ln d? (Every protocol's model of one size has its own
+// mean diameter, a few per cent apart.) A recording without a diameter (d <= 0) goes to the
+// first model listed.
+bool nearest_size(double d, double own, const std::vector<double>& models) {
+  double nearest = models.front();
+  if (d > 0.0) {
+    for (const double m : models) {
+      if (std::abs(std::log(d / m)) < std::abs(std::log(d / nearest))) nearest = m;
+    }
+  }
+  return same_bead_size(nearest, own);
+}
 
 std::string describe(const char* name, const recordings::Stats& s, const char* unit) {
   std::ostringstream out;
@@ -333,6 +358,22 @@ std::optional<PhaseGroupInput> unloading_input(const std::vector<SimulatedTest>&
 
 }  // namespace
 
+bool same_bead_size(double a_mm, double b_mm) {
+  return std::max(a_mm, b_mm) <= kSameSizeRatio * std::min(a_mm, b_mm);
+}
+
+std::vector<double> model_diameters_mm(store::Database& db, std::int64_t campaign_id,
+                                       const stats::StrainGrid& grid) {
+  stats::aggregate_campaign(db, campaign_id, grid);
+  std::vector<double> out;
+  for (const stats::StoredGroup& g : stats::stored_groups(db, campaign_id)) {
+    for (const auto& [name, summary] : stats::stored_scalars(db, g.id)) {
+      if (name == "initial_height_m" && summary.mean) out.push_back(*summary.mean * 1e3);
+    }
+  }
+  return out;
+}
+
 LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
                            const std::string& recording_set, const stats::StrainGrid& grid,
                            const GatherOptions& gather) {
@@ -366,21 +407,49 @@ LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
     }
   }
   std::vector<bool> used(analysis.groups.size(), false);
+  // Several bead sizes among the models: each recording goes to the nearest one's groups only.
+  const bool by_size = several_sizes(gather.model_diameters_mm);
+  std::deque<recordings::RateGroup> nearest_members;  // the groups' subsets (stable addresses)
   for (const stats::StoredGroup& g : stored) {
+    std::optional<double> sim_diameter_mm, sim_size_mm, sim_reduced_modulus_pa;
+    for (const auto& [name, summary] : stats::stored_scalars(db, g.id)) {
+      if (name == "bead_diameter_m" && summary.mean) sim_diameter_mm = *summary.mean * 1e3;
+      if (name == "initial_height_m" && summary.mean) sim_size_mm = *summary.mean * 1e3;
+      if (name == "reduced_modulus_apparent_pa" && summary.mean)
+        sim_reduced_modulus_pa = *summary.mean;
+    }
     std::vector<const recordings::RateGroup*> matches;
     for (std::size_t k = 0; k < analysis.groups.size(); ++k) {
       const recordings::RateGroup& r = analysis.groups[k];
-      if (std::string(recordings::to_string(r.protocol)) == g.key.protocol &&
-          (gather.quasi_static || same_rate(r.rate_mm_s, g.key.rate_mm_s)) && !r.members.empty()) {
+      if (std::string(recordings::to_string(r.protocol)) != g.key.protocol ||
+          !(gather.quasi_static || same_rate(r.rate_mm_s, g.key.rate_mm_s)) || r.members.empty())
+        continue;
+      if (by_size && sim_size_mm) {
+        recordings::RateGroup sub;
+        sub.protocol = r.protocol;
+        sub.rate_mm_s = r.rate_mm_s;
+        for (const std::size_t m : r.members) {
+          if (nearest_size(analysis.recordings[m].diameter_mm, *sim_size_mm,
+                           gather.model_diameters_mm))
+            sub.members.push_back(m);
+        }
+        if (sub.members.empty()) continue;
+        recordings::summarise_group(sub, analysis.recordings, analysis.options);
+        nearest_members.push_back(std::move(sub));
+        matches.push_back(&nearest_members.back());
+      } else {
         matches.push_back(&r);
-        used[k] = true;
       }
+      used[k] = true;
     }
     if (matches.empty() || g.n_done == 0) {
+      const std::string none =
+          by_size
+              ? "in the campaign only: no analysed " + g.key.protocol +
+                    " recording at this rate whose diameter is nearest this model's bead"
+              : "in the campaign only: no analysed " + g.key.protocol + " recording at this rate";
       out.not_compared.push_back({g.key.protocol, "loading", g.key.rate_mm_s,
-                                  matches.empty() ? "in the campaign only: no analysed " +
-                                                        g.key.protocol + " recording at this rate"
-                                                  : "no done realisation"});
+                                  matches.empty() ? none : "no done realisation"});
       continue;
     }
     // Every done realisation's result file, read once for the loading, hold and unloading.
@@ -403,12 +472,6 @@ LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
         simulated[static_cast<std::size_t>(i)] = PointStats{p.force.n, *p.force.mean, p.force.cv};
       }
     }
-    std::optional<double> sim_diameter_mm, sim_reduced_modulus_pa;
-    for (const auto& [name, summary] : stats::stored_scalars(db, g.id)) {
-      if (name == "bead_diameter_m" && summary.mean) sim_diameter_mm = *summary.mean * 1e3;
-      if (name == "reduced_modulus_apparent_pa" && summary.mean)
-        sim_reduced_modulus_pa = *summary.mean;
-    }
     for (const recordings::RateGroup* match : matches) {
       GroupInput in;
       in.param_set_id = g.key.param_set_id;
@@ -416,6 +479,7 @@ LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
       // Quasi-static: the simulated group is compared at the recordings' rate.
       in.rate_mm_s = gather.quasi_static ? match->rate_mm_s : g.key.rate_mm_s;
       in.simulated = simulated;
+      in.sim_size_mm = sim_size_mm;
       in.recorded.resize(grid.points);
       for (std::size_t i = 0; i < grid.points && i < match->envelope.size(); ++i) {
         const recordings::Stats& s = match->envelope[i];

@@ -406,6 +406,7 @@ Json report_json(const LocateResult& r, const ReportContext& c, const Diagnosis*
                       {"protocol", g.protocol},
                       {"phase", g.phase},
                       {"param_set_id", g.param_set_id},
+                      {"model_bead_size_mm", opt(g.sim_size_mm)},
                       {"n_sim", g.n_sim},
                       {"n_rec", g.n_rec},
                       {"recordings_scatter_only", g.recordings_scatter_only},
@@ -759,13 +760,13 @@ std::string report_markdown(const LocateResult& r, const ReportContext& c, const
     out << ".\n";
   }
   if (d) diagnosis_sections(out, r, *d, true);
-  out << "\n## Per rate\n\n| protocol | phase | rate [mm/s] | n sim | n rec | points | z crit | "
-         "mean F_sim/F_rec | max abs z | significant windows "
-         "|\n|---|---|---|---|---|---|---|---|---|---|\n";
+  out << "\n## Per rate\n\n| protocol | phase | rate [mm/s] | model bead [mm] | n sim | n rec | "
+         "points | z crit | mean F_sim/F_rec | max abs z | significant windows "
+         "|\n|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const GroupResult& g : r.groups) {
     out << "| " << g.protocol << " | " << g.phase << " | " << fmt(g.rate_mm_s, 4) << " | "
-        << g.n_sim << " | " << g.n_rec << " | " << g.points.size() << " | "
-        << (g.z_crit ? fmt(*g.z_crit) : "–") << " | "
+        << (g.sim_size_mm ? fmt(*g.sim_size_mm, 3) : "–") << " | " << g.n_sim << " | " << g.n_rec
+        << " | " << g.points.size() << " | " << (g.z_crit ? fmt(*g.z_crit) : "–") << " | "
         << (g.mean_log_ratio ? fmt(std::exp(*g.mean_log_ratio)) : "–") << " | " << fmt(g.max_abs_z)
         << " | ";
     if (g.windows.empty()) out << "none";

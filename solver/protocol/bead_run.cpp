@@ -212,6 +212,7 @@ RunSpec parse_run(const Json& in, const std::string& source) {
     m.maxwell = true;
     m.maxwell_stiffness_ratio = x.at("stiffness_ratio");
     m.maxwell_relaxation_time = x.at("relaxation_time_s");
+    if (x.contains("pairs")) m.maxwell_pairs = x.at("pairs").get<std::vector<std::string>>();
   }
   m.time_scale = in.value("time_scale", 1.0);
   const Json out = in.value("output", Json::object());
@@ -270,9 +271,13 @@ RunSpec parse_run(const Json& in, const std::string& source) {
     s.resolved["mechanisms"]["drainage"]["bulk_modulus_pa"] = m.pore_bulk_modulus;
     s.resolved["mechanisms"]["drainage"]["pressure_range_factor"] = m.pore_range_factor;
   }
-  if (m.maxwell)
+  if (m.maxwell) {
     s.resolved["mechanisms"]["maxwell"] = {{"stiffness_ratio", m.maxwell_stiffness_ratio},
                                            {"relaxation_time_s", m.maxwell_relaxation_time}};
+    // Only when not the network's bonds alone: such runs keep the identity they had before.
+    if (m.maxwell_pairs != MechanismSpec{}.maxwell_pairs)
+      s.resolved["mechanisms"]["maxwell"]["pairs"] = m.maxwell_pairs;
+  }
   if (in.contains("time_scale")) s.resolved["time_scale"] = m.time_scale;
   return s;
 }
@@ -464,9 +469,24 @@ void enable_mechanisms(System& sys, const RunSpec& spec) {
   const MechanismSpec& m = spec.mechanisms;
   const double alpha = m.time_scale;
   if (m.maxwell) {
-    // k_m relative to the elastic bond stiffness 2 h11 (with h11 at this resolution, lambda h11).
-    const double k = m.maxwell_stiffness_ratio * 2.0 * spec.params.h11 * spec.lambda;
-    sys.enable_maxwell(kTetrapod, kTetrapod, {k, m.maxwell_relaxation_time / alpha});
+    // k_m relative to each pair's elastic bond stiffness 2 h (h at this resolution: lambda h).
+    const BeadParameters& p = spec.params;
+    for (const std::string& pair : m.maxwell_pairs) {
+      SpeciesIndex a = kTetrapod, b = kTetrapod;
+      double h = p.h11;
+      if (pair == "water-water") {
+        a = b = kWater;
+        h = p.h22;
+      } else if (pair == "tetrapod-water") {
+        b = kWater;
+        h = p.h12;
+      } else if (pair != "tetrapod-tetrapod") {
+        throw std::invalid_argument("mechanisms.maxwell.pairs: unknown pair '" + pair +
+                                    "' (tetrapod-tetrapod, tetrapod-water or water-water)");
+      }
+      const double k = m.maxwell_stiffness_ratio * 2.0 * h * spec.lambda;
+      sys.enable_maxwell(a, b, {k, m.maxwell_relaxation_time / alpha});
+    }
   }
   if (m.drainage) {
     // The drainage time ~ L^2 (mu / k) / M: dividing it by alpha multiplies k by alpha.

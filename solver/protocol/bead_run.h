@@ -55,8 +55,11 @@ struct MechanismSpec {
   double pore_bulk_modulus = 0.0;  // K [Pa]
   double pore_range_factor = 1.5;  // kernel support / (r_i + r_j)
   bool maxwell = false;
-  double maxwell_stiffness_ratio = 0.0;  // k_m / (2 h11), at any lambda
+  double maxwell_stiffness_ratio = 0.0;  // k_m / (2 h) of each bonded pair, at any lambda
   double maxwell_relaxation_time = 0.0;  // tau [s]
+  // The cohesive pairs that carry the element: "tetrapod-tetrapod" (the network's bonds, the
+  // default), "tetrapod-water", "water-water" (docs/mechanisms.md §1: which pairs carry the load).
+  std::vector<std::string> maxwell_pairs = {"tetrapod-tetrapod"};
   // Rate-time similarity: the walls move alpha times faster and every time constant of the
   // mechanisms is divided by alpha (tau / alpha; permeability x alpha), holds last 1 / alpha.
   double time_scale = 1.0;

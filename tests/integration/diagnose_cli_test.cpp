@@ -5,7 +5,10 @@
 //       pattern "uniform factor", F_sim / F_rec ~ 1/1.3, report.json and report.md written; not
 //       named, since one rate leaves nothing to hold out (leave-one-rate-out);
 //   (c) the same with --holdout none: named in sample, every candidate in the evidence table,
-//       RMSLE before and after for the one rate, "after_source": "surrogate".
+//       RMSLE before and after for the one rate, "after_source": "surrogate";
+//   (d) two model bead sizes (a second campaign, diameter ratio 0.55) and recordings of both:
+//       each recording meets the model of its own size (F_sim / F_rec ~ 1 at both); with one
+//       model, that model meets them all.
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <sys/wait.h>
@@ -37,68 +40,21 @@ class DiagnoseCli : public ::testing::Test {
     dir_ = fs::temp_directory_path() / ("tetragel_diagnose_" + std::to_string(::getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
-    std::ofstream(dir_ / "sim.json") << R"({
-  "name": "sim", "kind": "ensemble",
-  "run": {"preset": "small", "lambda": 2, "diameter_ratio": 0.6,
-          "protocol": {"kind": "monotonic", "rate_mm_s": 100, "max_strain": 0.5}},
-  "seeds": {"count": 1, "first": 1}
-})";
-    Exit e = tetragel({"run", (dir_ / "sim.json").string(), "--workers", "1", "--quiet"});
-    ASSERT_EQ(e.code, 0) << e.out << e.err;
-    fs::path result;
-    for (const auto& f : fs::recursive_directory_iterator(dir_)) {
-      if (f.path().extension() == ".h5") result = f.path();
-    }
+    const fs::path result = run_campaign("sim", 0.6);
     ASSERT_FALSE(result.empty());
     // The truth curves: the realisation's loading curve as compression [mm] and force [N],
     // once as it is and once with every force x 1.3.
-    e = run({"/usr/bin/python3", "-c", R"PY(
-import json, sys
-import h5py
-with h5py.File(sys.argv[1], "r") as f:
-    strain, force = f["curve/strain"][:], f["curve/force"][:]
-    height = json.loads(f.attrs["derived"])["initial_height"] * 1e3
-for name, scale in (("same.csv", 1.0), ("scaled.csv", 1.3)):
-    with open(sys.argv[2] + "/" + name, "w") as out:
-        out.write("compression (mm),force (N)\n")
-        for e, F in zip(strain, force):
-            out.write("%.9g,%.9g\n" % (e * height, F * scale))
-print("%.9g" % height)
-)PY",
-             result.string(), dir_.string()});
+    Exit e = truth_curve(result, "scaled.csv", 1.3);
+    ASSERT_EQ(e.code, 0) << e.err;
+    e = truth_curve(result, "same.csv", 1.0);
     ASSERT_EQ(e.code, 0) << e.err;
     const std::string height = e.out.substr(0, e.out.find('\n'));
     // "rates": the same curve recorded at three rates (a rate-independent truth), for
     // --quasi-static.
     for (const std::string set : {"same", "scaled", "rates"}) {
-      const std::string truth = set == "rates" ? "same" : set;
-      std::vector<std::string> argv = {(kBin / "tetragel").string(),
-                                       "synth",
-                                       "--out",
-                                       (dir_ / set).string(),
-                                       "--truth",
-                                       "csv",
-                                       "--truth-file",
-                                       (dir_ / (truth + ".csv")).string(),
-                                       "--truth-diameter",
-                                       height,
-                                       "--diameter",
-                                       height,
-                                       "--diameter-sd",
-                                       "0",
-                                       "--rates"};
-      if (set == "rates") {
-        argv.insert(argv.end(), {"25", "50", "100"});
-      } else {
-        argv.push_back("100");
-      }
-      argv.insert(argv.end(),
-                  {"--replicates", "5", "--cv", "0.05", "--max-strain", "0.5", "--seed", "7",
-                   // As in calibration_test: 100 mm/s needs a fast sample rate, the
-                   // small bead's mN forces a finer load cell than the paper's.
-                   "--sample-rate", "50000", "--start-height", "1.4", "--force-resolution",
-                   "0.0001", "--force-offset-sd", "0.0002", "--force-noise", "0.00003"});
-      e = run(argv);
+      e = synth(set, set == "rates" ? "same" : set, height,
+                set == "rates" ? std::vector<std::string>{"25", "50", "100"}
+                               : std::vector<std::string>{"100"});
       ASSERT_EQ(e.code, 0) << e.out << e.err;
       e = tetragel({"recordings", "import", (dir_ / set).string(), "--name", set});
       ASSERT_EQ(e.code, 0) << e.out << e.err;
@@ -106,6 +62,103 @@ print("%.9g" % height)
   }
   static void TearDownTestSuite() {
     if (!::testing::UnitTest::GetInstance()->Failed()) fs::remove_all(dir_);
+  }
+
+  // One realisation of the small preset at 100 mm/s; the path of its result file.
+  static fs::path run_campaign(const std::string& name, double diameter_ratio) {
+    std::ofstream(dir_ / (name + ".json")) << R"({"name": ")" << name << R"(", "kind": "ensemble",
+  "run": {"preset": "small", "lambda": 2, "diameter_ratio": )"
+                                           << diameter_ratio << R"(,
+          "protocol": {"kind": "monotonic", "rate_mm_s": 100, "max_strain": 0.5}},
+  "seeds": {"count": 1, "first": 1}})";
+    const Exit e =
+        tetragel({"run", (dir_ / (name + ".json")).string(), "--workers", "1", "--quiet"});
+    EXPECT_EQ(e.code, 0) << e.out << e.err;
+    for (const auto& f : fs::recursive_directory_iterator(dir_ / name)) {
+      if (f.path().extension() == ".h5") return f.path();
+    }
+    return {};
+  }
+
+  // A result's loading curve as compression [mm] and force [N] x scale in `csv`; prints the
+  // bead's height [mm].
+  static Exit truth_curve(const fs::path& result, const std::string& csv, double scale) {
+    return run({"/usr/bin/python3", "-c", R"PY(
+import json, sys
+import h5py
+with h5py.File(sys.argv[1], "r") as f:
+    strain, force = f["curve/strain"][:], f["curve/force"][:]
+    height = json.loads(f.attrs["derived"])["initial_height"] * 1e3
+with open(sys.argv[2], "w") as out:
+    out.write("compression (mm),force (N)\n")
+    for e, F in zip(strain, force):
+        out.write("%.9g,%.9g\n" % (e * height, F * float(sys.argv[3])))
+print("%.9g" % height)
+)PY",
+                result.string(), (dir_ / csv).string(), std::to_string(scale)});
+  }
+
+  // Recordings of the curve in `truth`.csv at `rates` (5 replicates) in the folder `set`.
+  static Exit synth(const std::string& set, const std::string& truth, const std::string& height,
+                    const std::vector<std::string>& rates) {
+    std::vector<std::string> argv = {(kBin / "tetragel").string(),
+                                     "synth",
+                                     "--out",
+                                     (dir_ / set).string(),
+                                     "--truth",
+                                     "csv",
+                                     "--truth-file",
+                                     (dir_ / (truth + ".csv")).string(),
+                                     "--truth-diameter",
+                                     height,
+                                     "--diameter",
+                                     height,
+                                     "--diameter-sd",
+                                     "0",
+                                     "--rates"};
+    argv.insert(argv.end(), rates.begin(), rates.end());
+    argv.insert(argv.end(),
+                {"--replicates", "5", "--cv", "0.05", "--max-strain", "0.5", "--seed", "7",
+                 // As in calibration_test: 100 mm/s needs a fast sample rate, the
+                 // small bead's mN forces a finer load cell than the paper's.
+                 "--sample-rate", "50000", "--start-height", "1.4", "--force-resolution", "0.0001",
+                 "--force-offset-sd", "0.0002", "--force-noise", "0.00003"});
+    return run(argv);
+  }
+
+  // "sizes": the "rates" recordings and the same three rates of a smaller bead (diameter ratio
+  // 0.55, campaign "sim-small"; 0.5 is the smallest the small preset allows at lambda = 2), in one
+  // folder with one manifest. Only the test that needs it pays for the second bead.
+  static void make_sizes() {
+    const fs::path small = run_campaign("sim-small", 0.55);
+    ASSERT_FALSE(small.empty());
+    Exit e = truth_curve(small, "small.csv", 1.0);
+    ASSERT_EQ(e.code, 0) << e.err;
+    e = synth("sizes-small", "small", e.out.substr(0, e.out.find('\n')), {"25", "50", "100"});
+    ASSERT_EQ(e.code, 0) << e.out << e.err;
+    e = run({"/usr/bin/python3", "-c", R"PY(
+import json, os, shutil, sys
+d = sys.argv[1]
+out = os.path.join(d, "sizes")
+os.makedirs(out)
+merged = None
+for part in ("rates", "sizes-small"):
+    manifest = json.load(open(os.path.join(d, part, "manifest.json")))
+    for entry in manifest["recordings"]:
+        new = part + "_" + entry["file"]
+        shutil.copy(os.path.join(d, part, entry["file"]), os.path.join(out, new))
+        entry["file"] = new
+        entry["replicate"] = part + entry["replicate"]
+    if merged is None:
+        merged = manifest
+    else:
+        merged["recordings"] += manifest["recordings"]
+json.dump(merged, open(os.path.join(out, "manifest.json"), "w"), indent=1)
+)PY",
+             dir_.string()});
+    ASSERT_EQ(e.code, 0) << e.err;
+    e = tetragel({"recordings", "import", (dir_ / "sizes").string(), "--name", "sizes"});
+    ASSERT_EQ(e.code, 0) << e.out << e.err;
   }
 
   static Exit run(std::vector<std::string> argv) { return test::run_in(dir_, std::move(argv)); }
@@ -224,6 +277,42 @@ TEST_F(DiagnoseCli, QuasiStaticComparesTheOneSimulatedRateWithEveryRecordedRate)
   EXPECT_TRUE(j.at("named").get<bool>()) << j.at("naming");
   EXPECT_EQ(j.at("mechanism"), "none") << j.at("verdict");
   EXPECT_EQ(j.at("rmsle_before").size(), 3u);
+}
+
+TEST_F(DiagnoseCli, EachRecordingMeetsTheModelOfItsBeadSize) {
+  make_sizes();
+  if (HasFatalFailure()) return;
+  Exit e = tetragel({"diagnose", "--campaign", "sim", "--campaign", "sim-small", "--recordings",
+                     "sizes", "--format", "json", "--quasi-static"});
+  ASSERT_EQ(e.code, 0) << e.out << e.err;
+  Json j = Json::parse(e.out);
+  ASSERT_EQ(j.at("groups").size(), 6u) << j.at("not_compared").dump();
+  std::vector<double> sizes;
+  for (const Json& g : j.at("groups")) {
+    sizes.push_back(g.at("model_bead_size_mm").get<double>());
+    EXPECT_EQ(g.at("n_rec"), 5) << g.dump();
+    EXPECT_LT(std::abs(g.at("mean_log_ratio").get<double>()), 0.06) << g.dump();
+  }
+  std::sort(sizes.begin(), sizes.end());
+  EXPECT_LT(sizes.front() * 1.1, sizes.back());  // two sizes (~1.11, 1.26 mm), three groups each
+  EXPECT_DOUBLE_EQ(sizes[0], sizes[2]);
+  EXPECT_DOUBLE_EQ(sizes[3], sizes[5]);
+  // One model alone meets every recording of both sizes (as before models of several sizes).
+  e = tetragel({"diagnose", "--campaign", "sim", "--recordings", "sizes", "--format", "json",
+                "--quasi-static"});
+  ASSERT_EQ(e.code, 0) << e.out << e.err;
+  j = Json::parse(e.out);
+  ASSERT_EQ(j.at("groups").size(), 3u);
+  for (const Json& g : j.at("groups")) EXPECT_EQ(g.at("n_rec"), 10) << g.dump();
+  // Recordings of one size and models of two: the other size's model has nothing to meet.
+  e = tetragel({"diagnose", "--campaign", "sim", "--campaign", "sim-small", "--recordings", "rates",
+                "--format", "json", "--quasi-static"});
+  ASSERT_EQ(e.code, 0) << e.out << e.err;
+  j = Json::parse(e.out);
+  ASSERT_EQ(j.at("groups").size(), 3u);
+  ASSERT_EQ(j.at("not_compared").size(), 1u) << j.at("not_compared").dump();
+  EXPECT_NE(j.at("not_compared")[0].dump().find("nearest this model's bead"), std::string::npos)
+      << j.at("not_compared").dump();
 }
 
 TEST_F(DiagnoseCli, UnknownRecordingSetIsAUsageError) {

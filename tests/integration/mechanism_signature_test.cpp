@@ -1,7 +1,8 @@
 // The signatures of the mechanisms of docs/mechanisms.md on small test beads (lambda = 2, not a
 // paper preset), each against the same prepared bead with the mechanism off:
 //  - Maxwell bonds: a load-unload cycle encloses a larger hysteresis area, loading is stiffer.
-//  - Maxwell bonds: on hold the force relaxes with a time between tau and 3 tau (two sizes).
+//  - Maxwell bonds: on hold the force relaxes with a time between tau and 3 tau (two sizes; and
+//    with the element on the water-water contacts instead of the network's bonds).
 //  - Rate-time similarity: the scaled protocol (speed x alpha, hold and tau / alpha).
 //  - Drainage with pore pressure: on hold the force relaxes, far more than with the drag alone
 //    or on the flat baseline.
@@ -153,6 +154,54 @@ TEST(MechanismSignature, MaxwellBondsRelaxOnHoldWithTheirOwnTime) {
     EXPECT_GT(x.time, tau);
     EXPECT_LT(x.time, 3.0 * tau);
   }
+}
+
+TEST(MechanismSignature, MaxwellElementsOnTheWaterContactsRelaxOnHold) {
+  // "pairs" puts the element on other cohesive pairs, each with k_m = ratio x 2 h of its own pair
+  // (h22 = 5.12 N/m against h11 = 233: ratio 30 on water-water is 614 N/m at lambda = 2, a third
+  // of ratio 2 on the network's bonds). Hold at eps = 0.30 for 4 ms, tau = 1 ms, d = 0.55 x:
+  // the force relaxes with a time between tau and 3 tau, as on the network's bonds (previous
+  // test; the baseline's hold is flat). Measured (seed 7): water-water ratio 30 relaxes 25 % with
+  // 2.3 ms from 0.112 N; tetrapod-tetrapod ratio 2 (the default pairs) 49 % with 2.0 ms from
+  // 0.070 N.
+  const double ratio = 0.55, tau = 1e-3;
+  Json tt = run_json(ratio, "relaxation", 30.0, 0.004);
+  tt["mechanisms"]["maxwell"] = {{"stiffness_ratio", 2.0}, {"relaxation_time_s", tau}};
+  Json ww = tt;
+  ww["mechanisms"]["maxwell"] = {
+      {"stiffness_ratio", 30.0}, {"relaxation_time_s", tau}, {"pairs", {"water-water"}}};
+  // The identity: the default pairs are not written (runs keep their hashes), others are.
+  const RunSpec spec_tt = parse_run(tt, "test"), spec_ww = parse_run(ww, "test");
+  EXPECT_FALSE(spec_tt.resolved["mechanisms"]["maxwell"].contains("pairs"));
+  EXPECT_EQ(spec_ww.resolved["mechanisms"]["maxwell"]["pairs"], Json::array({"water-water"}));
+  Json bad = ww;
+  bad["mechanisms"]["maxwell"]["pairs"] = {"water-wall"};
+  EXPECT_THROW(parse_run(bad, "test"), InputError);
+  bad["mechanisms"]["maxwell"]["pairs"] = Json::array();
+  EXPECT_THROW(parse_run(bad, "test"), InputError);
+  // The element sits on the water-water pair only, with its own pair's stiffness.
+  System sys = *prepared(ratio).system;
+  enable_mechanisms(sys, spec_ww);
+  std::size_t water = sys.n_species;
+  for (std::size_t k = 0; k < sys.n_species; ++k)
+    if (sys.species_names[k] == "water") water = k;
+  ASSERT_LT(water, sys.n_species);
+  for (std::size_t a = 0; a < sys.n_species; ++a)
+    for (std::size_t b = 0; b < sys.n_species; ++b) {
+      const double k_m = sys.pair[a * sys.n_species + b].maxwell.stiffness;
+      if (a == water && b == water)
+        EXPECT_DOUBLE_EQ(k_m, 30.0 * 2.0 * spec_ww.params.h22 * spec_ww.lambda);
+      else
+        EXPECT_EQ(k_m, 0.0) << a << "-" << b;
+    }
+  const ProtocolResult on = run(ratio, ww);
+  ASSERT_TRUE(on.ended_early.empty()) << on.ended_early;
+  const Relaxation x = relaxation(on);
+  std::printf("water-water elements: relaxed fraction %.3f, time %.3g s (tau %.3g), F0 %.4g N\n",
+              x.fraction, x.time, tau, on.grid_force.back());
+  EXPECT_GT(x.fraction, 0.1);
+  EXPECT_GT(x.time, tau);
+  EXPECT_LT(x.time, 3.0 * tau);
 }
 
 TEST(MechanismSignature, TimeScaleRunsTheScaledProtocol) {

@@ -135,6 +135,64 @@ RecordingAnalysis analyse_recording(const Recording& recording, const AnalysisOp
   return a;
 }
 
+void summarise_group(RateGroup& g, const std::vector<RecordingAnalysis>& all,
+                     const AnalysisOptions& options) {
+  using A = RecordingAnalysis;
+  using Opt = std::optional<double>;
+  g.diameter_mm = stats_of(all, g.members, [](const A& a) -> Opt { return a.diameter_mm; });
+  g.reduced_modulus_pa = stats_of(all, g.members, [](const A& a) -> Opt {
+    return a.hertz ? Opt(a.hertz->reduced_modulus_pa) : std::nullopt;
+  });
+  g.youngs_modulus_pa =
+      stats_of(all, g.members, [](const A& a) -> Opt { return a.youngs_modulus_pa; });
+  g.hertz_window_strain = stats_of(all, g.members, [](const A& a) -> Opt {
+    return a.hertz ? Opt(a.hertz->window_end_strain) : std::nullopt;
+  });
+  g.replicate_a_n = stats_of(all, g.members, [](const A& a) -> Opt {
+    return a.exponential ? Opt(a.exponential->a_n) : std::nullopt;
+  });
+  g.replicate_b = stats_of(all, g.members, [](const A& a) -> Opt {
+    return a.exponential ? Opt(a.exponential->b) : std::nullopt;
+  });
+  g.max_strain = stats_of(all, g.members, [](const A& a) -> Opt { return a.max_strain; });
+
+  std::vector<std::vector<std::optional<double>>> curves;
+  for (std::size_t i : g.members) curves.push_back(all[i].loading_curve);
+  g.envelope = replicate_statistics(curves);
+  std::vector<std::optional<double>> mean(g.envelope.size());
+  for (std::size_t p = 0; p < g.envelope.size(); ++p) {
+    if (!g.members.empty() && g.envelope[p].n == g.members.size()) mean[p] = g.envelope[p].mean;
+  }
+  g.mean_curve_fit = fit_exponential(options.grid, mean, options.exponential_window);
+
+  g.t50_s = stats_of(all, g.members, [](const A& a) -> Opt {
+    return a.relaxation ? a.relaxation->t50_s : std::nullopt;
+  });
+  g.t80_s = stats_of(all, g.members, [](const A& a) -> Opt {
+    return a.relaxation ? a.relaxation->t80_s : std::nullopt;
+  });
+  g.final_ratio = stats_of(all, g.members, [](const A& a) -> Opt {
+    return a.relaxation ? Opt(a.relaxation->final_ratio) : std::nullopt;
+  });
+  g.stretched_tau_s = stats_of(all, g.members, [](const A& a) -> Opt {
+    return a.relaxation && a.relaxation->stretched ? Opt(a.relaxation->stretched->tau_s)
+                                                   : std::nullopt;
+  });
+  g.stretched_beta = stats_of(all, g.members, [](const A& a) -> Opt {
+    return a.relaxation && a.relaxation->stretched ? Opt(a.relaxation->stretched->beta)
+                                                   : std::nullopt;
+  });
+  g.hysteresis_mj = stats_of(all, g.members, [](const A& a) -> Opt {
+    return a.cyclic ? Opt(a.cyclic->hysteresis_mj) : std::nullopt;
+  });
+  g.loss_ratio = stats_of(all, g.members, [](const A& a) -> Opt {
+    return a.cyclic ? Opt(a.cyclic->loss_ratio) : std::nullopt;
+  });
+  g.residual_strain = stats_of(all, g.members, [](const A& a) -> Opt {
+    return a.cyclic ? a.cyclic->residual_strain : std::nullopt;
+  });
+}
+
 SetAnalysis analyse_set(const RecordingSet& set, const AnalysisOptions& options) {
   SetAnalysis out;
   out.name = set.name;
@@ -163,63 +221,7 @@ SetAnalysis analyse_set(const RecordingSet& set, const AnalysisOptions& options)
     return std::tuple{a.protocol, a.rate_mm_s} < std::tuple{b.protocol, b.rate_mm_s};
   });
 
-  const auto& all = out.recordings;
-  for (RateGroup& g : out.groups) {
-    using A = RecordingAnalysis;
-    using Opt = std::optional<double>;
-    g.diameter_mm = stats_of(all, g.members, [](const A& a) -> Opt { return a.diameter_mm; });
-    g.reduced_modulus_pa = stats_of(all, g.members, [](const A& a) -> Opt {
-      return a.hertz ? Opt(a.hertz->reduced_modulus_pa) : std::nullopt;
-    });
-    g.youngs_modulus_pa =
-        stats_of(all, g.members, [](const A& a) -> Opt { return a.youngs_modulus_pa; });
-    g.hertz_window_strain = stats_of(all, g.members, [](const A& a) -> Opt {
-      return a.hertz ? Opt(a.hertz->window_end_strain) : std::nullopt;
-    });
-    g.replicate_a_n = stats_of(all, g.members, [](const A& a) -> Opt {
-      return a.exponential ? Opt(a.exponential->a_n) : std::nullopt;
-    });
-    g.replicate_b = stats_of(all, g.members, [](const A& a) -> Opt {
-      return a.exponential ? Opt(a.exponential->b) : std::nullopt;
-    });
-    g.max_strain = stats_of(all, g.members, [](const A& a) -> Opt { return a.max_strain; });
-
-    std::vector<std::vector<std::optional<double>>> curves;
-    for (std::size_t i : g.members) curves.push_back(all[i].loading_curve);
-    g.envelope = replicate_statistics(curves);
-    std::vector<std::optional<double>> mean(g.envelope.size());
-    for (std::size_t p = 0; p < g.envelope.size(); ++p) {
-      if (!g.members.empty() && g.envelope[p].n == g.members.size()) mean[p] = g.envelope[p].mean;
-    }
-    g.mean_curve_fit = fit_exponential(options.grid, mean, options.exponential_window);
-
-    g.t50_s = stats_of(all, g.members, [](const A& a) -> Opt {
-      return a.relaxation ? a.relaxation->t50_s : std::nullopt;
-    });
-    g.t80_s = stats_of(all, g.members, [](const A& a) -> Opt {
-      return a.relaxation ? a.relaxation->t80_s : std::nullopt;
-    });
-    g.final_ratio = stats_of(all, g.members, [](const A& a) -> Opt {
-      return a.relaxation ? Opt(a.relaxation->final_ratio) : std::nullopt;
-    });
-    g.stretched_tau_s = stats_of(all, g.members, [](const A& a) -> Opt {
-      return a.relaxation && a.relaxation->stretched ? Opt(a.relaxation->stretched->tau_s)
-                                                     : std::nullopt;
-    });
-    g.stretched_beta = stats_of(all, g.members, [](const A& a) -> Opt {
-      return a.relaxation && a.relaxation->stretched ? Opt(a.relaxation->stretched->beta)
-                                                     : std::nullopt;
-    });
-    g.hysteresis_mj = stats_of(all, g.members, [](const A& a) -> Opt {
-      return a.cyclic ? Opt(a.cyclic->hysteresis_mj) : std::nullopt;
-    });
-    g.loss_ratio = stats_of(all, g.members, [](const A& a) -> Opt {
-      return a.cyclic ? Opt(a.cyclic->loss_ratio) : std::nullopt;
-    });
-    g.residual_strain = stats_of(all, g.members, [](const A& a) -> Opt {
-      return a.cyclic ? a.cyclic->residual_strain : std::nullopt;
-    });
-  }
+  for (RateGroup& g : out.groups) summarise_group(g, out.recordings, options);
   return out;
 }
 

@@ -98,6 +98,11 @@ struct SetAnalysis {
 
 SetAnalysis analyse_set(const RecordingSet& set, const AnalysisOptions& options);
 
+// Fills every statistic of `group` from its members (indices into `recordings`): what
+// analyse_set does per group, for a subset of a group's replicates too.
+void summarise_group(RateGroup& group, const std::vector<RecordingAnalysis>& recordings,
+                     const AnalysisOptions& options);
+
 // The envelope statistics at `strain` (nearest grid point), or nullopt off the grid.
 std::optional<Stats> envelope_at(const RateGroup& group, const StrainGrid& grid, double strain);
 
