@@ -56,6 +56,27 @@ def aging(beta, young, old):
                      parts(old, factor(AGES[1]), batch="old", age=AGES[1])}
 
 
+# A hold test: loaded to 30 % strain, held 1 s (real); every sample kept (the instrument's
+# decimation is by travel) and no ringing (its 20 Hz would be a drift on the hold).
+HOLD = ["--protocol", "relaxation", "--target-strain", "0.3", "--hold-time", "1.0",
+        "--sample-rate", "5000", "--ringing", "0"]
+
+
+def two_sizes(truth, label, amplitude):
+    """Monotonic and hold recordings of two bead sizes (diameter ratios 0.6 and 0.75), each size
+    diagnosed against the model of its size."""
+    out = {"label": label, "amplitude": amplitude, "parts": [],
+           "models": ["proof-model", "proof-model-0.75", "proof-model-hold-0.6",
+                      "proof-model-hold-0.75"]}
+    for size, beads, height in (("0.6", 4, "1.5"), ("0.75", 3, "2.0")):
+        base = dict(batch="d" + size, replicates=beads)
+        out["parts"].append(dict(truth="%s-%s" % (truth, size),
+                                 extra=["--start-height", height], **base))
+        out["parts"].append(dict(truth="%s-%s-hold" % (truth, size),
+                                 extra=["--start-height", height], protocol=HOLD, **base))
+    return out
+
+
 def plain(truth, label, amplitude, extra=(), start_height="1.5"):
     return {"label": label, "amplitude": amplitude,
             "parts": parts(truth, ["--start-height", start_height] + list(extra))}
@@ -103,6 +124,9 @@ PLANS = {
             "aging-b": aging(-0.0015, "none-b", "none-a"),
             "size_scatter-a": plain("none-a", "size_scatter", "diameter sd 0.30 mm",
                                     ["--diameter", "1.33", "--diameter-sd", "0.30"], "2.6"),
+            "viscoelastic-d": two_sizes("viscoelastic-d", "viscoelastic",
+                                        "Maxwell ratio 5 on the water contacts, tau 1 s; "
+                                        "two sizes, 1 s holds"),
             # (seed 1456 draws a bead of 0.41 mm, below half the mean: the next seed)
             "size_scatter-b": dict(plain("none-b", "size_scatter", "diameter sd 0.22 mm",
                                          ["--diameter", "1.33", "--diameter-sd", "0.22"], "2.3"),
@@ -132,18 +156,33 @@ def make_set(args, name, spec):
                 "--campaign", args.prefix + part["truth"], "--db", args.db, "--out", tmp,
                 "--seed", str(17 + 1000 * i + sum(map(ord, name)) + spec.get("seed_offset", 0)),
                 "--description", "diagnosis proof set " + name,
-                "--replicates", str(args.beads_per_rate)] + INSTRUMENT + part["extra"]
+                "--replicates", str(part.get("replicates", args.beads_per_rate))]
+        if "protocol" in part:
+            argv += [a for a in INSTRUMENT if a not in ("--max-strain", "0.5", "--decimate",
+                                                        "--sample-rate", "5000")]
+            argv += part["protocol"]
+        else:
+            argv += INSTRUMENT
+        argv += part["extra"]
         if "batch" in part:
-            argv += ["--batch", part["batch"], "--age-days", str(part["age"])]
+            argv += ["--batch", part["batch"]]
+        if "age" in part:
+            argv += ["--age-days", str(part["age"])]
         run(argv)
         manifest = json.load(open(os.path.join(tmp, "manifest.json")))
+        # Each part's defaults (protocol, start height, batch) go into its own entries: the
+        # merged manifest's defaults would otherwise be the first part's for every entry.
+        defaults = manifest.pop("defaults", {})
         for entry in manifest["recordings"]:
+            for key, value in defaults.items():
+                entry.setdefault(key, value)
             new = "p%d_%s" % (i, entry["file"])
             shutil.move(os.path.join(tmp, entry["file"]), os.path.join(out, new))
             entry["file"] = new
             entry["replicate"] = "p%d%s" % (i, entry["replicate"])
             if "batch" in part:
                 entry["batch"] = part["batch"]
+            if "age" in part:
                 entry["age_days"] = part["age"]
         if merged is None:
             merged = manifest
@@ -210,7 +249,9 @@ def main():
     args.prefix = plan["prefix"]
     args.beads_per_rate = plan["beads_per_rate"]
     truths = sorted({p["truth"] for spec in plan["sets"].values() for p in spec["parts"]})
-    campaigns = [plan["model"]] + [plan["prefix"] + t for t in truths]
+    models = sorted({m for spec in plan["sets"].values() for m in spec.get("models", [])} -
+                    {plan["model"]})
+    campaigns = [plan["model"]] + models + [plan["prefix"] + t for t in truths]
     for campaign in [] if args.no_run else campaigns:
         path = os.path.join(plan["dir"], campaign + ".json")
         print("== run %s" % path, flush=True)
@@ -224,8 +265,11 @@ def main():
         make_set(args, name, spec)
         report_dir = os.path.join(args.out, "reports", name)
         shutil.rmtree(report_dir, ignore_errors=True)  # no verification file of an earlier run
-        report = json.loads(run([args.bin + "/tetragel", "diagnose", "--campaign", plan["model"],
-                                 "--recordings", "proof-" + name, "--quasi-static",
+        models = []
+        for m in spec.get("models", [plan["model"]]):
+            models += ["--campaign", m]
+        report = json.loads(run([args.bin + "/tetragel", "diagnose"] + models +
+                                ["--recordings", "proof-" + name, "--quasi-static",
                                  "--format", "json", "--report", report_dir, "--db", args.db]))
         s = summarise(report)
         s.update({"set": name, "truth": spec["label"], "amplitude": spec["amplitude"]})

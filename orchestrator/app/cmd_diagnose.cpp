@@ -211,14 +211,14 @@ int run_diagnose(const DiagnoseArgs& args, const Context& context) {
     gather.quasi_static = args.quasi_static;
     // Models of several bead sizes: each recording meets the model of its size.
     for (const store::CampaignInfo& info : infos) {
-      for (const double d : diagnose::model_diameters_mm(db, info.id, grid))
-        gather.model_diameters_mm.push_back(d);
+      for (const double d : diagnose::model_bead_sizes_mm(db, info.id, grid))
+        gather.model_bead_sizes_mm.push_back(d);
     }
     // Which campaign compares each parameter set, protocol, (recorded) rate and bead size: two
     // campaigns of one model, protocol and size would compare the same recordings twice.
     struct Owner {
       std::string param_set_id, protocol;
-      double rate_mm_s = 0.0, diameter_mm = 0.0;
+      double rate_mm_s = 0.0, size_mm = 0.0;
       std::string campaign;
     };
     std::vector<Owner> owners;
@@ -231,7 +231,7 @@ int run_diagnose(const DiagnoseArgs& args, const Context& context) {
           if (o.campaign != info.record.name && o.param_set_id == g.param_set_id &&
               o.protocol == g.protocol &&
               std::abs(o.rate_mm_s - g.rate_mm_s) <= 1e-9 * std::max(1.0, g.rate_mm_s) &&
-              diagnose::same_bead_size(o.diameter_mm, d))
+              diagnose::same_bead_size(o.size_mm, d))
             throw UsageError("campaigns '" + o.campaign + "' and '" + info.record.name +
                              "' both compare the " + g.protocol +
                              " recordings of one parameter set and bead size: give one campaign "

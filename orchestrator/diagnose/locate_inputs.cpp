@@ -21,19 +21,19 @@ namespace {
 
 bool same_rate(double a, double b) { return std::abs(a - b) <= 1e-9 * std::max(1.0, std::abs(b)); }
 
-// Model bead diameters within this ratio are one size (the group means of one nominal bead differ
+// Model bead sizes within this ratio are one size (the group means of one nominal bead differ
 // by a per cent or two between protocols and seeds).
 constexpr double kSameSizeRatio = 1.05;
 
-bool several_sizes(const std::vector<double>& diameters_mm) {
-  if (diameters_mm.empty()) return false;
-  const auto [lo, hi] = std::minmax_element(diameters_mm.begin(), diameters_mm.end());
+bool several_sizes(const std::vector<double>& sizes_mm) {
+  if (sizes_mm.empty()) return false;
+  const auto [lo, hi] = std::minmax_element(sizes_mm.begin(), sizes_mm.end());
   return !same_bead_size(*lo, *hi);
 }
 
-// Is `own` (a model's bead diameter) of the size nearest to a recording of diameter d: the same
-// size as the model diameter nearest d in ln d? (Every protocol's model of one size has its own
-// mean diameter, a few per cent apart.) A recording without a diameter (d <= 0) goes to the
+// Is `own` (a model bead's size) the size nearest to a recording of diameter d: the same
+// size as the model size nearest d in ln d? (Every protocol's model of one bead has its own
+// mean size, a per cent or two apart.) A recording without a diameter (d <= 0) goes to the
 // first model listed.
 bool nearest_size(double d, double own, const std::vector<double>& models) {
   double nearest = models.front();
@@ -362,8 +362,8 @@ bool same_bead_size(double a_mm, double b_mm) {
   return std::max(a_mm, b_mm) <= kSameSizeRatio * std::min(a_mm, b_mm);
 }
 
-std::vector<double> model_diameters_mm(store::Database& db, std::int64_t campaign_id,
-                                       const stats::StrainGrid& grid) {
+std::vector<double> model_bead_sizes_mm(store::Database& db, std::int64_t campaign_id,
+                                        const stats::StrainGrid& grid) {
   stats::aggregate_campaign(db, campaign_id, grid);
   std::vector<double> out;
   for (const stats::StoredGroup& g : stats::stored_groups(db, campaign_id)) {
@@ -408,7 +408,7 @@ LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
   }
   std::vector<bool> used(analysis.groups.size(), false);
   // Several bead sizes among the models: each recording goes to the nearest one's groups only.
-  const bool by_size = several_sizes(gather.model_diameters_mm);
+  const bool by_size = several_sizes(gather.model_bead_sizes_mm);
   std::deque<recordings::RateGroup> nearest_members;  // the groups' subsets (stable addresses)
   for (const stats::StoredGroup& g : stored) {
     std::optional<double> sim_diameter_mm, sim_size_mm, sim_reduced_modulus_pa;
@@ -430,7 +430,7 @@ LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
         sub.rate_mm_s = r.rate_mm_s;
         for (const std::size_t m : r.members) {
           if (nearest_size(analysis.recordings[m].diameter_mm, *sim_size_mm,
-                           gather.model_diameters_mm))
+                           gather.model_bead_sizes_mm))
             sub.members.push_back(m);
         }
         if (sub.members.empty()) continue;

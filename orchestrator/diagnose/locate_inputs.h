@@ -44,11 +44,11 @@ struct GatherOptions {
   // model's own holds relax by more than 5 % (then it is not). A campaign with several rates of
   // one parameter set and protocol is refused (std::invalid_argument).
   bool quasi_static = false;
-  // The bead sizes [mm] of every model ensemble of the diagnosis (model_diameters_mm, over all
+  // The bead sizes [mm] of every model ensemble of the diagnosis (model_bead_sizes_mm, over all
   // its campaigns). When they differ by more than 5 %, a recording is compared with the
   // groups of the model nearest its own diameter (in ln d) only, so that bead batches of
   // different size each meet a model of their size; otherwise every group sees every recording.
-  std::vector<double> model_diameters_mm;
+  std::vector<double> model_bead_sizes_mm;
 };
 
 // Two model bead diameters of one size: within 5 % (the group means of one nominal bead differ by
@@ -57,8 +57,8 @@ bool same_bead_size(double a_mm, double b_mm);
 
 // The model bead size [mm] of every aggregation group of the campaign that stores one (its mean
 // initial height between the plates, the diameter its strain refers to; aggregating it first).
-std::vector<double> model_diameters_mm(store::Database& db, std::int64_t campaign_id,
-                                       const stats::StrainGrid& grid = {});
+std::vector<double> model_bead_sizes_mm(store::Database& db, std::int64_t campaign_id,
+                                        const stats::StrainGrid& grid = {});
 
 // Brings the campaign's aggregates up to date first (as query validation does). Throws
 // std::invalid_argument when the recording set is unknown.

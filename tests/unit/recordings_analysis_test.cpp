@@ -269,6 +269,29 @@ TEST(RecordingsRelaxation, FindsTheHoldInARampAndHoldRecording) {
   EXPECT_NEAR(m->stretched->beta, 1.0, 0.02);  // a single exponential is beta = 1
 }
 
+TEST(RecordingsRelaxation, QuantisedTravelFlickeringOnTheApproachIsStillOneHold) {
+  // 0.1 mm/s sampled at 5 kHz: 50 samples per 1 um step of the travel, and a noise that flips
+  // the reading between two steps near each boundary. The hold (1 s at 0.624 mm) must be found
+  // whole, from the first sample within 2 um of the plateau to the last.
+  std::vector<double> t, s, f;
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> noise(0.0, 2e-4);
+  const double rate = 0.1, top = 0.624, t_hold = top / rate;
+  for (int i = 0; i < 36200; ++i) {
+    const double time = i * 2e-4;
+    t.push_back(time);
+    const double exact = std::min(rate * time, top);
+    s.push_back(std::round((exact + noise(rng)) * 1e3) * 1e-3);  // 1 um resolution
+    f.push_back(time < t_hold ? 0.05 * time / t_hold
+                              : 0.05 * (0.7 + 0.3 * std::exp(-(time - t_hold) / 0.3)));
+  }
+  const auto m = analyse_relaxation(t, s, f);
+  ASSERT_TRUE(m.has_value());
+  EXPECT_NEAR(m->hold_start_time_s, t_hold, 0.03);  // within 3 um of travel before the plateau
+  EXPECT_NEAR(m->hold_duration_s, t.back() - t_hold, 0.03);
+  EXPECT_NEAR(m->final_ratio, 0.7 + 0.3 * std::exp(-(t.back() - t_hold) / 0.3), 0.01);
+}
+
 // ---------------------------------------------------------------------------------- cyclic
 TEST(RecordingsCyclic, TriangleCycleAgainstClosedForms) {
   // Linear loading F = k H to H_max, linear unloading to zero at H_r: W_l = F_p H_max / 2,

@@ -111,9 +111,12 @@ std::optional<RelaxationMetrics> analyse_relaxation(std::span<const double> time
   const double top = *std::max_element(s.begin(), s.end());
   std::size_t start = 0;
   while (start < s.size() && s[start] < top - options.hold_tolerance_mm) ++start;
-  // The hold ends where the probe moves away again (some protocols unload after the hold).
-  std::size_t end = start;
-  while (end + 1 < s.size() && s[end + 1] >= top - options.hold_tolerance_mm) ++end;
+  // The hold ends where the probe leaves the plateau for good (some protocols unload after the
+  // hold): the last sample within the tolerance. Not the first one below it: on a slow approach
+  // the travel dwells on each 1 um step for many samples, and the instrument's noise flickers it
+  // between two steps, so the first sample within the tolerance is often followed by one below.
+  std::size_t end = s.size() - 1;
+  while (end > start && s[end] < top - options.hold_tolerance_mm) --end;
   if (end <= start + 8) return std::nullopt;
 
   const std::vector<double> smooth =
