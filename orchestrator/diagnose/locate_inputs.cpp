@@ -239,6 +239,15 @@ std::optional<HoldEvidence> hold_evidence(const std::vector<recordings::Relaxati
   stats(sim, h.sim_mean, h.sim_var, h.n_sim);
   stats(rec, h.rec_mean, h.rec_var, h.n_rec);
   if (h.n_sim == 0 || h.n_rec == 0) return std::nullopt;
+  std::vector<double> log_t50;
+  for (const recordings::RelaxationMetrics& m : rec) {
+    if (m.t50_s && *m.t50_s > 0.0) log_t50.push_back(std::log(*m.t50_s));
+  }
+  h.n_rec_t50 = log_t50.size();
+  for (const double x : log_t50) h.rec_log_t50_mean += x / static_cast<double>(log_t50.size());
+  for (const double x : log_t50)
+    h.rec_log_t50_var += (x - h.rec_log_t50_mean) * (x - h.rec_log_t50_mean);
+  if (log_t50.size() >= 2) h.rec_log_t50_var /= static_cast<double>(log_t50.size() - 1);
   return h;
 }
 

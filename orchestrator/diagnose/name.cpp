@@ -9,6 +9,8 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <optional>
+#include <sstream>
 #include <stdexcept>
 #include <tuple>
 
@@ -807,6 +809,91 @@ Evidence evaluate(const Candidate& cand, const std::vector<NameGroup>& groups,
   return e;
 }
 
+// The hold-time size test (name.h): the slope of the recordings' ln t50 on ln d over the
+// relaxation groups, its standard error from every recording's scatter about the line (within
+// the groups and between them), and its degrees of freedom.
+struct HoldTimeTrend {
+  double slope = 0.0, se = 0.0, df = 0.0, d_lo_mm = 0.0, d_hi_mm = 0.0;
+  std::size_t groups = 0, recordings = 0;
+};
+
+std::optional<HoldTimeTrend> hold_time_trend(const std::vector<NameGroup>& groups) {
+  std::vector<double> x, y, n;
+  double within = 0.0;
+  for (const NameGroup& g : groups) {
+    if (!g.hold || g.hold->n_rec_t50 < 2 || g.replicates.empty()) continue;
+    double log_d = 0.0;
+    for (const ReplicateCurve& r : g.replicates) {
+      if (!(r.diameter_mm > 0.0)) return std::nullopt;
+      log_d += std::log(r.diameter_mm);
+    }
+    x.push_back(log_d / static_cast<double>(g.replicates.size()));
+    y.push_back(g.hold->rec_log_t50_mean);
+    n.push_back(static_cast<double>(g.hold->n_rec_t50));
+    within += g.hold->rec_log_t50_var * (n.back() - 1.0);
+  }
+  if (x.size() < 2) return std::nullopt;
+  HoldTimeTrend t;
+  t.d_lo_mm = std::exp(*std::min_element(x.begin(), x.end()));
+  t.d_hi_mm = std::exp(*std::max_element(x.begin(), x.end()));
+  if (t.d_hi_mm < kOneSizeRatio * t.d_lo_mm) return std::nullopt;
+  double sn = 0.0, mx = 0.0, my = 0.0;
+  for (std::size_t k = 0; k < x.size(); ++k) {
+    sn += n[k];
+    mx += n[k] * x[k];
+    my += n[k] * y[k];
+  }
+  mx /= sn;
+  my /= sn;
+  double sxx = 0.0, sxy = 0.0;
+  for (std::size_t k = 0; k < x.size(); ++k) {
+    sxx += n[k] * (x[k] - mx) * (x[k] - mx);
+    sxy += n[k] * (x[k] - mx) * (y[k] - my);
+  }
+  t.slope = sxy / sxx;
+  double between = 0.0;
+  for (std::size_t k = 0; k < x.size(); ++k) {
+    const double e = y[k] - my - t.slope * (x[k] - mx);
+    between += n[k] * e * e;
+  }
+  t.df = sn - 2.0;
+  if (t.df < 1.0) return std::nullopt;
+  t.se = std::sqrt((within + between) / t.df / sxx);
+  if (!(t.se > 0.0)) return std::nullopt;
+  t.groups = x.size();
+  t.recordings = static_cast<std::size_t>(sn);
+  return t;
+}
+
+// Adds the hold-time size test to drainage's and viscoelastic bonds' held-out scores; a note.
+std::optional<std::string> score_hold_times(NameResult& out, const std::vector<NameGroup>& groups) {
+  const std::optional<HoldTimeTrend> t = hold_time_trend(groups);
+  if (!t) return std::nullopt;
+  std::ostringstream note;
+  note << "hold-time size test: ln t50 of " << t->recordings << " recorded holds in " << t->groups
+       << " relaxation groups (bead diameters " << t->d_lo_mm << "-" << t->d_hi_mm
+       << " mm) grows as d^b, b = " << t->slope << " +- " << t->se
+       << " (drainage predicts 2, viscoelastic bonds 0); z";
+  for (Evidence& e : out.evidence) {
+    if (!e.applicable ||
+        (e.mechanism != Mechanism::kDrainage && e.mechanism != Mechanism::kViscoelastic))
+      continue;
+    const double predicted = e.mechanism == Mechanism::kDrainage ? 2.0 : 0.0;
+    const double p =
+        std::clamp(boost::math::cdf(boost::math::students_t(t->df), (t->slope - predicted) / t->se),
+                   1e-15, 1.0 - 1e-15);
+    const double z = std::clamp(normal_quantile(p), -kMaxScatterZ, kMaxScatterZ);
+    e.heldout_chi2 += z * z;
+    ++e.heldout_observations;
+    const double n = static_cast<double>(e.heldout_observations);
+    e.heldout_score = e.heldout_chi2 / n;
+    e.penalty = static_cast<double>(e.parameters.size()) * std::log(n) / n;
+    note << " " << to_string(e.mechanism) << " " << z;
+  }
+  note << ", one observation each";
+  return note.str();
+}
+
 // Every cell's mean diameter within kOneSizeRatio of the others'.
 bool one_bead_size(const std::vector<Cell>& cells) {
   double d_lo = std::numeric_limits<double>::infinity(), d_hi = 0.0;
@@ -951,10 +1038,12 @@ NameResult name_mechanism(const std::vector<NameGroup>& groups, const NameOption
         evaluate(c, groups, cells, held, o, out.reference, fold_theta[c.mechanism]));
   }
   out.observations = out.of(Mechanism::kNone).heldout_observations;
+  const std::optional<std::string> hold_times = score_hold_times(out, groups);
   decide(out, o, one_bead_size(cells));
   out.rmsle =
       before_after(groups, cells, held, out.mechanism, fold_theta[out.mechanism], o, out.reference);
   out.notes = notes_on(cells, o);
+  if (hold_times) out.notes.push_back(*hold_times);
   return out;
 }
 

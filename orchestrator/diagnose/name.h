@@ -23,6 +23,14 @@
 // its first cell, the hold test: Welch's t of (mean ln r_rec - mean ln r_sim - shift_c),
 // r = F(t_c)/F(t0), shift_c from predict_hold_log_shift, as a normal z (at most +-8).
 //
+// Relaxation groups of bead sizes more than 15 % apart add one observation to drainage and to
+// viscoelastic bonds only, the hold-time size test: the slope b of the recordings' ln t50 on
+// ln d (every recording a point, each group's mean diameter), against the exponent each
+// predicts (drainage t_d ~ d^2: 2; a Maxwell element's tau: 0), as a normal z (at most +-8)
+// from Student's t. The model's own holds do not enter: it is the size law of the recorded
+// relaxation time. (t50 within a finite hold t_c grows less than in proportion to the
+// relaxation time once t_c is under ~3 times it, which biases b towards 0.)
+//
 // Fit: weighted least squares of the log residuals (the sum of the observations' z^2) on the
 // training cells, within the prior ranges (NLopt BOBYQA from a fixed grid of starts).
 // Score: the same sum on held-out cells (leave-one-rate-out, leave-one-protocol-out, or in
@@ -85,6 +93,9 @@ struct HoldEvidence {
   double duration_s = 0.0, strain = 0.0;  // t_c and the hold strain
   double rec_mean = 0.0, rec_var = 0.0, sim_mean = 0.0, sim_var = 0.0;
   std::size_t n_rec = 0, n_sim = 0;
+  // The recordings' hold times: ln t50 (time to half the drop over t_c) of those that relax.
+  double rec_log_t50_mean = 0.0, rec_log_t50_var = 0.0;
+  std::size_t n_rec_t50 = 0;
 };
 
 // A rate group of one protocol: the baseline envelope and the recordings.

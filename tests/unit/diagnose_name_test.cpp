@@ -327,6 +327,51 @@ TEST(DiagnoseName, OneBeadSizeTiesDrainageWithViscoelasticBonds) {
   }
 }
 
+TEST(DiagnoseName, HoldTimesGrowingAsTheSquareOfTheDiameterTellDrainageFromMaxwellBonds) {
+  // A relaxation slower than every loading (1000 s at 2.2 mm): drainage and viscoelastic bonds
+  // both give the same uniform stiffening 1 + A at every rate and size, so the loading curves
+  // tie them (by the scores: three batch sizes, no one-size rule). One group per rate and
+  // batch (as with one model campaign per bead size), each with the recordings' hold times:
+  // t50 ~ d^2 (drainage) or the same at every size (Maxwell), 10 % scatter.
+  for (const Mechanism truth : {Mechanism::kDrainage, Mechanism::kViscoelastic}) {
+    const std::vector<NameGroup> pooled = make_set({truth, 0.3, 1000.0}, three_batches(), 99);
+    std::vector<NameGroup> groups;
+    for (const NameGroup& g : pooled) {
+      std::map<std::string, NameGroup> by_batch;
+      for (const ReplicateCurve& r : g.replicates) {
+        auto [it, fresh] = by_batch.try_emplace(r.batch, g);
+        if (fresh) it->second.replicates.clear();
+        it->second.replicates.push_back(r);
+      }
+      for (auto& [batch, b] : by_batch) groups.push_back(std::move(b));
+    }
+    const NameResult loading_only = name_mechanism(groups);
+    ASSERT_TRUE(loading_only.mechanism == Mechanism::kDrainage ||
+                loading_only.mechanism == Mechanism::kViscoelastic)
+        << evidence_table(loading_only);
+    EXPECT_EQ(loading_only.tied.size(), 1u) << evidence_table(loading_only);
+    std::mt19937_64 rng(5);
+    std::normal_distribution<double> normal(0.0, 0.1);
+    for (NameGroup& g : groups) {
+      double log_d = 0.0;
+      for (const ReplicateCurve& r : g.replicates) log_d += std::log(r.diameter_mm);
+      const double d = std::exp(log_d / static_cast<double>(g.replicates.size()));
+      const double t50 =
+          2.0 * (truth == Mechanism::kDrainage ? (d / kDiameterRef) * (d / kDiameterRef) : 1.0);
+      HoldEvidence h;
+      h.n_rec_t50 = 3;
+      h.rec_log_t50_mean = std::log(t50) + normal(rng) / std::sqrt(3.0);
+      h.rec_log_t50_var = 0.01;
+      g.hold = h;  // n_sim = 0: no hold-ratio test, only the hold times
+    }
+    const NameResult r = name_mechanism(groups);
+    EXPECT_EQ(r.mechanism, truth) << to_string(truth) << "\n" << evidence_table(r);
+    EXPECT_TRUE(r.tied.empty()) << to_string(truth) << "\n" << evidence_table(r);
+    ASSERT_FALSE(r.notes.empty());
+    EXPECT_NE(r.notes.back().find("hold-time size test"), std::string::npos) << r.notes.back();
+  }
+}
+
 TEST(DiagnoseName, NamingNeedsSomethingToHoldOut) {
   std::vector<NameGroup> one_rate = make_set(hidden(Mechanism::kDrainage, 0), one_size(), 5);
   one_rate.resize(1);
