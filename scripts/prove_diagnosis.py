@@ -56,9 +56,10 @@ def aging(beta, young, old):
                      parts(old, factor(AGES[1]), batch="old", age=AGES[1])}
 
 
-# A hold test: loaded to 30 % strain, held 1 s (real); every sample kept (the instrument's
+# A hold test: loaded to 30 % strain, held 5 s (real; five times the hidden tau, so that the
+# relaxation's time is measured, not only its amount); every sample kept (the instrument's
 # decimation is by travel) and no ringing (its 20 Hz would be a drift on the hold).
-HOLD = ["--protocol", "relaxation", "--target-strain", "0.3", "--hold-time", "1.0",
+HOLD = ["--protocol", "relaxation", "--target-strain", "0.3", "--hold-time", "5.0",
         "--sample-rate", "5000", "--ringing", "0"]
 
 
@@ -72,7 +73,7 @@ def two_sizes(truth, label, amplitude):
         base = dict(batch="d" + size, replicates=beads)
         out["parts"].append(dict(truth="%s-%s" % (truth, size),
                                  extra=["--start-height", height], **base))
-        out["parts"].append(dict(truth="%s-%s-hold" % (truth, size),
+        out["parts"].append(dict(truth="%s-%s-hold5" % (truth, size),
                                  extra=["--start-height", height], protocol=HOLD, **base))
     return out
 
@@ -126,7 +127,10 @@ PLANS = {
                                     ["--diameter", "1.33", "--diameter-sd", "0.30"], "2.6"),
             "viscoelastic-d": two_sizes("viscoelastic-d", "viscoelastic",
                                         "Maxwell ratio 5 on the water contacts, tau 1 s; "
-                                        "two sizes, 1 s holds"),
+                                        "two sizes, 5 s holds"),
+            "viscoelastic-e": two_sizes("viscoelastic-e", "viscoelastic",
+                                        "Maxwell ratio 2 on the water contacts, tau 1 s; "
+                                        "two sizes, 5 s holds"),
             # (seed 1456 draws a bead of 0.41 mm, below half the mean: the next seed)
             "size_scatter-b": dict(plain("none-b", "size_scatter", "diameter sd 0.22 mm",
                                          ["--diameter", "1.33", "--diameter-sd", "0.22"], "2.3"),
