@@ -20,6 +20,7 @@
 #include <thread>
 
 #include "tests/support/process.h"
+#include "tests/support/truth_curve.h"
 
 namespace tetragel {
 namespace {
@@ -72,19 +73,7 @@ class CalibrationCampaign : public ::testing::Test {
              "--seed", "1", "--out", (dir_ / "truth.h5").string(), "--quiet"})
             .code,
         0);
-    const Exit csv = run({"/usr/bin/python3", "-c", R"PY(
-import json, sys
-import h5py
-with h5py.File(sys.argv[1], "r") as f:
-    strain, force = f["curve/strain"][:], f["curve/force"][:]
-    height = json.loads(f.attrs["derived"])["initial_height"] * 1e3
-with open(sys.argv[2], "w") as out:
-    out.write("compression (mm),force (N)\n")
-    for e, F in zip(strain, force):
-        out.write("%.9g,%.9g\n" % (e * height, F))
-print("%.9g" % height)
-)PY",
-                          (dir_ / "truth.h5").string(), (dir_ / "truth.csv").string()});
+    const Exit csv = test::write_truth_curve(dir_, dir_ / "truth.h5", dir_ / "truth.csv");
     ASSERT_EQ(csv.code, 0) << csv.err;
     const std::string height = csv.out.substr(0, csv.out.find('\n'));
     const Exit synth =

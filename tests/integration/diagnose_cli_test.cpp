@@ -22,6 +22,7 @@
 #include <sstream>
 
 #include "tests/support/process.h"
+#include "tests/support/truth_curve.h"
 
 namespace tetragel {
 namespace {
@@ -83,19 +84,7 @@ class DiagnoseCli : public ::testing::Test {
   // A result's loading curve as compression [mm] and force [N] x scale in `csv`; prints the
   // bead's height [mm].
   static Exit truth_curve(const fs::path& result, const std::string& csv, double scale) {
-    return run({"/usr/bin/python3", "-c", R"PY(
-import json, sys
-import h5py
-with h5py.File(sys.argv[1], "r") as f:
-    strain, force = f["curve/strain"][:], f["curve/force"][:]
-    height = json.loads(f.attrs["derived"])["initial_height"] * 1e3
-with open(sys.argv[2], "w") as out:
-    out.write("compression (mm),force (N)\n")
-    for e, F in zip(strain, force):
-        out.write("%.9g,%.9g\n" % (e * height, F * float(sys.argv[3])))
-print("%.9g" % height)
-)PY",
-                result.string(), (dir_ / csv).string(), std::to_string(scale)});
+    return test::write_truth_curve(dir_, result, dir_ / csv, scale);
   }
 
   // Recordings of the curve in `truth`.csv at `rates` (5 replicates) in the folder `set`.
