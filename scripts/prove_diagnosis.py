@@ -32,9 +32,9 @@ MECHANISMS = ["none", "drainage", "viscoelastic", "compliance", "pre_compression
 # micrometre at slow rates).
 # One recording per bead: --replicates is each truth campaign's beads per rate (a replicate k
 # beyond them would take bead k mod n again).
-INSTRUMENT = ["--max-strain", "0.5", "--sample-rate", "5000", "--decimate",
-              "--force-resolution", "0.0001", "--force-offset-sd", "0.0002",
-              "--force-noise", "0.00003"]
+LOAD_CELL = ["--force-resolution", "0.0001", "--force-offset-sd", "0.0002",
+             "--force-noise", "0.00003"]
+INSTRUMENT = ["--max-strain", "0.5", "--sample-rate", "5000", "--decimate"] + LOAD_CELL
 
 # beta [1/day] of the aging sets; the two batches' ages [days] and their reference (mean).
 AGES = (30.0, 320.0)
@@ -161,12 +161,7 @@ def make_set(args, name, spec):
                 "--seed", str(17 + 1000 * i + sum(map(ord, name)) + spec.get("seed_offset", 0)),
                 "--description", "diagnosis proof set " + name,
                 "--replicates", str(part.get("replicates", args.beads_per_rate))]
-        if "protocol" in part:
-            argv += [a for a in INSTRUMENT if a not in ("--max-strain", "0.5", "--decimate",
-                                                        "--sample-rate", "5000")]
-            argv += part["protocol"]
-        else:
-            argv += INSTRUMENT
+        argv += LOAD_CELL + part["protocol"] if "protocol" in part else INSTRUMENT
         argv += part["extra"]
         if "batch" in part:
             argv += ["--batch", part["batch"]]

@@ -162,9 +162,7 @@ void drop_compared_elsewhere(diagnose::LocateInputs& inputs) {
   const auto compared = [&](const diagnose::PhaseNote& n) {
     if (n.phase != "loading" || n.note.rfind("in the recordings only", 0) != 0) return false;
     for (const diagnose::GroupInput& g : inputs.groups) {
-      if (g.protocol == n.protocol &&
-          std::abs(g.rate_mm_s - n.rate_mm_s) <= 1e-9 * std::max(1.0, n.rate_mm_s))
-        return true;
+      if (g.protocol == n.protocol && stats::same_rate(g.rate_mm_s, n.rate_mm_s)) return true;
     }
     return false;
   };
@@ -229,8 +227,7 @@ int run_diagnose(const DiagnoseArgs& args, const Context& context) {
         const double d = g.sim_size_mm.value_or(0.0);
         for (const Owner& o : owners) {
           if (o.campaign != info.record.name && o.param_set_id == g.param_set_id &&
-              o.protocol == g.protocol &&
-              std::abs(o.rate_mm_s - g.rate_mm_s) <= 1e-9 * std::max(1.0, g.rate_mm_s) &&
+              o.protocol == g.protocol && stats::same_rate(o.rate_mm_s, g.rate_mm_s) &&
               diagnose::same_bead_size(o.size_mm, d))
             throw UsageError("campaigns '" + o.campaign + "' and '" + info.record.name +
                              "' both compare the " + g.protocol +

@@ -11,7 +11,7 @@ namespace tetragel::calibrate {
 
 namespace {
 
-bool same_rate(double a, double b) { return std::abs(a - b) <= 1e-9 * std::max(1.0, std::abs(b)); }
+using stats::same_rate;
 
 recordings::SetAnalysis analyse(store::Database& db, const std::string& set,
                                 const stats::StrainGrid& grid) {

@@ -9,6 +9,8 @@
 #include <sstream>
 #include <tuple>
 
+#include "orchestrator/stats/statistics.h"
+
 namespace tetragel::diagnose {
 
 std::string to_string(StrainExtent extent) {
@@ -403,8 +405,7 @@ void compare_phases(LocateResult& out, const std::vector<PhaseGroupInput>& phase
     // Does the loading branch of the same parameter set, protocol and rate match?
     for (const GroupResult& l : out.groups) {
       if (l.param_set_id == in.param_set_id && l.protocol == in.protocol &&
-          std::abs(l.rate_mm_s - in.rate_mm_s) <= 1e-9 * std::max(1.0, in.rate_mm_s) &&
-          !l.windows.empty())
+          stats::same_rate(l.rate_mm_s, in.rate_mm_s) && !l.windows.empty())
         g.loading_matches = false;
     }
     for (const FamilyResult& f : out.families) {

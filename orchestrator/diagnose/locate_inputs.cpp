@@ -19,7 +19,7 @@ namespace tetragel::diagnose {
 
 namespace {
 
-bool same_rate(double a, double b) { return std::abs(a - b) <= 1e-9 * std::max(1.0, std::abs(b)); }
+using stats::same_rate;
 
 // Model bead sizes within this ratio are one size (the group means of one nominal bead differ
 // by a per cent or two between protocols and seeds).
@@ -215,15 +215,17 @@ std::optional<std::vector<SimulatedTest>> stretched_holds(const std::vector<Simu
   return out;
 }
 
-// ln F(t_c)/F(t0) of both sides, for Name's hold test; nullopt when a side has no positive ratio.
+// ln F(t_c)/F(t0) of both sides and the recordings' ln t50, for Name's hold tests; nullopt when a
+// side has no positive ratio.
 std::optional<HoldEvidence> hold_evidence(const std::vector<recordings::RelaxationMetrics>& sim,
                                           const std::vector<recordings::RelaxationMetrics>& rec,
                                           double duration_s, double strain) {
-  const auto stats = [](const std::vector<recordings::RelaxationMetrics>& side, double& mean,
-                        double& var, std::size_t& n) {
+  // Mean and sample variance (0 for one value) of the logs of the positive values.
+  const auto log_stats = [](const std::vector<double>& values, double& mean, double& var,
+                            std::size_t& n) {
     std::vector<double> logs;
-    for (const recordings::RelaxationMetrics& m : side) {
-      if (m.final_ratio > 0.0) logs.push_back(std::log(m.final_ratio));
+    for (const double v : values) {
+      if (v > 0.0) logs.push_back(std::log(v));
     }
     n = logs.size();
     mean = var = 0.0;
@@ -233,21 +235,22 @@ std::optional<HoldEvidence> hold_evidence(const std::vector<recordings::Relaxati
     for (const double x : logs) var += (x - mean) * (x - mean);
     var = n >= 2 ? var / static_cast<double>(n - 1) : 0.0;
   };
+  const auto final_ratios = [](const std::vector<recordings::RelaxationMetrics>& side) {
+    std::vector<double> out;
+    for (const recordings::RelaxationMetrics& m : side) out.push_back(m.final_ratio);
+    return out;
+  };
   HoldEvidence h;
   h.duration_s = duration_s;
   h.strain = strain;
-  stats(sim, h.sim_mean, h.sim_var, h.n_sim);
-  stats(rec, h.rec_mean, h.rec_var, h.n_rec);
+  log_stats(final_ratios(sim), h.sim_mean, h.sim_var, h.n_sim);
+  log_stats(final_ratios(rec), h.rec_mean, h.rec_var, h.n_rec);
   if (h.n_sim == 0 || h.n_rec == 0) return std::nullopt;
-  std::vector<double> log_t50;
+  std::vector<double> t50;
   for (const recordings::RelaxationMetrics& m : rec) {
-    if (m.t50_s && *m.t50_s > 0.0) log_t50.push_back(std::log(*m.t50_s));
+    if (m.t50_s) t50.push_back(*m.t50_s);
   }
-  h.n_rec_t50 = log_t50.size();
-  for (const double x : log_t50) h.rec_log_t50_mean += x / static_cast<double>(log_t50.size());
-  for (const double x : log_t50)
-    h.rec_log_t50_var += (x - h.rec_log_t50_mean) * (x - h.rec_log_t50_mean);
-  if (log_t50.size() >= 2) h.rec_log_t50_var /= static_cast<double>(log_t50.size() - 1);
+  log_stats(t50, h.rec_log_t50_mean, h.rec_log_t50_var, h.n_rec_t50);
   return h;
 }
 
@@ -452,11 +455,9 @@ LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
       used[k] = true;
     }
     if (matches.empty() || g.n_done == 0) {
-      const std::string none =
-          by_size
-              ? "in the campaign only: no analysed " + g.key.protocol +
-                    " recording at this rate whose diameter is nearest this model's bead"
-              : "in the campaign only: no analysed " + g.key.protocol + " recording at this rate";
+      const std::string none = "in the campaign only: no analysed " + g.key.protocol +
+                               " recording at this rate" +
+                               (by_size ? " whose diameter is nearest this model's bead" : "");
       out.not_compared.push_back({g.key.protocol, "loading", g.key.rate_mm_s,
                                   matches.empty() ? none : "no done realisation"});
       continue;

@@ -144,6 +144,47 @@ constexpr double kOneSizeRatio = 1.15;
 
 double normal_quantile(double p) { return boost::math::quantile(boost::math::normal(), p); }
 
+// Student's t with df degrees of freedom as the normal z of the same tail probability, at most
+// +-kMaxScatterZ (the tests' observations are squared z's; a cap keeps one from drowning all).
+double t_as_z(double t, double df) {
+  const double p = std::clamp(boost::math::cdf(boost::math::students_t(df), t), 1e-15, 1.0 - 1e-15);
+  return std::clamp(normal_quantile(p), -kMaxScatterZ, kMaxScatterZ);
+}
+
+// The weighted least-squares slope of y on x (weight w_k: point k stands for w_k observations
+// at that x) and its standard error from the scatter about the line plus `extra_ss` (the sum of
+// squares within the points, when each is a mean), on sum(w) - 2 degrees of freedom; se is 0 on
+// an exact line.
+struct Slope {
+  double slope = 0.0, se = 0.0, df = 0.0;
+};
+Slope weighted_slope(const std::vector<double>& x, const std::vector<double>& y,
+                     const std::vector<double>& w, double extra_ss = 0.0) {
+  double sw = 0.0, mx = 0.0, my = 0.0;
+  for (std::size_t k = 0; k < x.size(); ++k) {
+    sw += w[k];
+    mx += w[k] * x[k];
+    my += w[k] * y[k];
+  }
+  mx /= sw;
+  my /= sw;
+  double sxx = 0.0, sxy = 0.0;
+  for (std::size_t k = 0; k < x.size(); ++k) {
+    sxx += w[k] * (x[k] - mx) * (x[k] - mx);
+    sxy += w[k] * (x[k] - mx) * (y[k] - my);
+  }
+  Slope out;
+  out.slope = sxy / sxx;
+  double ss = extra_ss;
+  for (std::size_t k = 0; k < x.size(); ++k) {
+    const double e = y[k] - my - out.slope * (x[k] - mx);
+    ss += w[k] * e * e;
+  }
+  out.df = sw - 2.0;
+  out.se = std::sqrt(ss / out.df / sxx);
+  return out;
+}
+
 // Linear interpolation of ln F between grid points; nullopt off the grid or next to a gap.
 std::optional<double> log_force_at(const std::vector<std::optional<double>>& log_f,
                                    const stats::StrainGrid& grid, double strain) {
@@ -421,32 +462,12 @@ void finish_cells(std::vector<Cell>& cells, const std::vector<NameGroup>& groups
 // leaves the recordings' own F ~ d^p in its residuals. Each member's curve is mostly one factor
 // (docs/diagnose.md), so a member is one observation of the regression.
 double diameter_trend_z(const Cell& c, const std::vector<double>& u) {
-  const double n = static_cast<double>(u.size());
-  double mx = 0.0, mu = 0.0;
-  for (std::size_t r = 0; r < u.size(); ++r) {
-    mx += std::log(c.contexts[r].diameter_mm);
-    mu += u[r];
-  }
-  mx /= n;
-  mu /= n;
-  double sxx = 0.0, sxu = 0.0;
-  for (std::size_t r = 0; r < u.size(); ++r) {
-    const double dx = std::log(c.contexts[r].diameter_mm) - mx;
-    sxx += dx * dx;
-    sxu += dx * (u[r] - mu);
-  }
-  const double slope = sxu / sxx;
-  double ss = 0.0;
-  for (std::size_t r = 0; r < u.size(); ++r) {
-    const double e = u[r] - mu - slope * (std::log(c.contexts[r].diameter_mm) - mx);
-    ss += e * e;
-  }
-  const double se = std::sqrt(ss / (n - 2.0) / sxx);
+  std::vector<double> log_d;
+  for (std::size_t r = 0; r < u.size(); ++r) log_d.push_back(std::log(c.contexts[r].diameter_mm));
+  const Slope b = weighted_slope(log_d, u, std::vector<double>(u.size(), 1.0));
   // An exact line: no trend unless the slope is more than roundoff.
-  if (!(se > 0.0)) return std::abs(slope) < 1e-9 ? 0.0 : std::copysign(kMaxScatterZ, slope);
-  const boost::math::students_t t(n - 2.0);
-  const double p = std::clamp(boost::math::cdf(t, slope / se), 1e-15, 1.0 - 1e-15);
-  return std::clamp(normal_quantile(p), -kMaxScatterZ, kMaxScatterZ);
+  if (!(b.se > 0.0)) return std::abs(b.slope) < 1e-9 ? 0.0 : std::copysign(kMaxScatterZ, b.slope);
+  return t_as_z(b.slope / b.se, b.df);
 }
 
 // The cell's observations under a candidate: the mean z^2 of its log residuals and, where they
@@ -518,10 +539,7 @@ CellScore score_cell(const Cell& c, Mechanism m, const std::vector<double>& thet
     const double df =
         (a + b) * (a + b) /
         (a * a / static_cast<double>(h.n_rec - 1) + b * b / static_cast<double>(h.n_sim - 1));
-    const double t = (h.rec_mean - h.sim_mean - shift) / std::sqrt(a + b);
-    const double p =
-        std::clamp(boost::math::cdf(boost::math::students_t(df), t), 1e-15, 1.0 - 1e-15);
-    const double z = std::clamp(normal_quantile(p), -kMaxScatterZ, kMaxScatterZ);
+    const double z = t_as_z((h.rec_mean - h.sim_mean - shift) / std::sqrt(a + b), df);
     s.chi2 += z * z;
   }
   return s;
@@ -628,7 +646,7 @@ Fit fit(const Candidate& c, const std::vector<const Cell*>& cells, const NameOpt
   return best;
 }
 
-bool same_rate(double a, double b) { return std::abs(a - b) <= 1e-9 * std::max(1.0, std::abs(b)); }
+using stats::same_rate;
 
 // The folds: which cells are held out in each.
 std::vector<std::vector<bool>> folds(const std::vector<Cell>& cells, Holdout h) {
@@ -813,7 +831,8 @@ Evidence evaluate(const Candidate& cand, const std::vector<NameGroup>& groups,
 // relaxation groups, its standard error from every recording's scatter about the line (within
 // the groups and between them), and its degrees of freedom.
 struct HoldTimeTrend {
-  double slope = 0.0, se = 0.0, df = 0.0, d_lo_mm = 0.0, d_hi_mm = 0.0;
+  Slope b;
+  double d_lo_mm = 0.0, d_hi_mm = 0.0;
   std::size_t groups = 0, recordings = 0;
 };
 
@@ -837,31 +856,10 @@ std::optional<HoldTimeTrend> hold_time_trend(const std::vector<NameGroup>& group
   t.d_lo_mm = std::exp(*std::min_element(x.begin(), x.end()));
   t.d_hi_mm = std::exp(*std::max_element(x.begin(), x.end()));
   if (t.d_hi_mm < kOneSizeRatio * t.d_lo_mm) return std::nullopt;
-  double sn = 0.0, mx = 0.0, my = 0.0;
-  for (std::size_t k = 0; k < x.size(); ++k) {
-    sn += n[k];
-    mx += n[k] * x[k];
-    my += n[k] * y[k];
-  }
-  mx /= sn;
-  my /= sn;
-  double sxx = 0.0, sxy = 0.0;
-  for (std::size_t k = 0; k < x.size(); ++k) {
-    sxx += n[k] * (x[k] - mx) * (x[k] - mx);
-    sxy += n[k] * (x[k] - mx) * (y[k] - my);
-  }
-  t.slope = sxy / sxx;
-  double between = 0.0;
-  for (std::size_t k = 0; k < x.size(); ++k) {
-    const double e = y[k] - my - t.slope * (x[k] - mx);
-    between += n[k] * e * e;
-  }
-  t.df = sn - 2.0;
-  if (t.df < 1.0) return std::nullopt;
-  t.se = std::sqrt((within + between) / t.df / sxx);
-  if (!(t.se > 0.0)) return std::nullopt;
+  t.b = weighted_slope(x, y, n, within);
+  if (t.b.df < 1.0 || !(t.b.se > 0.0)) return std::nullopt;
   t.groups = x.size();
-  t.recordings = static_cast<std::size_t>(sn);
+  t.recordings = static_cast<std::size_t>(t.b.df + 2.0);
   return t;
 }
 
@@ -872,17 +870,14 @@ std::optional<std::string> score_hold_times(NameResult& out, const std::vector<N
   std::ostringstream note;
   note << "hold-time size test: ln t50 of " << t->recordings << " recorded holds in " << t->groups
        << " relaxation groups (bead diameters " << t->d_lo_mm << "-" << t->d_hi_mm
-       << " mm) grows as d^b, b = " << t->slope << " +- " << t->se
+       << " mm) grows as d^b, b = " << t->b.slope << " +- " << t->b.se
        << " (drainage predicts 2, viscoelastic bonds 0); z";
   for (Evidence& e : out.evidence) {
     if (!e.applicable ||
         (e.mechanism != Mechanism::kDrainage && e.mechanism != Mechanism::kViscoelastic))
       continue;
     const double predicted = e.mechanism == Mechanism::kDrainage ? 2.0 : 0.0;
-    const double p =
-        std::clamp(boost::math::cdf(boost::math::students_t(t->df), (t->slope - predicted) / t->se),
-                   1e-15, 1.0 - 1e-15);
-    const double z = std::clamp(normal_quantile(p), -kMaxScatterZ, kMaxScatterZ);
+    const double z = t_as_z((t->b.slope - predicted) / t->b.se, t->b.df);
     e.heldout_chi2 += z * z;
     ++e.heldout_observations;
     const double n = static_cast<double>(e.heldout_observations);

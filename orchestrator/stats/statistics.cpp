@@ -172,4 +172,6 @@ std::vector<std::pair<std::string, double>> table4_scalars(const ResultFile& r) 
   return out;
 }
 
+bool same_rate(double a, double b) { return std::abs(a - b) <= 1e-9 * std::max(1.0, std::abs(b)); }
+
 }  // namespace tetragel::stats

@@ -33,6 +33,9 @@ struct StrainGrid {
   static StrainGrid spanning(double start, double stop, double step);
 };
 
+// Two rates [mm/s] are the same within 1e-9 relative (rates come back from JSON and SQLite).
+bool same_rate(double a, double b);
+
 // Linear interpolation of y(x) at `at`, x increasing; NaN outside [x.front(), x.back()] or where a
 // neighbouring y is NaN. An `at` within 1e-9 of a node takes that node's value (grids written by
 // accumulating a step differ from the exact multiples by a few ulps).

@@ -25,11 +25,12 @@ TEST(DiagnosisProof, SmallPlanNamesWhatItCanAndNothingFalse) {
   const fs::path dir = fs::temp_directory_path() / ("tetragel_proof_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
+  // The harness's output goes to dir/out.txt and dir/err.txt, not into the source tree (the
+  // script finds the project from its own path).
   const test::Exit e = test::run_in(
-      TETRAGEL_SOURCE_DIR,
-      {"/usr/bin/python3", std::string(TETRAGEL_SOURCE_DIR) + "/scripts/prove_diagnosis.py",
-       "--plan", "small", "--db", (dir / "tetragel.db").string(), "--bin",
-       std::string(TETRAGEL_BINARY_DIR) + "/bin", "--workers", "2"});
+      dir, {"/usr/bin/python3", std::string(TETRAGEL_SOURCE_DIR) + "/scripts/prove_diagnosis.py",
+            "--plan", "small", "--db", (dir / "tetragel.db").string(), "--bin",
+            std::string(TETRAGEL_BINARY_DIR) + "/bin", "--workers", "2"});
   ASSERT_EQ(e.code, 0) << e.out << e.err;
   const Json summary = Json::parse(test::read_text(dir / "proof.json"));
   const auto set = [&](const std::string& name) -> const Json& {
