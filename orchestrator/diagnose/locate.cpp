@@ -384,6 +384,87 @@ bool both_relax(const PhaseGroupInput& g, const PhaseOptions& o) {
   return true;
 }
 
+// The phase families (locate.h, PhaseFamilyResult): every metric compared in two or more groups
+// of one parameter set, protocol and phase, pooled; a significant family is located across its
+// rates (rate nullopt), "only in holds" when every group's loading branch matches.
+void pool_phase_families(LocateResult& out) {
+  std::map<std::tuple<std::string, std::string, std::string, std::string>, PhaseFamilyResult> of;
+  for (std::size_t i = 0; i < out.phase_groups.size(); ++i) {
+    const PhaseGroupResult& g = out.phase_groups[i];
+    for (const PhaseMetricResult& m : g.metrics) {
+      if (!m.compared || !(m.se > 0.0)) continue;
+      PhaseFamilyResult& f = of[{g.param_set_id, g.protocol, g.phase, m.metric.name}];
+      f.param_set_id = g.param_set_id;
+      f.protocol = g.protocol;
+      f.phase = g.phase;
+      f.metric = m.metric.name;
+      f.groups.push_back(i);
+    }
+  }
+  std::vector<PhaseFamilyResult> families;
+  for (auto& [key, f] : of) {
+    if (f.groups.size() >= 2) families.push_back(std::move(f));
+  }
+  if (families.empty()) return;
+  const double p = 1.0 - out.options.alpha / (2.0 * static_cast<double>(families.size()));
+  for (PhaseFamilyResult& f : families) {
+    const PhaseMetric* metric = nullptr;
+    std::vector<const PhaseMetricResult*> members;
+    for (const std::size_t i : f.groups) {
+      for (const PhaseMetricResult& m : out.phase_groups[i].metrics) {
+        if (m.metric.name == f.metric) members.push_back(&m);
+      }
+    }
+    // Equal weights: weights 1 / se_g^2 estimated from 3-4 replicates per side favour the
+    // groups whose scatter came out small and make the test anti-conservative (8 % false alarms
+    // at alpha 5 % in diagnose_phases_test); the plain mean of the differences is not.
+    const double k = static_cast<double>(members.size());
+    double variance = 0.0, denominator = 0.0, sum = 0.0, sim = 0.0, rec = 0.0;
+    for (const PhaseMetricResult* m : members) {
+      const double v = m->se * m->se / (k * k);
+      sum += m->difference;
+      sim += m->metric.simulated.mean;
+      rec += m->metric.recorded.mean;
+      variance += v;
+      denominator += v * v / m->df;
+      metric = &m->metric;
+    }
+    f.difference = sum / k;
+    f.se = std::sqrt(variance);
+    f.df = denominator > 0.0 ? variance * variance / denominator : 1e9;
+    f.z = f.difference / f.se;
+    f.z_crit = t_quantile(f.df, p);
+    f.significant = std::abs(f.z) > f.z_crit;
+    f.direction = f.difference > 0.0 ? metric->sim_higher : metric->sim_lower;
+    if (metric->log_scale) {
+      f.ratio = std::exp(f.difference);
+    } else if (rec != 0.0) {
+      f.ratio = sim / rec;
+    }
+    if (!f.significant) continue;
+    Located l;
+    l.param_set_id = f.param_set_id;
+    l.protocol = f.protocol;
+    l.phase = f.phase;
+    l.window_lo = out.phase_groups[f.groups.front()].window_lo;
+    l.window_hi = out.phase_groups[f.groups.front()].window_hi;
+    l.only_in_phase = true;
+    for (const std::size_t i : f.groups) {
+      const PhaseGroupResult& g = out.phase_groups[i];
+      l.window_lo = std::min(l.window_lo, g.window_lo);
+      l.window_hi = std::max(l.window_hi, g.window_hi);
+      l.window_unit = g.window_unit;
+      l.only_in_phase = l.only_in_phase && g.loading_matches;
+    }
+    l.pattern = f.direction;
+    l.mean_ratio = f.ratio.value_or(std::nan(""));
+    l.max_abs_z = std::abs(f.z);
+    l.metric = f.metric;
+    out.located.push_back(l);
+  }
+  out.phase_families = std::move(families);
+}
+
 void compare_phases(LocateResult& out, const std::vector<PhaseGroupInput>& phases) {
   const PhaseOptions& o = out.phase_options;
   for (const PhaseGroupInput& in : phases) {
@@ -440,6 +521,7 @@ void compare_phases(LocateResult& out, const std::vector<PhaseGroupInput>& phase
       out.located.push_back(l);
     }
   }
+  pool_phase_families(out);
 }
 
 }  // namespace

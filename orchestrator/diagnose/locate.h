@@ -19,7 +19,10 @@
 // Hold and unloading phases (relaxation and cyclic tests): per group and scalar metric (the
 // recordings' relaxation and cycle metrics, computed for both sides by phase_metrics.h), z of
 // the difference of the means on the metric's scale, Bonferroni over every phase metric
-// compared.
+// compared; and per family (parameter set x protocol x phase x metric, two or more groups) the
+// mean of the groups' differences, Welch-Satterthwaite df, tested at
+// alpha / (2 x phase families): holds that each relax a little more than the model, none
+// significant alone, are one finding together.
 #include <cstddef>
 #include <optional>
 #include <string>
@@ -198,6 +201,18 @@ struct PhaseGroupResult {
   std::vector<std::string> notes;
 };
 
+// A phase metric across the k groups of a family (parameter set x protocol x phase x metric):
+// D = sum_g d_g / k, se(D)^2 = sum_g se_g^2 / k^2, and the Welch-Satterthwaite df of that
+// combination of the groups' variance estimates (equal weights: locate.cpp says why).
+struct PhaseFamilyResult {
+  std::string param_set_id, protocol, phase, metric;
+  std::vector<std::size_t> groups;  // indices into LocateResult::phase_groups (metric compared)
+  double difference = 0.0, se = 0.0, df = 0.0, z = 0.0, z_crit = 0.0;
+  bool significant = false;
+  Pattern direction = Pattern::kNone;  // the sign's pattern, whether significant or not
+  std::optional<double> ratio;         // exp(D) on the log scale; the weighted sim / rec otherwise
+};
+
 struct Located {
   std::optional<double> rate_mm_s;  // nullopt: a finding across rates (pooled or trend)
   std::string param_set_id, protocol, phase;
@@ -223,6 +238,7 @@ struct LocateResult {
   PhaseOptions phase_options;
   std::vector<PhaseGroupResult> phase_groups;
   std::size_t phase_tests = 0;
+  std::vector<PhaseFamilyResult> phase_families;
   bool significant() const { return !located.empty(); }
 };
 

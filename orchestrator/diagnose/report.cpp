@@ -8,6 +8,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "orchestrator/stats/statistics.h"
+
 namespace tetragel::diagnose {
 
 namespace {
@@ -258,6 +260,49 @@ std::string phase_finding(const PhaseGroupResult& g, const PhaseOptions& o) {
   return s + " [" + tag + "].";
 }
 
+// One sentence for a significant phase family, e.g. "relaxation hold across 0.1–0.3 mm/s (4
+// groups, none significant on its own), F(t_c)/F(t0): relaxation too small, the model 96.3 %
+// against 62.1 % (mean over the groups), pooled z = 5.2 (critical 2.6); only in holds".
+std::string phase_family_finding(const LocateResult& result, const PhaseFamilyResult& f) {
+  std::vector<double> rates;
+  std::size_t alone = 0;
+  double sim = 0.0, rec = 0.0, k = 0.0;
+  const PhaseMetric* metric = nullptr;
+  bool loading_matches = true;
+  for (const std::size_t i : f.groups) {
+    const PhaseGroupResult& g = result.phase_groups[i];
+    rates.push_back(g.rate_mm_s);
+    loading_matches = loading_matches && g.loading_matches;
+    const PhaseMetricResult* m = metric_named(g, f.metric);
+    if (!m) continue;
+    metric = &m->metric;
+    if (m->significant) ++alone;
+    sim += m->metric.simulated.mean;
+    rec += m->metric.recorded.mean;
+    k += 1.0;
+  }
+  std::sort(rates.begin(), rates.end());
+  std::string s =
+      f.protocol + " " + f.phase + " across " + fmt(rates.front()) +
+      (stats::same_rate(rates.front(), rates.back()) ? std::string("")
+                                                     : std::string("–") + fmt(rates.back())) +
+      " mm/s (" + std::to_string(f.groups.size()) + " groups, " +
+      (alone == 0 ? std::string("none") : std::to_string(alone)) + " significant on its own)";
+  if (metric) {
+    MetricSummary ws = metric->simulated, wr = metric->recorded;
+    ws.mean = sim / k;
+    wr.mean = rec / k;
+    s += ", " + metric->label + ": " + to_string(f.direction) + ", the model " +
+         metric_value(*metric, ws) + " against " + metric_value(*metric, wr) +
+         " (mean over the groups)";
+  }
+  s += ", pooled z = " + fmt(f.z) + " (critical " + fmt(f.z_crit) + ")";
+  s += loading_matches ? "; only in " + std::string(f.phase == "hold" ? "holds" : "unloading") +
+                             ": the loading branches match"
+                       : "; the loading branches differ too";
+  return s + " [" + to_string(f.direction) + ", across rates].";
+}
+
 }  // namespace
 
 std::vector<std::string> findings_in_words(const LocateResult& result) {
@@ -324,6 +369,10 @@ std::vector<std::string> findings_in_words(const LocateResult& result) {
     if (std::any_of(g.metrics.begin(), g.metrics.end(),
                     [](const PhaseMetricResult& m) { return m.significant; }))
       out.push_back(phase_finding(g, result.phase_options));
+  }
+  for (const PhaseFamilyResult& f : result.phase_families) {
+    if (!f.significant) continue;
+    out.push_back(phase_family_finding(result, f));
   }
   if (out.empty()) {
     out.push_back(
@@ -440,6 +489,24 @@ Json report_json(const LocateResult& r, const ReportContext& c, const Diagnosis*
                         {"heterogeneity_p", opt(f.heterogeneity_p)},
                         {"z_crit_across", f.z_crit_across}});
   }
+  Json phase_families = Json::array();
+  for (const PhaseFamilyResult& f : r.phase_families) {
+    Json rates = Json::array();
+    for (const std::size_t i : f.groups) rates.push_back(r.phase_groups[i].rate_mm_s);
+    phase_families.push_back({{"protocol", f.protocol},
+                              {"phase", f.phase},
+                              {"metric", f.metric},
+                              {"param_set_id", f.param_set_id},
+                              {"rates", rates},
+                              {"difference", f.difference},
+                              {"se", f.se},
+                              {"df", f.df},
+                              {"z", f.z},
+                              {"z_crit", f.z_crit},
+                              {"significant", f.significant},
+                              {"pattern", to_string(f.direction)},
+                              {"ratio", opt(f.ratio)}});
+  }
   Json not_compared = Json::array();
   for (const PhaseNote& n : c.not_compared) {
     not_compared.push_back(
@@ -531,6 +598,7 @@ Json report_json(const LocateResult& r, const ReportContext& c, const Diagnosis*
           {"located", located},
           {"groups", groups},
           {"families", families},
+          {"phase_families", phase_families},
           {"phase_groups", phase_groups},
           {"not_compared", not_compared},
           {"rule",

@@ -5,6 +5,7 @@
 // closed forms.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <random>
@@ -115,7 +116,7 @@ TEST(DiagnosePhases, AModelThatDoesNotRelaxIsLocatedInTheHold) {
   const std::string text = report_text(r, rcx);
   EXPECT_NE(text.find("F(t_c)/F(t0)"), std::string::npos) << text;
   EXPECT_NE(text.find("1 hold and unloading metrics"), std::string::npos) << text;
-  ASSERT_EQ(words.size(), 1u);
+  ASSERT_EQ(words.size(), 1u) << words[0] << " | " << words[1];  // nothing else located
   EXPECT_NE(words[0].find("relaxation hold at 3 mm/s (ε = 0.3)"), std::string::npos) << words[0];
   EXPECT_NE(words[0].find("the model does not relax"), std::string::npos) << words[0];
   EXPECT_NE(words[0].find("the recordings relax to 6"), std::string::npos) << words[0];
@@ -157,6 +158,83 @@ TEST(DiagnosePhases, AMatchingHoldIsNotLocated) {
     EXPECT_TRUE(r.located.empty()) << "seed " << seed;
     EXPECT_NE(findings_in_words(r)[0].find("every hold and unloading metric"), std::string::npos);
   }
+}
+
+// Four hold groups (two rates x two bead sizes' parameter set, here one), the recordings
+// relaxing a little more than the model in each, never significant alone: the family's pooled
+// difference is the mean of the groups', with the Welch-Satterthwaite df, and locates the hold
+// across rates.
+TEST(DiagnosePhases, HoldsThatEachRelaxALittleMoreArePooledAcrossRates) {
+  std::vector<PhaseGroupInput> groups;
+  for (unsigned k = 0; k < 4; ++k) {
+    PhaseGroupInput g =
+        hold_group(holds(4, 0.96, 0.02, 1.4, 0.3, 40 + k), holds(4, 0.80, 0.20, 1.4, 0.3, 50 + k));
+    g.rate_mm_s = k % 2 == 0 ? 0.1 : 0.3;
+    groups.push_back(g);
+  }
+  const LocateResult r = locate({}, groups);
+  double sum = 0.0, variance = 0.0, denominator = 0.0;
+  for (const PhaseGroupResult& g : r.phase_groups) {
+    for (const PhaseMetricResult& m : g.metrics) {
+      if (m.metric.name != "final_ratio") continue;
+      ASSERT_TRUE(m.compared);
+      EXPECT_FALSE(m.significant) << "z " << m.z << " z_crit " << m.z_crit;
+      sum += m.difference / 4.0;
+      variance += m.se * m.se / 16.0;
+      denominator += (m.se * m.se / 16.0) * (m.se * m.se / 16.0) / m.df;
+    }
+  }
+  const PhaseFamilyResult* family = nullptr;
+  for (const PhaseFamilyResult& f : r.phase_families) {
+    if (f.metric == "final_ratio") family = &f;
+  }
+  ASSERT_NE(family, nullptr);
+  EXPECT_EQ(family->groups.size(), 4u);
+  EXPECT_NEAR(family->difference, sum, 1e-12);
+  EXPECT_NEAR(family->se, std::sqrt(variance), 1e-12);
+  EXPECT_NEAR(family->df, variance * variance / denominator, 1e-9);
+  EXPECT_TRUE(family->significant) << "z " << family->z << " z_crit " << family->z_crit;
+  EXPECT_EQ(family->direction, Pattern::kRelaxationTooSmall);
+  bool across = false;
+  for (const Located& l : r.located) {
+    if (!l.rate_mm_s && l.phase == "hold" && l.metric == "final_ratio") {
+      across = true;
+      EXPECT_EQ(l.pattern, Pattern::kRelaxationTooSmall);
+      EXPECT_TRUE(l.only_in_phase);
+      EXPECT_NEAR(l.max_abs_z, std::abs(family->z), 1e-12);
+    }
+  }
+  EXPECT_TRUE(across);
+  const std::vector<std::string> words = findings_in_words(r);
+  ASSERT_EQ(words.size(), 1u) << words[0] << " | " << words[1];  // nothing else located
+  EXPECT_NE(words[0].find("across 0.1–0.3 mm/s (4 groups, none significant on its own)"),
+            std::string::npos)
+      << words[0];
+  const nlohmann::json j = report_json(r, {}, nullptr);
+  ASSERT_FALSE(j.at("phase_families").empty());
+  EXPECT_EQ(j.at("mechanism"), nullptr);  // located: Name decides (not run here)
+}
+
+// The same distribution on both sides in four groups of 4 + 4 holds: the pooled families (one
+// test per metric, Bonferroni over the families at alpha = 0.05) locate something across rates
+// on at most alpha of the seeds — 400 seeds, at most 30 (7.5 %: 0.05 plus 2.3 binomial sd).
+TEST(DiagnosePhases, MatchingHoldsArePooledAtTheFamilyWiseRate) {
+  int false_alarms = 0;
+  for (unsigned seed = 0; seed < 400; ++seed) {
+    std::vector<PhaseGroupInput> groups;
+    for (unsigned k = 0; k < 4; ++k) {
+      groups.push_back(hold_group(holds(4, 0.80, 0.10, 1.4, 0.2, 1000 + seed * 10 + k),
+                                  holds(4, 0.80, 0.10, 1.4, 0.2, 1000 + seed * 10 + k + 5)));
+      groups.back().rate_mm_s = k % 2 == 0 ? 0.1 : 0.3;
+    }
+    const LocateResult r = locate({}, groups);
+    ASSERT_EQ(r.phase_families.size(), 4u);  // F(t_c)/F(t0), t50, t80, stretched tau
+    if (std::any_of(r.located.begin(), r.located.end(),
+                    [](const Located& l) { return !l.rate_mm_s; }))
+      ++false_alarms;
+  }
+  EXPECT_LE(false_alarms, 30);
+  RecordProperty("false_alarms_of_400", false_alarms);
 }
 
 TEST(DiagnosePhases, OneRealisationUsesTheRecordingsScatterOnly) {
