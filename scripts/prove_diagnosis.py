@@ -63,16 +63,17 @@ HOLD = ["--protocol", "relaxation", "--target-strain", "0.3", "--hold-time", "5.
         "--sample-rate", "5000", "--ringing", "0"]
 
 
-def two_sizes(truth, label, amplitude):
+def two_sizes(truth, label, amplitude, monotonic_06=None):
     """Monotonic and hold recordings of two bead sizes (diameter ratios 0.6 and 0.75), each size
-    diagnosed against the model of its size."""
+    diagnosed against the model of its size; monotonic_06 names a one-size truth of the same
+    mechanism whose beads stand for the 0.6 bead's monotonic part."""
     out = {"label": label, "amplitude": amplitude, "parts": [],
            "models": ["proof-model", "proof-model-0.75", "proof-model-hold-0.6",
                       "proof-model-hold-0.75"]}
     for size, beads, height in (("0.6", 4, "1.5"), ("0.75", 3, "2.0")):
         base = dict(batch="d" + size, replicates=beads)
-        out["parts"].append(dict(truth="%s-%s" % (truth, size),
-                                 extra=["--start-height", height], **base))
+        monotonic = monotonic_06 if size == "0.6" and monotonic_06 else "%s-%s" % (truth, size)
+        out["parts"].append(dict(truth=monotonic, extra=["--start-height", height], **base))
         out["parts"].append(dict(truth="%s-%s-hold5" % (truth, size),
                                  extra=["--start-height", height], protocol=HOLD, **base))
     return out
@@ -131,6 +132,14 @@ PLANS = {
             "viscoelastic-e": two_sizes("viscoelastic-e", "viscoelastic",
                                         "Maxwell ratio 2 on the water contacts, tau 1 s; "
                                         "two sizes, 5 s holds"),
+            # viscoelastic-a and -b's mechanism (the network's bonds) at two sizes with holds:
+            # the one-size monotonic sets above show nothing beyond the scatter.
+            "viscoelastic-f": two_sizes("viscoelastic-f", "viscoelastic",
+                                        "Maxwell ratio 5 on the network bonds, tau 1 s; "
+                                        "two sizes, 5 s holds", "viscoelastic-a"),
+            "viscoelastic-g": two_sizes("viscoelastic-g", "viscoelastic",
+                                        "Maxwell ratio 3 on the network bonds, tau 0.3 s; "
+                                        "two sizes, 5 s holds", "viscoelastic-b"),
             # (seed 1456 draws a bead of 0.41 mm, below half the mean: the next seed)
             "size_scatter-b": dict(plain("none-b", "size_scatter", "diameter sd 0.22 mm",
                                          ["--diameter", "1.33", "--diameter-sd", "0.22"], "2.3"),
