@@ -148,6 +148,27 @@ bool found(const LocateResult& r, const Diagnosis* d) {
   return r.significant() || (named(d) && d->name.mechanism != Mechanism::kNone);
 }
 
+// When Name keeps "none" but the recordings relax more on hold than the model while every
+// loading branch matches: only a time-dependent mechanism relaxes on hold, and the surrogates of
+// both (name.h) tie the hold's relaxation to a rate stiffening of the loading, which the loading
+// curves do not show. Said, so that "none" is not read as "nothing is missing".
+std::string hold_only_caveat(const LocateResult& r) {
+  const bool hold_only =
+      std::any_of(r.located.begin(), r.located.end(),
+                  [](const Located& l) {
+                    return l.phase == "hold" && l.pattern == Pattern::kRelaxationTooSmall;
+                  }) &&
+      std::all_of(r.located.begin(), r.located.end(),
+                  [](const Located& l) { return l.phase == "hold" && l.only_in_phase; });
+  if (!hold_only) return "";
+  return "; but the recordings relax more on hold than the model while the loading matches at "
+         "every rate: only a time-dependent mechanism (drainage or viscoelastic bonds) relaxes on "
+         "hold, and the surrogates of both tie that relaxation to a rate stiffening of the "
+         "loading that these loading curves do not show (a bead whose loading force is set by "
+         "its rearrangements can relax on hold without it); the missing physics is time-dependent, "
+         "its kind is not named";
+}
+
 }  // namespace
 
 std::string verdict_in_words(const LocateResult& result, const Diagnosis& d) {
@@ -167,7 +188,7 @@ std::string verdict_in_words(const LocateResult& result, const Diagnosis& d) {
   s += " → ";
   if (n.mechanism == Mechanism::kNone) {
     s += verdict_of(Mechanism::kNone) + " (mechanism none, weight " + fmt(n.confidence, 2) + ")";
-    return s + ".";
+    return s + hold_only_caveat(result) + ".";
   }
   s += verdict_of(n.mechanism);
   for (const Mechanism m : n.tied) s += ", or " + verdict_of(m);

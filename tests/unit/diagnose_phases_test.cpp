@@ -213,6 +213,19 @@ TEST(DiagnosePhases, HoldsThatEachRelaxALittleMoreArePooledAcrossRates) {
   const nlohmann::json j = report_json(r, {}, nullptr);
   ASSERT_FALSE(j.at("phase_families").empty());
   EXPECT_EQ(j.at("mechanism"), nullptr);  // located: Name decides (not run here)
+
+  // Name keeping "none" on holds-only relaxation: the verdict says that the missing physics is
+  // time-dependent, of a kind not named; not when a loading branch differs too.
+  Diagnosis none;
+  none.name.possible = true;
+  none.name.mechanism = Mechanism::kNone;
+  none.name.confidence = 0.6;
+  EXPECT_NE(verdict_in_words(r, none).find("the missing physics is time-dependent"),
+            std::string::npos)
+      << verdict_in_words(r, none);
+  LocateResult also_loading = r;
+  also_loading.located.front().only_in_phase = false;
+  EXPECT_EQ(verdict_in_words(also_loading, none).find("time-dependent"), std::string::npos);
 }
 
 // The same distribution on both sides in four groups of 4 + 4 holds: the pooled families (one
