@@ -309,11 +309,12 @@ def main():
              "|---|" + "---|" * len(columns)]
     for t in labels:
         lines.append("| %s | " % t + " | ".join(str(matrix[t][c] or "") for c in columns) + " |")
-    lines += ["", "| set | amplitude | named | confidence | concealed at every rate (max z / z_crit) "
-              "| held-out RMSLE before -> after (relative; log1p) |", "|---|---|---|---|---|---|"]
+    lines += ["", "| set | amplitude | located (entries) | named | confidence | concealed at every "
+              "rate (max z / z_crit) | held-out RMSLE before -> after (relative; log1p) |",
+              "|---|---|---|---|---|---|---|"]
     for r in results.values():
-        lines.append("| %s | %s | %s | %.2f | %s (%.1f / %.1f) | %.3f -> %.3f; %.4f -> %.4f |" % (
-            r["set"], r["amplitude"], r["named"], r["confidence"] or 0.0,
+        lines.append("| %s | %s | %d | %s | %.2f | %s (%.1f / %.1f) | %.3f -> %.3f; %.4f -> %.4f |" % (
+            r["set"], r["amplitude"], r["located"], r["named"], r["confidence"] or 0.0,
             "yes" if r["concealed"] else "no", r["max_abs_z_single_rate"],
             r["z_crit_single_rate"] or 0.0, r["before_relative"] or 0.0,
             r["after_relative"] or 0.0, r["before_log1p"] or 0.0, r["after_log1p"] or 0.0))

@@ -430,6 +430,8 @@ void pool_phase_families(LocateResult& out) {
       metric = &m->metric;
     }
     f.difference = sum / k;
+    f.simulated_mean = sim / k;
+    f.recorded_mean = rec / k;
     f.se = std::sqrt(variance);
     f.df = denominator > 0.0 ? variance * variance / denominator : 1e9;
     f.z = f.difference / f.se;

@@ -210,7 +210,9 @@ struct PhaseFamilyResult {
   double difference = 0.0, se = 0.0, df = 0.0, z = 0.0, z_crit = 0.0;
   bool significant = false;
   Pattern direction = Pattern::kNone;  // the sign's pattern, whether significant or not
-  std::optional<double> ratio;         // exp(D) on the log scale; the weighted sim / rec otherwise
+  std::optional<double> ratio;         // exp(D) on the log scale; mean sim / mean rec otherwise
+  // The sides' group means averaged over the groups, on the comparison scale.
+  double simulated_mean = 0.0, recorded_mean = 0.0;
 };
 
 struct Located {

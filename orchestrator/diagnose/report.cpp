@@ -287,7 +287,6 @@ std::string phase_finding(const PhaseGroupResult& g, const PhaseOptions& o) {
 std::string phase_family_finding(const LocateResult& result, const PhaseFamilyResult& f) {
   std::vector<double> rates;
   std::size_t alone = 0;
-  double sim = 0.0, rec = 0.0, k = 0.0;
   const PhaseMetric* metric = nullptr;
   bool loading_matches = true;
   for (const std::size_t i : f.groups) {
@@ -298,9 +297,6 @@ std::string phase_family_finding(const LocateResult& result, const PhaseFamilyRe
     if (!m) continue;
     metric = &m->metric;
     if (m->significant) ++alone;
-    sim += m->metric.simulated.mean;
-    rec += m->metric.recorded.mean;
-    k += 1.0;
   }
   std::sort(rates.begin(), rates.end());
   std::string s =
@@ -310,11 +306,11 @@ std::string phase_family_finding(const LocateResult& result, const PhaseFamilyRe
       " mm/s (" + std::to_string(f.groups.size()) + " groups, " +
       (alone == 0 ? std::string("none") : std::to_string(alone)) + " significant on its own)";
   if (metric) {
-    MetricSummary ws = metric->simulated, wr = metric->recorded;
-    ws.mean = sim / k;
-    wr.mean = rec / k;
+    MetricSummary sim = metric->simulated, rec = metric->recorded;
+    sim.mean = f.simulated_mean;
+    rec.mean = f.recorded_mean;
     s += ", " + metric->label + ": " + to_string(f.direction) + ", the model " +
-         metric_value(*metric, ws) + " against " + metric_value(*metric, wr) +
+         metric_value(*metric, sim) + " against " + metric_value(*metric, rec) +
          " (mean over the groups)";
   }
   s += ", pooled z = " + fmt(f.z) + " (critical " + fmt(f.z_crit) + ")";
@@ -526,7 +522,9 @@ Json report_json(const LocateResult& r, const ReportContext& c, const Diagnosis*
                               {"z_crit", f.z_crit},
                               {"significant", f.significant},
                               {"pattern", to_string(f.direction)},
-                              {"ratio", opt(f.ratio)}});
+                              {"ratio", opt(f.ratio)},
+                              {"simulated_mean", f.simulated_mean},
+                              {"recorded_mean", f.recorded_mean}});
   }
   Json not_compared = Json::array();
   for (const PhaseNote& n : c.not_compared) {
