@@ -127,31 +127,34 @@ def main():
         print()
         return
     holds = [r for r in results if r.get("hold")]
-    results = [r for r in results if not r.get("hold")]
+    curves = [r for r in results if not r.get("hold")]
     if holds:
-        print("| truth (hold) | rate [mm/s] | beads | ln F(t0) with / without +- se | F(end)/F(t0) "
-              "with | without | difference se |")
-        print("|---|---|---|---|---|---|---|")
-        for r in holds:
-            for row in r["rates"]:
-                print("| %s | %g | %d | %+.3f +- %.3f | %.3f | %.3f | %.3f |" % (
-                    r["truth"], row["rate_mm_s"], row["beads"], row["log_f0_ratio"],
-                    row["log_f0_ratio_se"], row["kept_with"], row["kept_without"],
-                    row["kept_difference_se"]))
-        print()
-    if not results:
-        return
-    print("| truth | rate [mm/s] | beads | effect: mean ln(F_with / F_without) +- se | bead-to-bead s "
-          "of the effect | baseline s of ln F |")
-    print("|---|---|---|---|---|---|")
-    for r in results:
-        for row in r["rates"]:
-            print("| %s | %g | %d | %+.3f +- %.3f | %.3f | %.3f |" % (
-                r["truth"], row["rate_mm_s"], row["beads"], row["effect"], row["se"],
-                row["bead_to_bead"], row["baseline_s_lnF"]))
-        print("| %s | all | %d | %+.3f +- %.3f | | %.3f |" % (
-            r["truth"], r["beads"], r["effect"], r["se"], r["baseline_s_lnF"]))
+        markdown(["truth (hold)", "rate [mm/s]", "beads", "ln F(t0) with / without +- se",
+                  "F(end)/F(t0) with", "without", "difference se"],
+                 [[r["truth"], "%g" % w["rate_mm_s"], str(w["beads"]),
+                   "%+.3f +- %.3f" % (w["log_f0_ratio"], w["log_f0_ratio_se"]),
+                   "%.3f" % w["kept_with"], "%.3f" % w["kept_without"],
+                   "%.3f" % w["kept_difference_se"]] for r in holds for w in r["rates"]])
+    if curves:
+        rows = []
+        for r in curves:
+            rows += [[r["truth"], "%g" % w["rate_mm_s"], str(w["beads"]),
+                      "%+.3f +- %.3f" % (w["effect"], w["se"]), "%.3f" % w["bead_to_bead"],
+                      "%.3f" % w["baseline_s_lnF"]] for w in r["rates"]]
+            rows.append([r["truth"], "all", str(r["beads"]),
+                         "%+.3f +- %.3f" % (r["effect"], r["se"]), "",
+                         "%.3f" % r["baseline_s_lnF"]])
+        markdown(["truth", "rate [mm/s]", "beads", "effect: mean ln(F_with / F_without) +- se",
+                  "bead-to-bead s of the effect", "baseline s of ln F"], rows)
 
+
+def markdown(header, rows):
+    """A Markdown table, then a blank line."""
+    print("| " + " | ".join(header) + " |")
+    print("|" + "---|" * len(header))
+    for row in rows:
+        print("| " + " | ".join(row) + " |")
+    print()
 
 if __name__ == "__main__":
     main()
