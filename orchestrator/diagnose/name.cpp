@@ -648,6 +648,16 @@ Fit fit(const Candidate& c, const std::vector<const Cell*>& cells, const NameOpt
 
 using stats::same_rate;
 
+// A candidate's held-out sum of z^2 over n observations: its score (the mean) and its
+// parameter penalty k ln(n) / n.
+void set_heldout(Evidence& e, double chi2, std::size_t observations) {
+  const double n = static_cast<double>(observations);
+  e.heldout_chi2 = chi2;
+  e.heldout_observations = observations;
+  e.heldout_score = chi2 / n;
+  e.penalty = static_cast<double>(e.parameters.size()) * std::log(n) / n;
+}
+
 // The folds: which cells are held out in each.
 std::vector<std::vector<bool>> folds(const std::vector<Cell>& cells, Holdout h) {
   std::vector<std::vector<bool>> out;
@@ -818,12 +828,8 @@ Evidence evaluate(const Candidate& cand, const std::vector<NameGroup>& groups,
     const double u = to_unit(p, theta[k]);
     e.parameters.push_back({p.name, p.unit, theta[k], p.lo, p.hi, u < 1e-3 || u > 1.0 - 1e-3});
   }
-  const double n = static_cast<double>(heldout.observations);
   e.training_score = training / static_cast<double>(held.size());
-  e.heldout_chi2 = heldout.chi2;
-  e.heldout_observations = heldout.observations;
-  e.heldout_score = heldout.chi2 / n;
-  e.penalty = static_cast<double>(cand.parameters.size()) * std::log(n) / n;
+  set_heldout(e, heldout.chi2, heldout.observations);
   return e;
 }
 
@@ -839,6 +845,7 @@ struct HoldTimeTrend {
 std::optional<HoldTimeTrend> hold_time_trend(const std::vector<NameGroup>& groups) {
   std::vector<double> x, y, n;
   double within = 0.0;
+  std::size_t recordings = 0;
   for (const NameGroup& g : groups) {
     if (!g.hold || g.hold->n_rec_t50 < 2 || g.replicates.empty()) continue;
     double log_d = 0.0;
@@ -850,16 +857,17 @@ std::optional<HoldTimeTrend> hold_time_trend(const std::vector<NameGroup>& group
     y.push_back(g.hold->rec_log_t50_mean);
     n.push_back(static_cast<double>(g.hold->n_rec_t50));
     within += g.hold->rec_log_t50_var * (n.back() - 1.0);
+    recordings += g.hold->n_rec_t50;
   }
   if (x.size() < 2) return std::nullopt;
   HoldTimeTrend t;
+  t.recordings = recordings;
   t.d_lo_mm = std::exp(*std::min_element(x.begin(), x.end()));
   t.d_hi_mm = std::exp(*std::max_element(x.begin(), x.end()));
   if (t.d_hi_mm < kOneSizeRatio * t.d_lo_mm) return std::nullopt;
   t.b = weighted_slope(x, y, n, within);
   if (t.b.df < 1.0 || !(t.b.se > 0.0)) return std::nullopt;
   t.groups = x.size();
-  t.recordings = static_cast<std::size_t>(t.b.df + 2.0);
   return t;
 }
 
@@ -878,11 +886,7 @@ std::optional<std::string> score_hold_times(NameResult& out, const std::vector<N
       continue;
     const double predicted = e.mechanism == Mechanism::kDrainage ? 2.0 : 0.0;
     const double z = t_as_z((t->b.slope - predicted) / t->b.se, t->b.df);
-    e.heldout_chi2 += z * z;
-    ++e.heldout_observations;
-    const double n = static_cast<double>(e.heldout_observations);
-    e.heldout_score = e.heldout_chi2 / n;
-    e.penalty = static_cast<double>(e.parameters.size()) * std::log(n) / n;
+    set_heldout(e, e.heldout_chi2 + z * z, e.heldout_observations + 1);
     note << " " << to_string(e.mechanism) << " " << z;
   }
   note << ", one observation each";
