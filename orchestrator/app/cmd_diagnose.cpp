@@ -82,68 +82,85 @@ diagnose::Diagnosis name_and_model(const diagnose::LocateResult& located,
   return d;
 }
 
-// Step 4 proper, prepared: for each named solver mechanism a validation campaign, the model
-// campaign's run with the fitted mechanism switched on (and the cohesion scaled when the fit
-// says the baseline is the fast limit), at every rate of the recording set, written to the
-// report folder (checked by the campaign loader first). Running it puts the new parameter set
-// in the database; `query validation` then gives the solver's held-out RMSLE after.
-nlohmann::json prepare_verification(const diagnose::Diagnosis& d, const store::CampaignInfo& info,
+// Step 4 proper, prepared: for each named solver mechanism and each monotonic model campaign
+// (one per bead size) a validation campaign, that campaign's run with the fitted mechanism
+// switched on (and the cohesion scaled when the fit says the baseline is the fast limit), at
+// every rate of the recording set, written to the report folder (checked by the campaign loader
+// first). Running them puts the new parameter set in the database; `diagnose` with them as the
+// model campaigns then compares the solver's "after" with the recordings, size by size.
+nlohmann::json prepare_verification(const diagnose::Diagnosis& d,
+                                    const std::vector<const store::CampaignInfo*>& models,
                                     const DiagnoseArgs& args, const Context& context) {
   if (args.report.empty() || !d.name.possible || d.name.mechanism == diagnose::Mechanism::kNone)
     return nullptr;
-  const nlohmann::json& model = info.record.definition;
-  if (!model.contains("run")) return nullptr;
   nlohmann::json campaigns = nlohmann::json::array(), commands = nlohmann::json::array();
   for (const diagnose::ModelSetting& m : d.model) {
     if (m.run_fragment.is_null()) continue;
     const std::string mechanism = diagnose::to_string(m.mechanism);
-    std::string name = info.record.name + "-verify-" + mechanism + "-" + args.recordings;
-    if (name.size() > 100) name.resize(100);
-    nlohmann::json run = model.at("run");
-    if (run.contains("protocol")) run["protocol"].erase("rate_mm_s");
-    run.merge_patch(m.run_fragment);
-    if (const auto scale = m.settings.find("cohesion_scale"); scale != m.settings.end()) {
-      for (const char* h : {"h11", "h22", "h12"}) {
-        auto& cohesion = run["overrides"]["cohesion"];
-        if (cohesion.contains(h)) cohesion[h] = cohesion[h].get<double>() * scale->get<double>();
+    std::string rediagnose;
+    for (const store::CampaignInfo* info : models) {
+      const nlohmann::json& model = info->record.definition;
+      if (!model.contains("run")) continue;
+      std::string name = info->record.name + "-verify-" + mechanism + "-" + args.recordings;
+      if (name.size() > 100) name.resize(100);
+      nlohmann::json run = model.at("run");
+      if (run.contains("protocol")) run["protocol"].erase("rate_mm_s");
+      run.merge_patch(m.run_fragment);
+      if (const auto scale = m.settings.find("cohesion_scale"); scale != m.settings.end()) {
+        for (const char* h : {"h11", "h22", "h12"}) {
+          auto& cohesion = run["overrides"]["cohesion"];
+          if (cohesion.contains(h)) cohesion[h] = cohesion[h].get<double>() * scale->get<double>();
+        }
       }
+      nlohmann::json v = {
+          {"name", name},
+          {"kind", "validation"},
+          {"description", "tetragel diagnose: the solver verification of " + mechanism +
+                              " named against recording set '" + args.recordings + "': campaign '" +
+                              info->record.name +
+                              "''s run with the fitted mechanism switched on (report.json "
+                              "model.settings), at every monotonic rate of the set"},
+          {"run", run},
+          {"validation", {{"recordings", args.recordings}}}};
+      if (model.contains("seeds")) v["seeds"] = model.at("seeds");
+      if (model.contains("failure_policy")) v["failure_policy"] = model.at("failure_policy");
+      // The model was compared as quasi-static at its one rate: run the mechanism at that speed,
+      // its time constants scaled to each real rate (rate-time similarity).
+      if (args.quasi_static && model.at("run").contains("protocol") &&
+          model.at("run").at("protocol").contains("rate_mm_s"))
+        v["simulated_rate_mm_s"] = model.at("run").at("protocol").at("rate_mm_s");
+      // The first model keeps the file name earlier reports used.
+      const std::string file_name =
+          "verify-" + mechanism + (info == models.front() ? "" : "-" + info->record.name) + ".json";
+      const std::filesystem::path file = std::filesystem::path(args.report) / file_name;
+      try {
+        campaign::load_campaign(json::parse_document(v.dump(2), file.string()), args.report);
+      } catch (const campaign::CampaignError& e) {
+        campaigns.push_back(
+            {{"mechanism", mechanism}, {"model", info->record.name}, {"error", e.what()}});
+        continue;
+      }
+      diagnose::write_report_file(args.report, file_name, v.dump(2) + "\n");
+      campaigns.push_back({{"mechanism", mechanism},
+                           {"model", info->record.name},
+                           {"file", file.string()},
+                           {"name", name}});
+      commands.push_back("tetragel run " + file.string() + " --db " + context.database);
+      rediagnose += " --campaign " + name;
     }
-    nlohmann::json v = {
-        {"name", name},
-        {"kind", "validation"},
-        {"description", "tetragel diagnose: the solver verification of " + mechanism +
-                            " named against recording set '" + args.recordings + "': campaign '" +
-                            info.record.name +
-                            "''s run with the fitted mechanism switched on (report.json "
-                            "model.settings), at every monotonic rate of the set"},
-        {"run", run},
-        {"validation", {{"recordings", args.recordings}}}};
-    if (model.contains("seeds")) v["seeds"] = model.at("seeds");
-    if (model.contains("failure_policy")) v["failure_policy"] = model.at("failure_policy");
-    // The model was compared as quasi-static at its one rate: run the mechanism at that speed,
-    // its time constants scaled to each real rate (rate-time similarity).
-    if (args.quasi_static && model.at("run").contains("protocol") &&
-        model.at("run").at("protocol").contains("rate_mm_s"))
-      v["simulated_rate_mm_s"] = model.at("run").at("protocol").at("rate_mm_s");
-    const std::filesystem::path file =
-        std::filesystem::path(args.report) / ("verify-" + mechanism + ".json");
-    try {
-      campaign::load_campaign(json::parse_document(v.dump(2), file.string()), args.report);
-    } catch (const campaign::CampaignError& e) {
-      campaigns.push_back({{"mechanism", mechanism}, {"error", e.what()}});
-      continue;
+    if (!rediagnose.empty()) {
+      commands.push_back("tetragel diagnose" + rediagnose + " --recordings " + args.recordings +
+                         " --report " +
+                         (std::filesystem::path(args.report) / ("verified-" + mechanism)).string() +
+                         " --db " + context.database);
     }
-    diagnose::write_report_file(args.report, file.filename().string(), v.dump(2) + "\n");
-    campaigns.push_back({{"mechanism", mechanism}, {"file", file.string()}, {"name", name}});
-    commands.push_back("tetragel run " + file.string() + " --db " + context.database);
-    commands.push_back("tetragel query validation --campaign " + name + " --db " +
-                       context.database);
   }
   if (campaigns.empty()) return nullptr;
   return {{"status",
-           "prepared, not run: a validation campaign with the winner switched on is in the report "
-           "folder; run it and query its validation for the solver's RMSLE after (rmsle_after "
-           "here is the surrogate's)"},
+           "prepared, not run: validation campaigns with the winner switched on (one per "
+           "monotonic model campaign) are in the report folder; run them and diagnose the "
+           "recordings against them for the solver's RMSLE after (rmsle_after here is the "
+           "surrogate's)"},
           {"campaigns", campaigns},
           {"commands", commands}};
 }
@@ -249,23 +266,22 @@ int run_diagnose(const DiagnoseArgs& args, const Context& context) {
                      "' have no protocol and rate in common (with done realisations and analysed "
                      "recordings)");
   }
-  // The verification campaign is built on the model's monotonic run when there is one.
-  const store::CampaignInfo* model = &infos.front();
+  // The verification campaigns are built on the model's monotonic runs (one per bead size),
+  // or on the first campaign when none is monotonic.
+  std::vector<const store::CampaignInfo*> monotonic_models;
   for (const store::CampaignInfo& info : infos) {
     const nlohmann::json& def = info.record.definition;
     if (def.contains("run") && def["run"].contains("protocol") &&
-        def["run"]["protocol"].value("kind", std::string("monotonic")) == "monotonic") {
-      model = &info;
-      break;
-    }
+        def["run"]["protocol"].value("kind", std::string("monotonic")) == "monotonic")
+      monotonic_models.push_back(&info);
   }
-  const store::CampaignInfo& info = *model;
+  if (monotonic_models.empty()) monotonic_models.push_back(&infos.front());
   const diagnose::LocateResult result = diagnose::locate(inputs.groups, inputs.phases, options);
   const diagnose::ReportContext rc{names, args.recordings, inputs.not_compared};
   // Name runs whether or not Locate found something: Locate compares rate-group means, Name also
   // sees batches and the replicates' scatter.
   diagnose::Diagnosis diagnosis = name_and_model(result, inputs, args, options);
-  diagnosis.verification = prepare_verification(diagnosis, info, args, context);
+  diagnosis.verification = prepare_verification(diagnosis, monotonic_models, args, context);
   if (!args.report.empty()) diagnose::write_report(args.report, result, rc, &diagnosis);
   if (args.format == "json") {
     std::cout << diagnose::report_json(result, rc, &diagnosis).dump(2) << '\n';

@@ -424,11 +424,15 @@ LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
   std::deque<recordings::RateGroup> nearest_members;  // the groups' subsets (stable addresses)
   for (const stats::StoredGroup& g : stored) {
     std::optional<double> sim_diameter_mm, sim_size_mm, sim_reduced_modulus_pa;
+    std::optional<double> share_tt, share_tw, share_ww;
     for (const auto& [name, summary] : stats::stored_scalars(db, g.id)) {
       if (name == "bead_diameter_m" && summary.mean) sim_diameter_mm = *summary.mean * 1e3;
       if (name == "initial_height_m" && summary.mean) sim_size_mm = *summary.mean * 1e3;
       if (name == "reduced_modulus_apparent_pa" && summary.mean)
         sim_reduced_modulus_pa = *summary.mean;
+      if (name == "contact_share_tt_at_0.3") share_tt = summary.mean;
+      if (name == "contact_share_tw_at_0.3") share_tw = summary.mean;
+      if (name == "contact_share_ww_at_0.3") share_ww = summary.mean;
     }
     std::vector<const recordings::RateGroup*> matches;
     for (std::size_t k = 0; k < analysis.groups.size(); ++k) {
@@ -513,6 +517,8 @@ LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
       }
       if (sim_diameter_mm) named.sim_diameter_mm = *sim_diameter_mm;
       if (sim_reduced_modulus_pa) named.sim_reduced_modulus_pa = *sim_reduced_modulus_pa;
+      if (share_tt && share_tw && share_ww)
+        named.sim_contact_shares = ContactShares{*share_tt, *share_tw, *share_ww};
       const double in_rate = in.rate_mm_s;
       out.groups.push_back(std::move(in));
       out.name_groups.push_back(std::move(named));

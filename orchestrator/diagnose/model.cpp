@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -31,6 +32,49 @@ std::string number(double x) {
   return out.str();
 }
 
+// Which cohesive pairs carry the Maxwell element: those that carry the model's load, the
+// largest shares first until they hold kLoadPathShare of the contact force at 30 % strain. A
+// bead-level stiffening can only come from elements on its load path: on a coarse bead the
+// water meso-spheres' contacts carry most of the force (docs/mechanisms.md §1), and elements on
+// the network's bonds alone change nothing the recordings could show.
+constexpr double kLoadPathShare = 0.9;
+
+struct LoadPath {
+  std::vector<std::string> pairs;
+  double share = 0.0;  // of the contact force, the chosen pairs together; NaN when not stored
+  std::string note;
+};
+
+LoadPath load_path(const std::optional<ContactShares>& shares) {
+  LoadPath path;
+  if (!shares) {
+    path.pairs = {"tetrapod-tetrapod"};
+    path.share = std::numeric_limits<double>::quiet_NaN();
+    path.note =
+        "the model's contact-force shares are not stored: the element goes on the network's "
+        "bonds (tetrapod-tetrapod, the solver's default), which may not carry the bead's load";
+    return path;
+  }
+  std::vector<std::pair<double, std::string>> by_share = {
+      {shares->tetrapod_tetrapod, "tetrapod-tetrapod"},
+      {shares->tetrapod_water, "tetrapod-water"},
+      {shares->water_water, "water-water"}};
+  std::stable_sort(by_share.begin(), by_share.end(),
+                   [](const auto& a, const auto& b) { return a.first > b.first; });
+  const double total = shares->tetrapod_tetrapod + shares->tetrapod_water + shares->water_water;
+  std::string listed;
+  for (const auto& [share, pair] : by_share) {
+    listed += (listed.empty() ? "" : ", ") + pair + " " + number(100.0 * share) + " %";
+    if (path.share >= kLoadPathShare * total) continue;
+    path.pairs.push_back(pair);
+    path.share += share;
+  }
+  path.note = "the model's contact force at 30 % strain is carried by " + listed +
+              ": the element goes on the pairs that carry " + number(100.0 * kLoadPathShare) +
+              " % of it (" + number(100.0 * path.share) + " %)";
+  return path;
+}
+
 ModelSetting rate_stiffening(const Evidence& e, const NameResult& r, const ModelInputs& in) {
   ModelSetting s;
   s.mechanism = e.mechanism;
@@ -40,14 +84,20 @@ ModelSetting rate_stiffening(const Evidence& e, const NameResult& r, const Model
   if (e.mechanism == Mechanism::kViscoelastic) {
     const double tau = value_of(e, "tau");
     const double ratio = baseline_is_fast_limit ? -amplitude / (1.0 + amplitude) : amplitude;
-    s.run_fragment = {
-        {"mechanisms", {{"maxwell", {{"stiffness_ratio", ratio}, {"relaxation_time_s", tau}}}}}};
-    s.settings = {
-        {"relaxation_time_s", tau}, {"stiffness_ratio", ratio}, {"amplitude_A", amplitude}};
+    const LoadPath path = load_path(in.sim_contact_shares);
+    nlohmann::json maxwell = {{"stiffness_ratio", ratio}, {"relaxation_time_s", tau}};
+    if (path.pairs != std::vector<std::string>{"tetrapod-tetrapod"}) maxwell["pairs"] = path.pairs;
+    s.run_fragment = {{"mechanisms", {{"maxwell", maxwell}}}};
+    s.settings = {{"relaxation_time_s", tau},
+                  {"stiffness_ratio", ratio},
+                  {"amplitude_A", amplitude},
+                  {"pairs", path.pairs},
+                  {"load_share_of_pairs", path.share}};
+    s.notes.push_back(path.note);
     s.notes.push_back(
-        "the surrogate's bead-level stiffening 1 + A is mapped one to one onto the bond-level "
-        "ratio k_m / (2 h11); a bead's stiffness is not all tetrapod-tetrapod bonds, so the "
-        "solver run will stiffen less than the surrogate (screening level: verify with a run)");
+        "the surrogate's bead-level stiffening 1 + A is mapped one to one onto the pair-level "
+        "ratio k_m / (2 h) of those pairs; the rest of the bead's stiffness has no element, so "
+        "the solver run stiffens less than the surrogate (screening level: verify with a run)");
   } else {
     const double t_ref = value_of(e, "t_d_ref");
     const double d_sim = in.sim_diameter_mm.value_or(r.reference.diameter_mm);
@@ -211,6 +261,20 @@ ModelInputs model_inputs(const std::vector<NameGroup>& groups) {
   }
   if (nd > 0) in.sim_diameter_mm = sim_d / static_cast<double>(nd);
   if (nm > 0) in.sim_reduced_modulus_pa = sim_m / static_cast<double>(nm);
+  ContactShares shares;
+  std::size_t ns = 0;
+  for (const NameGroup& g : groups) {
+    if (!g.sim_contact_shares) continue;
+    shares.tetrapod_tetrapod += g.sim_contact_shares->tetrapod_tetrapod;
+    shares.tetrapod_water += g.sim_contact_shares->tetrapod_water;
+    shares.water_water += g.sim_contact_shares->water_water;
+    ++ns;
+  }
+  if (ns > 0) {
+    const double n_s = static_cast<double>(ns);
+    in.sim_contact_shares = ContactShares{shares.tetrapod_tetrapod / n_s,
+                                          shares.tetrapod_water / n_s, shares.water_water / n_s};
+  }
   return in;
 }
 

@@ -26,6 +26,7 @@ namespace tetragel::diagnose {
 // What the mappings need besides the fit: the simulated bead and the recordings' diameters.
 struct ModelInputs {
   std::optional<double> sim_diameter_mm, sim_reduced_modulus_pa;
+  std::optional<ContactShares> sim_contact_shares;      // at 30 % strain
   double diameter_mean_mm = 0.0, diameter_sd_mm = 0.0;  // the recordings'
   double viscosity_pa_s = 1e-3;                         // water at ~20 C
 };

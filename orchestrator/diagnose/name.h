@@ -99,6 +99,12 @@ struct HoldEvidence {
 };
 
 // A rate group of one protocol: the baseline envelope and the recordings.
+// The share of a bead's contact force carried by each species pair (the solver's
+// contact_force_shares, mean over the ensemble).
+struct ContactShares {
+  double tetrapod_tetrapod = 0.0, tetrapod_water = 0.0, water_water = 0.0;
+};
+
 struct NameGroup {
   std::string param_set_id, protocol;
   double rate_mm_s = 0.0;
@@ -106,6 +112,8 @@ struct NameGroup {
   std::vector<ReplicateCurve> replicates;
   // The simulated bead (stored scalars), for Model; nullopt when not stored.
   std::optional<double> sim_diameter_mm, sim_reduced_modulus_pa;
+  // Its contact force by species pair at 30 % strain (fractions, summing to ~1), for Model.
+  std::optional<ContactShares> sim_contact_shares;
   // Relaxation groups: the hold, when both sides have one.
   std::optional<HoldEvidence> hold;
 };

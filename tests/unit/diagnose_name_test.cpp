@@ -597,6 +597,40 @@ TEST(DiagnoseModel, ViscoelasticBondsAndInstrumentEffectsGoWhereTheyBelong) {
                    parameter(r, Mechanism::kViscoelastic, "tau").value);
   EXPECT_DOUBLE_EQ(maxwell.at("stiffness_ratio"),
                    parameter(r, Mechanism::kViscoelastic, "A").value);
+  // Without the model's contact-force shares: the network's bonds (the solver's default pairs,
+  // so the fragment names none), said to be a guess.
+  EXPECT_FALSE(maxwell.contains("pairs")) << maxwell.dump();
+  EXPECT_EQ(m[0].settings.at("pairs"), nlohmann::json({"tetrapod-tetrapod"}));
+  EXPECT_NE(m[0].notes.front().find("not stored"), std::string::npos) << m[0].notes.front();
+  {
+    // The proof's small bead (proof-model at 30 % strain): the water meso-spheres' contacts
+    // carry 72 %, tetrapod-water 23 %, the network's bonds 5 %. The element goes on the pairs
+    // that carry 90 %, largest first: water-water, then tetrapod-water (95 % together).
+    ModelInputs in;
+    in.sim_contact_shares = ContactShares{0.0486, 0.2286, 0.7228};
+    const std::vector<ModelSetting> on_water = model_settings(r, in);
+    ASSERT_EQ(on_water.size(), 1u);
+    const nlohmann::json& w = on_water[0].run_fragment.at("mechanisms").at("maxwell");
+    EXPECT_EQ(w.at("pairs"), nlohmann::json({"water-water", "tetrapod-water"})) << w.dump();
+    EXPECT_NEAR(on_water[0].settings.at("load_share_of_pairs").get<double>(), 0.9514, 1e-12);
+    EXPECT_NE(on_water[0].notes.front().find("water-water 72.3 %"), std::string::npos)
+        << on_water[0].notes.front();
+    // A bead whose network carries the load gets the element on the bonds alone.
+    in.sim_contact_shares = ContactShares{0.93, 0.05, 0.02};
+    const nlohmann::json bonds =
+        model_settings(r, in)[0].run_fragment.at("mechanisms").at("maxwell");
+    EXPECT_FALSE(bonds.contains("pairs")) << bonds.dump();
+  }
+  {
+    // model_inputs averages the groups' shares; a group without them does not count.
+    std::vector<NameGroup> groups(3);
+    groups[0].sim_contact_shares = ContactShares{0.1, 0.2, 0.7};
+    groups[1].sim_contact_shares = ContactShares{0.3, 0.2, 0.5};
+    const ModelInputs in = model_inputs(groups);
+    ASSERT_TRUE(in.sim_contact_shares);
+    EXPECT_DOUBLE_EQ(in.sim_contact_shares->tetrapod_tetrapod, 0.2);
+    EXPECT_DOUBLE_EQ(in.sim_contact_shares->water_water, 0.6);
+  }
   r = name_set(Mechanism::kCompliance, 0, three_batches());
   ASSERT_EQ(r.mechanism, Mechanism::kCompliance) << evidence_table(r);
   m = model_settings(r, {});
