@@ -14,6 +14,7 @@ pair, ln F(t0) with / without (the force at the start of the hold) and the fract
 over the hold, F(end) / F(t0).
 
   /usr/bin/python3 scripts/paired_effect.py [--db PATH] [--format json] TRUTH...
+  /usr/bin/python3 scripts/paired_effect.py --pair WITH WITHOUT [--pair ...]
 """
 import argparse
 import json
@@ -78,9 +79,13 @@ def hold_effect(truth, mech, base, common):
     return {"truth": truth, "hold": True, "rates": rows}
 
 
-def effect(args, truth):
-    mech = jobs(args, "proof-truth-" + truth)
-    base = jobs(args, "proof-paired-baseline-" + truth)
+def effect(args, truth, with_campaign=None, without_campaign=None):
+    mech = jobs(args, with_campaign or "proof-truth-" + truth)
+    base = jobs(args, without_campaign or "proof-paired-baseline-" + truth)
+    # A quasi-static baseline run at one speed stands for every rate: pair by seed alone.
+    if len({r for r, _ in base}) == 1 and len({r for r, _ in mech}) > 1:
+        by_seed = {seed: path for (_, seed), path in base.items()}
+        base = {(rate, seed): by_seed[seed] for rate, seed in mech if seed in by_seed}
     common = sorted(set(mech) & set(base))
     if not common:
         sys.exit("%s: no bead in both campaigns" % truth)
@@ -116,12 +121,19 @@ def effect(args, truth):
 def main():
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("truths", nargs="+", help="proof truths T with a paired baseline")
+    parser.add_argument("truths", nargs="*", help="proof truths T with a paired baseline")
+    parser.add_argument("--pair", nargs=2, action="append", default=[],
+                        metavar=("WITH", "WITHOUT"),
+                        help="any two campaigns of the same seeds, with and without a mechanism "
+                             "(a baseline at one speed is paired with every rate by seed)")
     parser.add_argument("--db", default=os.path.join(ROOT, "results/proof/tetragel.db"))
     parser.add_argument("--bin", default=os.path.join(ROOT, "build/bin"))
     parser.add_argument("--format", default="table", choices=["table", "json"])
     args = parser.parse_args()
+    if not args.truths and not args.pair:
+        parser.error("give proof truths or --pair WITH WITHOUT")
     results = [effect(args, t) for t in args.truths]
+    results += [effect(args, w, w, wo) for w, wo in args.pair]
     if args.format == "json":
         json.dump(results, sys.stdout, indent=1)
         print()

@@ -8,7 +8,10 @@
 //       RMSLE before and after for the one rate, "after_source": "surrogate";
 //   (d) two model bead sizes (a second campaign, diameter ratio 0.55) and recordings of both:
 //       each recording meets the model of its own size (F_sim / F_rec ~ 1 at both); with one
-//       model, that model meets them all.
+//       model, that model meets them all;
+//   (e) both sizes recorded stiffer at faster rates: a rate mechanism is named, and diagnose
+//       writes one verification campaign per named solver mechanism and bead size, the Maxwell
+//       element on the pairs that carry the model's load.
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <sys/wait.h>
@@ -49,7 +52,8 @@ class DiagnoseCli : public ::testing::Test {
     ASSERT_EQ(e.code, 0) << e.err;
     e = truth_curve(result, "same.csv", 1.0);
     ASSERT_EQ(e.code, 0) << e.err;
-    const std::string height = e.out.substr(0, e.out.find('\n'));
+    height_ = e.out.substr(0, e.out.find('\n'));
+    const std::string& height = height_;
     // "rates": the same curve recorded at three rates (a rate-independent truth), for
     // --quasi-static.
     for (const std::string set : {"same", "scaled", "rates"}) {
@@ -89,7 +93,8 @@ class DiagnoseCli : public ::testing::Test {
 
   // Recordings of the curve in `truth`.csv at `rates` (5 replicates) in the folder `set`.
   static Exit synth(const std::string& set, const std::string& truth, const std::string& height,
-                    const std::vector<std::string>& rates) {
+                    const std::vector<std::string>& rates,
+                    const std::vector<std::string>& extra = {}) {
     std::vector<std::string> argv = {(kBin / "tetragel").string(),
                                      "synth",
                                      "--out",
@@ -112,6 +117,7 @@ class DiagnoseCli : public ::testing::Test {
                  // small bead's mN forces a finer load cell than the paper's.
                  "--sample-rate", "50000", "--start-height", "1.4", "--force-resolution", "0.0001",
                  "--force-offset-sd", "0.0002", "--force-noise", "0.00003"});
+    argv.insert(argv.end(), extra.begin(), extra.end());
     return run(argv);
   }
 
@@ -123,15 +129,21 @@ class DiagnoseCli : public ::testing::Test {
     ASSERT_FALSE(small.empty());
     Exit e = truth_curve(small, "small.csv", 1.0);
     ASSERT_EQ(e.code, 0) << e.err;
-    e = synth("sizes-small", "small", e.out.substr(0, e.out.find('\n')), {"25", "50", "100"});
+    small_height_ = e.out.substr(0, e.out.find('\n'));
+    e = synth("sizes-small", "small", small_height_, {"25", "50", "100"});
     ASSERT_EQ(e.code, 0) << e.out << e.err;
-    e = run({"/usr/bin/python3", "-c", R"PY(
+    merge("sizes", {"rates", "sizes-small"});
+  }
+
+  // The synthesised folders `parts` as one recording set `name` (one manifest), imported.
+  static void merge(const std::string& name, const std::vector<std::string>& parts) {
+    std::vector<std::string> argv = {"/usr/bin/python3", "-c", R"PY(
 import json, os, shutil, sys
-d = sys.argv[1]
-out = os.path.join(d, "sizes")
+d, name, parts = sys.argv[1], sys.argv[2], sys.argv[3:]
+out = os.path.join(d, name)
 os.makedirs(out)
 merged = None
-for part in ("rates", "sizes-small"):
+for part in parts:
     manifest = json.load(open(os.path.join(d, part, "manifest.json")))
     for entry in manifest["recordings"]:
         new = part + "_" + entry["file"]
@@ -144,11 +156,16 @@ for part in ("rates", "sizes-small"):
         merged["recordings"] += manifest["recordings"]
 json.dump(merged, open(os.path.join(out, "manifest.json"), "w"), indent=1)
 )PY",
-             dir_.string()});
+                                     dir_.string(), name};
+    argv.insert(argv.end(), parts.begin(), parts.end());
+    Exit e = run(argv);
     ASSERT_EQ(e.code, 0) << e.err;
-    e = tetragel({"recordings", "import", (dir_ / "sizes").string(), "--name", "sizes"});
+    e = tetragel({"recordings", "import", (dir_ / name).string(), "--name", name});
     ASSERT_EQ(e.code, 0) << e.out << e.err;
   }
+
+  // Needs make_sizes().
+  static void rate_stiffening_of_two_sizes();
 
   static Exit run(std::vector<std::string> argv) { return test::run_in(dir_, std::move(argv)); }
   static Exit tetragel(std::vector<std::string> args) {
@@ -158,9 +175,11 @@ json.dump(merged, open(os.path.join(out, "manifest.json"), "w"), indent=1)
   }
 
   static fs::path dir_;
+  static std::string height_, small_height_;  // the two beads' heights [mm]
 };
 
 fs::path DiagnoseCli::dir_;
+std::string DiagnoseCli::height_, DiagnoseCli::small_height_;
 
 TEST_F(DiagnoseCli, SameCurveGivesNone) {
   const Exit e =
@@ -302,6 +321,72 @@ TEST_F(DiagnoseCli, EachRecordingMeetsTheModelOfItsBeadSize) {
   ASSERT_EQ(j.at("not_compared").size(), 1u) << j.at("not_compared").dump();
   EXPECT_NE(j.at("not_compared")[0].dump().find("nearest this model's bead"), std::string::npos)
       << j.at("not_compared").dump();
+
+  // (e), on the same two beads (the second bead's run is this test's cost).
+  rate_stiffening_of_two_sizes();
+}
+
+// (e): both beads recorded 1.0, 1.2 and 1.3 x stiffer at 25, 50 and 100 mm/s: a stiffening with
+// rate that only drainage or viscoelastic bonds explain (tied: 1.11 and 1.26 mm are one size for
+// Name's rule).
+void DiagnoseCli::rate_stiffening_of_two_sizes() {
+  const std::vector<std::pair<std::string, std::string>> factors = {
+      {"25", "1.0"}, {"50", "1.2"}, {"100", "1.3"}};
+  std::vector<std::string> parts;
+  for (const auto& [truth, height] :
+       {std::pair{std::string("same"), height_}, std::pair{std::string("small"), small_height_}}) {
+    for (const auto& [rate, factor] : factors) {
+      parts.push_back("stiffening-" + truth + "-" + rate);
+      const Exit e = synth(parts.back(), truth, height, {rate}, {"--stiffness-factor", factor});
+      ASSERT_EQ(e.code, 0) << e.out << e.err;
+    }
+  }
+  merge("stiffening", parts);
+  if (HasFatalFailure()) return;
+  const fs::path report = dir_ / "stiffening-report";
+  const Exit e =
+      tetragel({"diagnose", "--campaign", "sim", "--campaign", "sim-small", "--recordings",
+                "stiffening", "--quasi-static", "--format", "json", "--report", report.string()});
+  ASSERT_EQ(e.code, 0) << e.out << e.err;
+  const Json j = Json::parse(e.out);
+  ASSERT_TRUE(j.at("mechanism").is_string()) << j.at("naming");
+  const std::string named = j.at("mechanism").get<std::string>();
+  EXPECT_TRUE(named.find("viscoelastic") != std::string::npos ||
+              named.find("drainage") != std::string::npos)
+      << j.at("verdict");
+  // One verification campaign per named solver mechanism and model campaign (bead size): the
+  // model's own run, its diameter ratio, the mechanism switched on.
+  std::size_t solver_settings = 0;
+  for (const Json& m : j.at("model").at("settings")) {
+    if (m.at("run_fragment").is_null()) continue;
+    ++solver_settings;
+    const std::string mechanism = m.at("mechanism").get<std::string>();
+    const std::string key = mechanism == "viscoelastic" ? "maxwell" : "drainage";
+    for (const auto& [file, ratio] : {std::pair{"verify-" + mechanism + ".json", 0.6},
+                                      std::pair{"verify-" + mechanism + "-sim-small.json", 0.55}}) {
+      SCOPED_TRACE(file);
+      ASSERT_TRUE(fs::exists(report / file));
+      const Json v = Json::parse(read_text(report / file));
+      EXPECT_EQ(v.at("kind"), "validation");
+      EXPECT_DOUBLE_EQ(v.at("run").at("diameter_ratio").get<double>(), ratio);
+      EXPECT_TRUE(v.at("run").at("mechanisms").contains(key)) << v.dump();
+      EXPECT_EQ(v.at("simulated_rate_mm_s"), 100);
+      if (mechanism == "viscoelastic") {
+        // On the load path: the small preset's water meso-spheres carry most of the contact
+        // force (the model's stored contact_share_* at 30 % strain).
+        const Json& pairs = v.at("run").at("mechanisms").at("maxwell").at("pairs");
+        EXPECT_EQ(pairs.at(0), "water-water") << pairs.dump();
+      }
+    }
+  }
+  ASSERT_GT(solver_settings, 0u) << j.at("model").dump();
+  const Json& verification = j.at("verification");
+  EXPECT_EQ(verification.at("campaigns").size(), 2 * solver_settings) << verification.dump();
+  // The commands: run each campaign, then diagnose the recordings against both sizes' runs.
+  const std::string last = verification.at("commands").back().get<std::string>();
+  EXPECT_EQ(last.rfind("tetragel diagnose --campaign sim-verify-", 0), 0u) << last;
+  EXPECT_NE(last.find("--campaign sim-small-verify-"), std::string::npos) << last;
+  EXPECT_NE(last.find("--recordings stiffening"), std::string::npos) << last;
 }
 
 TEST_F(DiagnoseCli, UnknownRecordingSetIsAUsageError) {
