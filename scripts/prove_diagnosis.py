@@ -13,6 +13,7 @@ results/proof/tetragel.db); interrupt it at any moment and run it again: the cam
 the sets are regenerated (deterministic seeds) and diagnosed again.
 
   /usr/bin/python3 scripts/prove_diagnosis.py [--plan full|small] [--db PATH] [--out DIR]
+                                             [--no-run] [--only SET...] [--verify SET...]
 """
 import argparse
 import json
@@ -248,6 +249,10 @@ def main():
     parser.add_argument("--only", nargs="*", help="diagnose only these sets")
     parser.add_argument("--no-run", action="store_true",
                         help="do not run the campaigns (they must be done already)")
+    parser.add_argument("--verify", nargs="*", default=[],
+                        help="run these sets' winners on the solver (scripts/verify_winner.py: "
+                             "the report's verification campaigns, ~30 min a set when not "
+                             "done yet) and add the solver's RMSLE after")
     args = parser.parse_args()
     args.db = os.path.abspath(args.db)
     args.out = os.path.abspath(args.out or os.path.dirname(args.db))
@@ -280,7 +285,17 @@ def main():
                                 ["--recordings", "proof-" + name, "--quasi-static",
                                  "--format", "json", "--report", report_dir, "--db", args.db]))
         s = summarise(report)
-        s.update({"set": name, "truth": spec["label"], "amplitude": spec["amplitude"]})
+        s.update({"set": name, "truth": spec["label"], "amplitude": spec["amplitude"],
+                  "solver_after_relative": None})
+        if name in args.verify and report.get("verification"):
+            run(["/usr/bin/python3", os.path.join(ROOT, "scripts", "verify_winner.py"),
+                 report_dir, "--bin", args.bin])
+            verified = json.load(open(os.path.join(report_dir, "verification.json")))
+            # One entry per verified mechanism (a tie has two): the best. Monotonic cells only
+            # (the verification campaigns are monotonic), with their own before.
+            best = min(verified["verified"], key=lambda v: v["mean"]["solver_after"]["relative"])
+            s["solver_before_relative"] = best["mean"]["before"]["relative"]
+            s["solver_after_relative"] = best["mean"]["solver_after"]["relative"]
         results[name] = s
         print("%-16s truth %-13s named %-26s conf %.2f  concealed %-5s  RMSLE %.3f -> %.3f" % (
             name, spec["label"], s["named"], s["confidence"] or 0.0, s["concealed"],
@@ -305,19 +320,25 @@ def main():
     with open(os.path.join(args.out, "proof.json"), "w") as f:
         json.dump(summary, f, indent=1)
 
-    lines = ["| truth \\ named | " + " | ".join(columns) + " |",
+    # A tie's name ("viscoelastic|drainage") inside a Markdown cell: its bar escaped.
+    cell = lambda text: text.replace("|", "\\|")
+    lines = ["| truth \\ named | " + " | ".join(cell(c) for c in columns) + " |",
              "|---|" + "---|" * len(columns)]
     for t in labels:
         lines.append("| %s | " % t + " | ".join(str(matrix[t][c] or "") for c in columns) + " |")
     lines += ["", "| set | amplitude | located (entries) | named | confidence | concealed at every "
-              "rate (max z / z_crit) | held-out RMSLE before -> after (relative; log1p) |",
-              "|---|---|---|---|---|---|---|"]
+              "rate (max z / z_crit) | held-out RMSLE before -> after (relative; log1p) | "
+              "solver: monotonic before -> after (relative; --verify) |",
+              "|---|---|---|---|---|---|---|---|"]
     for r in results.values():
-        lines.append("| %s | %s | %d | %s | %.2f | %s (%.1f / %.1f) | %.3f -> %.3f; %.4f -> %.4f |" % (
-            r["set"], r["amplitude"], r["located"], r["named"], r["confidence"] or 0.0,
+        solver = r.get("solver_after_relative")
+        lines.append("| %s | %s | %d | %s | %.2f | %s (%.1f / %.1f) | %.3f -> %.3f; %.4f -> %.4f "
+                     "| %s |" % (
+            r["set"], r["amplitude"], r["located"], cell(r["named"]), r["confidence"] or 0.0,
             "yes" if r["concealed"] else "no", r["max_abs_z_single_rate"],
             r["z_crit_single_rate"] or 0.0, r["before_relative"] or 0.0,
-            r["after_relative"] or 0.0, r["before_log1p"] or 0.0, r["after_log1p"] or 0.0))
+            r["after_relative"] or 0.0, r["before_log1p"] or 0.0, r["after_log1p"] or 0.0,
+            "-" if solver is None else "%.3f -> %.3f" % (r["solver_before_relative"], solver)))
     lines.append("")
     lines.append("%d / %d named correctly; %d false mechanism(s) on the none sets; held-out RMSLE "
                  "halved on %d of the %d correctly named effect sets." % (
