@@ -98,13 +98,13 @@ struct HoldEvidence {
   std::size_t n_rec_t50 = 0;
 };
 
-// A rate group of one protocol: the baseline envelope and the recordings.
 // The share of a bead's contact force carried by each species pair (the solver's
 // contact_force_shares, mean over the ensemble).
 struct ContactShares {
   double tetrapod_tetrapod = 0.0, tetrapod_water = 0.0, water_water = 0.0;
 };
 
+// A rate group of one protocol: the baseline envelope and the recordings.
 struct NameGroup {
   std::string param_set_id, protocol;
   double rate_mm_s = 0.0;
