@@ -4,6 +4,14 @@ include(GoogleTest)
 #   unit/          laws and small units against closed forms (fast; run under ASan+UBSan too)
 #   verification/  physics scenes against analytic results and LIGGGHTS
 #   integration/   real processes, real SQLite and HDF5 files
+# The longest suites (seconds on this 2-core machine, clean-clone ctest -j2). ctest starts tests
+# with a higher COST first; a clean clone has no cost data of earlier runs and would start these
+# last, leaving one core idle while they finish.
+set(TETRAGEL_TEST_COST_diagnosis_proof_test 320)
+set(TETRAGEL_TEST_COST_calibration_test 280)
+set(TETRAGEL_TEST_COST_diagnose_phases_quasi_static_test 180)
+set(TETRAGEL_TEST_COST_mechanism_signature_test 100)
+
 function(tetragel_add_tests tier)
   file(GLOB files CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${tier}/*_test.cpp)
   foreach(file ${files})
@@ -12,7 +20,11 @@ function(tetragel_add_tests tier)
     target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main)
     target_compile_definitions(${name} PRIVATE
       TETRAGEL_SOURCE_DIR="${CMAKE_SOURCE_DIR}" TETRAGEL_BINARY_DIR="${CMAKE_BINARY_DIR}")
-    gtest_discover_tests(${name} PROPERTIES LABELS ${tier} DISCOVERY_TIMEOUT 60)
+    set(cost 0)
+    if(DEFINED TETRAGEL_TEST_COST_${name})
+      set(cost ${TETRAGEL_TEST_COST_${name}})
+    endif()
+    gtest_discover_tests(${name} PROPERTIES LABELS ${tier} COST ${cost} DISCOVERY_TIMEOUT 60)
   endforeach()
 endfunction()
 
