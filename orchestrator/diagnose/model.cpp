@@ -234,7 +234,8 @@ double permeability_for_drainage_time(double t_d_s, double length_m, double modu
 ModelInputs model_inputs(const std::vector<NameGroup>& groups) {
   ModelInputs in;
   double sum_d = 0.0, sum_d2 = 0.0, sim_d = 0.0, sim_m = 0.0;
-  std::size_t n = 0, nd = 0, nm = 0;
+  ContactShares shares;  // sums
+  std::size_t n = 0, nd = 0, nm = 0, ns = 0;
   for (const NameGroup& g : groups) {
     for (const ReplicateCurve& r : g.replicates) {
       if (!(r.diameter_mm > 0.0)) continue;
@@ -250,6 +251,12 @@ ModelInputs model_inputs(const std::vector<NameGroup>& groups) {
       sim_m += *g.sim_reduced_modulus_pa;
       ++nm;
     }
+    if (g.sim_contact_shares) {
+      shares.tetrapod_tetrapod += g.sim_contact_shares->tetrapod_tetrapod;
+      shares.tetrapod_water += g.sim_contact_shares->tetrapod_water;
+      shares.water_water += g.sim_contact_shares->water_water;
+      ++ns;
+    }
   }
   if (n > 0) {
     in.diameter_mean_mm = sum_d / static_cast<double>(n);
@@ -261,15 +268,6 @@ ModelInputs model_inputs(const std::vector<NameGroup>& groups) {
   }
   if (nd > 0) in.sim_diameter_mm = sim_d / static_cast<double>(nd);
   if (nm > 0) in.sim_reduced_modulus_pa = sim_m / static_cast<double>(nm);
-  ContactShares shares;
-  std::size_t ns = 0;
-  for (const NameGroup& g : groups) {
-    if (!g.sim_contact_shares) continue;
-    shares.tetrapod_tetrapod += g.sim_contact_shares->tetrapod_tetrapod;
-    shares.tetrapod_water += g.sim_contact_shares->tetrapod_water;
-    shares.water_water += g.sim_contact_shares->water_water;
-    ++ns;
-  }
   if (ns > 0) {
     const double n_s = static_cast<double>(ns);
     in.sim_contact_shares = ContactShares{shares.tetrapod_tetrapod / n_s,
