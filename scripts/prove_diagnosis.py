@@ -246,7 +246,8 @@ def main():
     parser.add_argument("--out", default=None, help="default: the database's folder")
     parser.add_argument("--bin", default=os.path.join(ROOT, "build/bin"))
     parser.add_argument("--workers", default="2")
-    parser.add_argument("--only", nargs="*", help="diagnose only these sets")
+    parser.add_argument("--only", nargs="*",
+                        help="run the campaigns of and diagnose only these sets")
     parser.add_argument("--no-run", action="store_true",
                         help="do not run the campaigns (they must be done already)")
     parser.add_argument("--verify", nargs="*", default=[],
@@ -261,9 +262,10 @@ def main():
 
     args.prefix = plan["prefix"]
     args.beads_per_rate = plan["beads_per_rate"]
-    truths = sorted({p["truth"] for spec in plan["sets"].values() for p in spec["parts"]})
-    models = sorted({m for spec in plan["sets"].values() for m in spec.get("models", [])} -
-                    {plan["model"]})
+    # --only runs the campaigns of those sets alone.
+    chosen = [spec for name, spec in plan["sets"].items() if not args.only or name in args.only]
+    truths = sorted({p["truth"] for spec in chosen for p in spec["parts"]})
+    models = sorted({m for spec in chosen for m in spec.get("models", [])} - {plan["model"]})
     campaigns = [plan["model"]] + models + [plan["prefix"] + t for t in truths]
     for campaign in [] if args.no_run else campaigns:
         path = os.path.join(plan["dir"], campaign + ".json")

@@ -94,13 +94,13 @@ Json calibration_document(store::Database& db, const store::CampaignInfo& info) 
   }
   if (r.best) {
     const auto& b = r.points[*r.best];
-    Json run_overrides = c.run.at("overrides");
-    for (const auto& [k, v] : b.parameters.items()) run_overrides["cohesion"][k] = v;
+    const Json best_run = campaign::run_with_point(c.run, b.parameters);
     doc["best"] = {{"position", b.position},
                    {"iteration", b.iteration},
                    {"parameters", b.parameters},
-                   {"overrides", run_overrides},
+                   {"overrides", best_run.at("overrides")},
                    {"objective", *b.objective}};
+    if (best_run.contains("mechanisms")) doc["best"]["mechanisms"] = best_run.at("mechanisms");
     stats::aggregate_campaign(db, info.id, grid);
     const stats::GroupKey key{b.param_set_id, c.rates_mm_s.front(),
                               c.run.at("protocol").at("kind").get<std::string>()};

@@ -37,11 +37,20 @@ recordings::StrainGrid recordings_grid(const stats::StrainGrid& grid) {
 }
 
 std::vector<RateCurve> recording_mean_curves(store::Database& db, const std::string& set,
-                                             const stats::StrainGrid& grid) {
+                                             const stats::StrainGrid& grid,
+                                             const std::optional<DiameterRange>& diameter_mm) {
   const recordings::SetAnalysis analysis = analyse(db, set, grid);
   std::vector<RateCurve> out;
-  for (const recordings::RateGroup& g : analysis.groups) {
-    if (g.protocol != recordings::ProtocolKind::kMonotonic || g.members.empty()) continue;
+  for (recordings::RateGroup g : analysis.groups) {
+    if (g.protocol != recordings::ProtocolKind::kMonotonic) continue;
+    if (diameter_mm) {
+      std::erase_if(g.members, [&](std::size_t i) {
+        const double d = analysis.recordings[i].diameter_mm;
+        return d < diameter_mm->lo_mm || d > diameter_mm->hi_mm;
+      });
+      recordings::summarise_group(g, analysis.recordings, analysis.options);
+    }
+    if (g.members.empty()) continue;
     RateCurve r{g.rate_mm_s, {}};
     r.curve.force_n.resize(grid.points);
     for (std::size_t i = 0; i < grid.points && i < g.envelope.size(); ++i) {
@@ -82,16 +91,22 @@ Curve target_curve(store::Database& db, const nlohmann::json& target,
   }
   const std::string set = target.at("recordings").get<std::string>();
   const double rate = target.at("rate_mm_s").get<double>();
-  const std::vector<RateCurve> curves = recording_mean_curves(db, set, grid);
+  std::optional<DiameterRange> diameter;
+  std::string within;
+  if (const auto d = target.find("diameter_mm"); d != target.end()) {
+    diameter = DiameterRange{d->at(0).get<double>(), d->at(1).get<double>()};
+    within = " with a diameter in [" + d->at(0).dump() + ", " + d->at(1).dump() + "] mm";
+  }
+  const std::vector<RateCurve> curves = recording_mean_curves(db, set, grid, diameter);
   if (const Curve* c = curve_at(curves, rate)) return *c;
   std::string rates;
   for (const RateCurve& r : curves) {
     rates += (rates.empty() ? "" : ", ") + nlohmann::json(r.rate_mm_s).dump();
   }
-  throw std::invalid_argument(
-      "recording set '" + set + "' has no analysed monotonic replicate at " +
-      nlohmann::json(rate).dump() +
-      " mm/s (its monotonic rates: " + (rates.empty() ? "none" : rates) + ")");
+  throw std::invalid_argument("recording set '" + set + "' has no analysed monotonic replicate" +
+                              within + " at " + nlohmann::json(rate).dump() +
+                              " mm/s (its monotonic rates" + (within.empty() ? "" : " so") + ": " +
+                              (rates.empty() ? "none" : rates) + ")");
 }
 
 std::optional<Curve> simulated_mean_curve(store::Database& db, std::int64_t campaign_id,

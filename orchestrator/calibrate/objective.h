@@ -25,7 +25,7 @@ recordings::StrainGrid recordings_grid(const stats::StrainGrid& grid);
 
 // The target of a calibration (`target` of schemas/campaign.schema.json). Throws
 // std::invalid_argument when the recording set is unknown or has no monotonic replicate at the
-// rate (the message names both).
+// rate (within the target's diameter_mm range, if it gives one; the message names them).
 Curve target_curve(store::Database& db, const nlohmann::json& target,
                    const stats::StrainGrid& grid);
 // The replicate-mean monotonic curve of a recording set at each rate that has analysed
@@ -34,8 +34,14 @@ struct RateCurve {
   double rate_mm_s = 0.0;
   Curve curve;
 };
-std::vector<RateCurve> recording_mean_curves(store::Database& db, const std::string& set,
-                                             const stats::StrainGrid& grid);
+// `diameter_mm` [lo, hi] keeps only the replicates whose analysed diameter lies in it (a set of
+// two bead batches, one size calibrated); a rate with none left is left out.
+struct DiameterRange {
+  double lo_mm = 0.0, hi_mm = 0.0;
+};
+std::vector<RateCurve> recording_mean_curves(
+    store::Database& db, const std::string& set, const stats::StrainGrid& grid,
+    const std::optional<DiameterRange>& diameter_mm = std::nullopt);
 // The curve at `rate_mm_s` (within 1e-9 relative), or null.
 const Curve* curve_at(const std::vector<RateCurve>& curves, double rate_mm_s);
 // The monotonic rates a recording set holds, increasing.

@@ -96,10 +96,11 @@ void check_run_configs(const Campaign& c, const json::Document& document) {
     }
     for (std::size_t bound = 0; bound < 2; ++bound) {
       Json at_bound = run_config;
+      Json values = Json::object();
       for (const auto& [name, range] : c.kind_settings.at("parameters").items()) {
-        at_bound["overrides"]["cohesion"][name] = range.at(bound);
+        values[name] = range.at(bound);
       }
-      configs.push_back(std::move(at_bound));
+      configs.push_back(run_with_point(at_bound, values));
     }
   }
   for (const Json& run_config : configs) {
@@ -236,10 +237,30 @@ Campaign load_campaign(const json::Document& document,
       c.kind_settings = resolved.at("calibration");
       c.rates_mm_s = {c.run.at("protocol").at("rate_mm_s").get<double>()};
       for (const auto& [name, range] : c.kind_settings.at("parameters").items()) {
+        if (const std::size_t dot = name.find('.'); dot != std::string::npos) {
+          const std::string mechanism = name.substr(0, dot);
+          if (!c.run.contains("mechanisms") || !c.run.at("mechanisms").contains(mechanism)) {
+            fail(c.source, {"/calibration/parameters/" + name, "mechanism",
+                            "calibrating " + name + " needs run.mechanisms." + mechanism +
+                                " (with its required members; the ones not calibrated stay as "
+                                "given there)"});
+          }
+        }
         if (!(range.at(0).get<double>() < range.at(1).get<double>())) {
           fail(c.source, {"/calibration/parameters/" + name, "bounds",
                           "the lower bound " + range.at(0).dump() +
                               " must be below the upper bound " + range.at(1).dump()});
+        }
+      }
+      if (const auto d = c.kind_settings.at("target").find("diameter_mm");
+          d != c.kind_settings.at("target").end()) {
+        if (!c.kind_settings.at("target").contains("recordings")) {
+          fail(c.source, {"/calibration/target/diameter_mm", "recordings",
+                          "diameter_mm selects recordings; an exponential target has none"});
+        }
+        if (!(d->at(0).get<double>() < d->at(1).get<double>())) {
+          fail(c.source, {"/calibration/target/diameter_mm", "bounds",
+                          "the range must be [lo, hi] with lo < hi"});
         }
       }
       const Json& objective = c.kind_settings.at("objective");
@@ -302,6 +323,15 @@ std::string param_set_id(const nlohmann::json& run_config,
                          {"lambda", run_config.at("lambda")},
                          {"overrides", run_config.at("overrides")},
                          {"inputs", input_checksums(inputs)}};
+  const std::string model = json::sha256_hex(json::canonical_dump(identity));
+  const auto mechanisms = run_config.find("mechanisms");
+  if (mechanisms == run_config.end()) return model;
+  return param_set_id_with_mechanisms(model, *mechanisms);
+}
+
+std::string param_set_id_with_mechanisms(const std::string& model_id,
+                                         const nlohmann::json& mechanisms) {
+  const Json identity = {{"model", model_id}, {"mechanisms", mechanisms}};
   return json::sha256_hex(json::canonical_dump(identity));
 }
 
@@ -329,13 +359,23 @@ void resolve_validation_rates(Campaign& campaign, const std::vector<double>& set
   campaign.rates_mm_s = std::move(rates);
 }
 
-std::vector<JobSpec> expand_point(const Campaign& campaign, const nlohmann::json& cohesion,
+nlohmann::json run_with_point(const nlohmann::json& run, const nlohmann::json& values) {
+  Json out = run;
+  for (const auto& [name, value] : values.items()) {
+    if (const std::size_t dot = name.find('.'); dot != std::string::npos) {
+      out["mechanisms"][name.substr(0, dot)][name.substr(dot + 1)] = value;
+    } else {
+      out["overrides"]["cohesion"][name] = value;
+    }
+  }
+  return out;
+}
+
+std::vector<JobSpec> expand_point(const Campaign& campaign, const nlohmann::json& values,
                                   const ExpandOptions& options) {
   Campaign point = campaign;
   point.kind = Kind::kEnsemble;
-  for (const auto& [name, value] : cohesion.items()) {
-    point.run["overrides"]["cohesion"][name] = value;
-  }
+  point.run = run_with_point(campaign.run, values);
   return expand(point, options);
 }
 

@@ -17,6 +17,11 @@
 //                  "inputs"})): the model, without seed and protocol, so that the realisations
 //                  of one parameter set group across seeds, rates and protocols (aggregation
 //                  is per campaign x param_set_id x rate x protocol).
+//                  A run with "mechanisms" (the added physics, docs/mechanisms.md) is another
+//                  model: its id is sha256(canonical_dump({"model": <the id above>,
+//                  "mechanisms"})), derived from the id without them so that the store's
+//                  migration 4 could re-key the runs stored before mechanisms counted. The
+//                  time_scale of rate-time similarity is protocol, not model.
 // The solver version is tetragel::kSolverVersion (bump it when results change meaning).
 #include <cstdint>
 #include <filesystem>
@@ -132,9 +137,14 @@ std::vector<std::uint64_t> seeds_at(const Campaign& campaign, std::size_t rate_i
 // jobs up front (its driver adds them stage by stage with expand_point).
 std::vector<JobSpec> expand(const Campaign& campaign, const ExpandOptions& options = {});
 
-// The jobs of one parameter point of a calibration: the campaign's run with `cohesion` merged
-// into overrides.cohesion, at the run's rate, one job per seed.
-std::vector<JobSpec> expand_point(const Campaign& campaign, const nlohmann::json& cohesion,
+// A calibration point's values set in a run object: a cohesion parameter ("h11") under
+// overrides.cohesion, a mechanism's member ("maxwell.stiffness_ratio") under
+// mechanisms.maxwell (load_campaign has checked that the run has that mechanism).
+nlohmann::json run_with_point(const nlohmann::json& run, const nlohmann::json& values);
+
+// The jobs of one parameter point of a calibration: run_with_point of the campaign's run, at the
+// run's rate, one job per seed.
+std::vector<JobSpec> expand_point(const Campaign& campaign, const nlohmann::json& values,
                                   const ExpandOptions& options = {});
 
 // The identities, exposed for tests and for tools that check a stored job against its config.
@@ -144,5 +154,8 @@ std::string job_id(const nlohmann::json& run_config, std::uint64_t seed,
 std::string param_set_id(const nlohmann::json& run_config,
                          const std::map<std::string, InputFile>& inputs,
                          const std::string& solver_version);
+// The id of a model with `mechanisms` on, from the id of the same model without them.
+std::string param_set_id_with_mechanisms(const std::string& model_id,
+                                         const nlohmann::json& mechanisms);
 
 }  // namespace tetragel::campaign

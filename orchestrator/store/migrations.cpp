@@ -3,7 +3,12 @@
 #include <sqlite3.h>
 
 #include <array>
+#include <cstdint>
+#include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
+
+#include "orchestrator/campaign/campaign.h"
 
 namespace tetragel::store {
 namespace {
@@ -288,12 +293,71 @@ CREATE TABLE calibration_state (
 );
 )sql";
 
+// Migration 4: a run's mechanisms are part of its parameter set (campaign.h, param_set_id).
+// Before, a model with a mechanism on had the id of the model without it; within one campaign
+// that grouped right (a campaign has one mechanism setting), across campaigns and in a
+// calibration of a mechanism's parameters it did not. The jobs whose config has "mechanisms"
+// get the derived id, the calibration points of campaigns whose run has them too, and the
+// campaigns holding such jobs re-aggregate (their groups under the old ids are dropped then).
+void rekey_mechanism_param_sets(Database& db) {
+  // Read first, then write: SQLite does not promise which rows a SELECT visits while the same
+  // table is updated under it.
+  struct Rekey {
+    std::string job_id;
+    std::int64_t campaign_id = 0, position = 0;
+    std::string new_id;
+  };
+  std::vector<Rekey> jobs, points;
+  {
+    Statement q = db.prepare(
+        "SELECT job_id, param_set_id, json_extract(config_json, '$.mechanisms') FROM jobs "
+        "WHERE param_set_id IS NOT NULL AND "
+        "json_extract(config_json, '$.mechanisms') IS NOT NULL");
+    while (q.step()) {
+      jobs.push_back({q.column_text(0), 0, 0,
+                      campaign::param_set_id_with_mechanisms(
+                          q.column_text(1), nlohmann::json::parse(q.column_text(2)))});
+    }
+  }
+  {
+    Statement q = db.prepare(
+        "SELECT p.campaign_id, p.position, p.param_set_id, "
+        "json_extract(c.definition_json, '$.run.mechanisms') FROM calibration_points p "
+        "JOIN campaigns c ON c.id = p.campaign_id "
+        "WHERE json_extract(c.definition_json, '$.run.mechanisms') IS NOT NULL");
+    while (q.step()) {
+      points.push_back({"", q.column_int64(0), q.column_int64(1),
+                        campaign::param_set_id_with_mechanisms(
+                            q.column_text(2), nlohmann::json::parse(q.column_text(3)))});
+    }
+  }
+  Statement job = db.prepare("UPDATE jobs SET param_set_id = ?2 WHERE job_id = ?1");
+  Statement stale = db.prepare(
+      "UPDATE campaigns SET aggregates_stale = 1 "
+      "WHERE id IN (SELECT campaign_id FROM campaign_jobs WHERE job_id = ?1)");
+  for (const Rekey& r : jobs) {
+    job.reset();
+    job.bind(1, r.job_id).bind(2, r.new_id).run();
+    stale.reset();
+    stale.bind(1, r.job_id).run();
+  }
+  Statement point = db.prepare(
+      "UPDATE calibration_points SET param_set_id = ?3 WHERE campaign_id = ?1 AND position = ?2");
+  for (const Rekey& r : points) {
+    point.reset();
+    point.bind(1, r.campaign_id).bind(2, r.position).bind(3, r.new_id).run();
+  }
+}
+
 constexpr std::array kMigrations = {
     Migration{1, "laboratory recordings: recording_sets, recordings, recording_samples",
               kRecordingsSql},
     Migration{2, "job store: campaigns, jobs, campaign_jobs, attempts, results, aggregates",
               kJobStoreSql},
     Migration{3, "calibration campaigns: calibration_points, calibration_state", kCalibrationSql},
+    Migration{4,
+              "parameter sets include the run's mechanisms: jobs and calibration points re-keyed",
+              "", &rekey_mechanism_param_sets},
 };
 
 constexpr std::string_view kVersionTableSql = R"sql(
@@ -357,6 +421,7 @@ int migrate(Database& db, std::span<const Migration> list) {
     if (migration.id <= current) continue;
     try {
       db.execute(migration.sql);
+      if (migration.after) migration.after(db);
     } catch (const Error& error) {
       throw Error("migration " + std::to_string(migration.id) + " (" +
                       std::string(migration.description) + ") failed: " + error.what(),

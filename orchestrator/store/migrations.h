@@ -18,6 +18,8 @@ struct Migration {
   int id;                        // 1, 2, 3, ... without gaps
   std::string_view description;  // one line, stored in schema_version
   std::string_view sql;          // any number of statements
+  // Work SQL cannot do (re-computing an identity), run after `sql` in the same transaction.
+  void (*after)(Database&) = nullptr;
 };
 
 // All migrations, ordered by id.

@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -218,6 +219,115 @@ TEST_F(CalibrationCampaign, RunsItsStagesAndResumesToTheSameResult) {
   e = tetragel("a", {"plot", "--campaign", "calib", "--kind", "calibration"});
   ASSERT_EQ(e.code, 0) << e.out << e.err;
   EXPECT_EQ(read_text(dir_ / "a" / "calib" / "calibration.png").substr(0, 4), "\x89PNG");
+}
+
+// A mechanism's parameter through the same machinery: the truth has a Maxwell element on the
+// water-water contacts (stiffness ratio 5, tau 1 s: at 100 mm/s the loading lasts ms, so the
+// element acts as a spring) and the calibration searches the ratio in [0, 10]. The solver must
+// see each point's ratio (the stored job configs), each point must be a parameter set of its own
+// (param_set_id includes the mechanisms), and what the calibration claims to know must not
+// exclude the truth.
+TEST_F(CalibrationCampaign, CalibratesAMechanismParameterOnTheSolver) {
+  Json truth = Json::parse(R"({"preset": "small", "lambda": 2, "diameter_ratio": 0.6,
+    "protocol": {"kind": "monotonic", "rate_mm_s": 100, "max_strain": 0.5},
+    "mechanisms": {"maxwell": {"stiffness_ratio": 5, "relaxation_time_s": 1,
+                               "pairs": ["water-water"]}}})");
+  std::ofstream(dir_ / "truth-maxwell.json") << truth.dump(2);
+  ASSERT_EQ(run({(kBin / "tetragel-solver").string(), "run", "--config",
+                 (dir_ / "truth-maxwell.json").string(), "--seed", "1", "--out",
+                 (dir_ / "truth-maxwell.h5").string(), "--quiet"})
+                .code,
+            0);
+  const Exit csv =
+      test::write_truth_curve(dir_, dir_ / "truth-maxwell.h5", dir_ / "truth-maxwell.csv");
+  ASSERT_EQ(csv.code, 0) << csv.err;
+  const std::string height = csv.out.substr(0, csv.out.find('\n'));
+  Exit e = run({(kBin / "tetragel").string(),
+                "synth",
+                "--out",
+                (dir_ / "recordings-maxwell").string(),
+                "--truth",
+                "csv",
+                "--truth-file",
+                (dir_ / "truth-maxwell.csv").string(),
+                "--truth-diameter",
+                height,
+                "--diameter",
+                height,
+                "--diameter-sd",
+                "0",
+                "--rates",
+                "100",
+                "--replicates",
+                "3",
+                "--max-strain",
+                "0.5",
+                "--seed",
+                "7",
+                "--sample-rate",
+                "50000",
+                "--start-height",
+                "1.4",
+                "--force-resolution",
+                "0.0001",
+                "--force-offset-sd",
+                "0.0002",
+                "--force-noise",
+                "0.00003"});
+  ASSERT_EQ(e.code, 0) << e.out << e.err;
+  fs::create_directories(dir_ / "m");
+  e = tetragel(
+      "m", {"recordings", "import", (dir_ / "recordings-maxwell").string(), "--name", "maxwell"});
+  ASSERT_EQ(e.code, 0) << e.out << e.err;
+  const fs::path file = dir_ / "calibration-maxwell.json";
+  // The other members of the element as the truth has them; the ratio starts elsewhere.
+  std::ofstream(file) << R"({
+  "name": "calib-maxwell", "kind": "calibration",
+  "run": {"preset": "small", "lambda": 2, "diameter_ratio": 0.6,
+          "protocol": {"kind": "monotonic", "rate_mm_s": 100, "max_strain": 0.5},
+          "mechanisms": {"maxwell": {"stiffness_ratio": 1, "relaxation_time_s": 1,
+                                     "pairs": ["water-water"]}}},
+  "seeds": {"count": 1},
+  "calibration": {
+    "parameters": {"maxwell.stiffness_ratio": [0, 10]},
+    "target": {"recordings": "maxwell", "rate_mm_s": 100, "diameter_mm": [1.0, 1.6]},
+    "objective": {"form": "log1p", "window": [0.10, 0.50]},
+    "screening": "none", "initial_points": 3,
+    "batch_size": 2, "min_iterations": 1, "max_iterations": 1, "seed": 1
+  }
+})";
+  e = tetragel("m", {"run", file.string(), "--workers", "2", "--quiet"});
+  ASSERT_EQ(e.code, 0) << e.out << e.err;
+  e = tetragel("m", {"query", "calibration", "--campaign", "calib-maxwell", "--format", "json"});
+  ASSERT_EQ(e.code, 0) << e.err;
+  const Json q = Json::parse(e.out);
+  ASSERT_EQ(q.at("points").size(), 5u) << q.dump();
+  const fs::path m_db = db("m");
+  // Every point is its own parameter set, and its jobs ran with its ratio.
+  EXPECT_EQ(count_in(m_db, "SELECT count(DISTINCT param_set_id) FROM calibration_points"), 5);
+  EXPECT_EQ(count_in(m_db,
+                     "SELECT count(*) FROM jobs j JOIN calibration_points p "
+                     "ON p.param_set_id = j.param_set_id WHERE "
+                     "json_extract(j.config_json, '$.mechanisms.maxwell.stiffness_ratio') = "
+                     "json_extract(p.parameters_json, '$.\"maxwell.stiffness_ratio\"') AND "
+                     "json_extract(j.config_json, '$.mechanisms.maxwell.relaxation_time_s') = 1"),
+            5);
+  std::set<double> objectives;
+  for (const Json& p : q.at("points")) {
+    ASSERT_EQ(p.at("status"), "evaluated") << p.dump();
+    objectives.insert(p.at("objective").get<double>());
+  }
+  EXPECT_EQ(objectives.size(), 5u);  // the ratio changes the curve
+  // The best point is ready to paste: its mechanisms with the calibrated ratio.
+  const Json& best = q.at("best");
+  ASSERT_FALSE(best.is_null());
+  EXPECT_EQ(best.at("mechanisms").at("maxwell").at("stiffness_ratio"),
+            best.at("parameters").at("maxwell.stiffness_ratio"));
+  EXPECT_EQ(best.at("mechanisms").at("maxwell").at("pairs"), Json::parse(R"(["water-water"])"));
+  ASSERT_FALSE(q.at("identifiability").is_null()) << q.dump();
+  const Json& ratio = q.at("identifiability").at("parameters").at(0);
+  EXPECT_LE(ratio.at("interval").at(0).get<double>(), 5.0) << ratio.dump();
+  EXPECT_GE(ratio.at("interval").at(1).get<double>(), 5.0) << ratio.dump();
 }
 
 TEST_F(CalibrationCampaign, ValidationReportsRmslePerRateOfItsRecordingSet) {

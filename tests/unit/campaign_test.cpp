@@ -145,6 +145,72 @@ TEST(Kinds, CalibrationGetsTable2BoundsAndAddsJobsPerPoint) {
   EXPECT_NE(jobs[0].param_set_id, expand_point(c, Json{{"h11", 501}})[0].param_set_id);
 }
 
+TEST(Kinds, CalibrationOfAMechanismSetsItsMemberAndKeepsTheOthers) {
+  const Campaign c = from_text(R"({"name": "m", "kind": "calibration", "seeds": {"count": 2},
+      "simulated_rate_mm_s": 50,
+      "run": {"preset": "small", "lambda": 2,
+              "protocol": {"kind": "monotonic", "rate_mm_s": 0.3},
+              "mechanisms": {"maxwell": {"stiffness_ratio": 1, "relaxation_time_s": 1,
+                                         "pairs": ["water-water"]}}},
+      "calibration": {"parameters": {"maxwell.stiffness_ratio": [0.5, 8], "h11": [100, 300]},
+                      "target": {"recordings": "set", "rate_mm_s": 0.3,
+                                 "diameter_mm": [1.1, 1.4]}}})");
+  const auto jobs = expand_point(c, Json{{"maxwell.stiffness_ratio", 4.5}, {"h11", 200}});
+  ASSERT_EQ(jobs.size(), 2u);
+  const Json& maxwell = jobs[0].run_config.at("mechanisms").at("maxwell");
+  EXPECT_EQ(maxwell.at("stiffness_ratio"), 4.5);
+  EXPECT_EQ(maxwell.at("relaxation_time_s"), 1);  // not calibrated: as the run gives it
+  EXPECT_EQ(maxwell.at("pairs"), Json::parse(R"(["water-water"])"));
+  EXPECT_EQ(jobs[0].run_config.at("overrides").at("cohesion").at("h11"), 200);
+  EXPECT_FALSE(jobs[0].run_config.at("overrides").at("cohesion").contains("maxwell"));
+  // Rate-time similarity applies to a calibration's one rate too.
+  EXPECT_NEAR(jobs[0].run_config.at("time_scale").get<double>(), 50 / 0.3, 1e-9);
+  // Two values of the mechanism's member are two parameter sets.
+  EXPECT_NE(jobs[0].param_set_id,
+            expand_point(c, Json{{"maxwell.stiffness_ratio", 4.6}, {"h11", 200}})[0].param_set_id);
+}
+
+TEST(Kinds, CalibrationOfAMechanismTheRunDoesNotSwitchOnIsRefused) {
+  CampaignError e = error_of(R"({"name": "m", "kind": "calibration",
+      "run": {"preset": "small", "protocol": {"kind": "monotonic", "rate_mm_s": 3}},
+      "calibration": {"parameters": {"maxwell.stiffness_ratio": [0.5, 8]},
+                      "target": {"exponential": {"a_n": 0.023, "b": 6.551}}}})");
+  ASSERT_EQ(e.errors().size(), 1u);
+  EXPECT_EQ(e.errors()[0].pointer, "/calibration/parameters/maxwell.stiffness_ratio");
+  EXPECT_NE(std::string(e.what()).find("needs run.mechanisms.maxwell"), std::string::npos);
+  // A bound the solver's schema refuses (the ratio's maximum is 100) names the run member.
+  e = error_of(R"({"name": "m", "kind": "calibration",
+      "run": {"preset": "small", "protocol": {"kind": "monotonic", "rate_mm_s": 3},
+              "mechanisms": {"maxwell": {"stiffness_ratio": 1, "relaxation_time_s": 1}}},
+      "calibration": {"parameters": {"maxwell.stiffness_ratio": [0.5, 800]},
+                      "target": {"exponential": {"a_n": 0.023, "b": 6.551}}}})");
+  ASSERT_GE(e.errors().size(), 1u);
+  EXPECT_EQ(e.errors()[0].pointer, "/run/mechanisms/maxwell/stiffness_ratio");
+  // An unknown member is the schema's business.
+  e = error_of(R"({"name": "m", "kind": "calibration",
+      "run": {"preset": "small", "protocol": {"kind": "monotonic", "rate_mm_s": 3},
+              "mechanisms": {"maxwell": {"stiffness_ratio": 1, "relaxation_time_s": 1}}},
+      "calibration": {"parameters": {"maxwell.pairs": [0, 1]},
+                      "target": {"exponential": {"a_n": 0.023, "b": 6.551}}}})");
+  ASSERT_GE(e.errors().size(), 1u);
+  EXPECT_EQ(e.errors()[0].pointer, "/calibration/parameters/maxwell.pairs");
+  EXPECT_EQ(e.errors()[0].rule, "additionalProperties");
+  // diameter_mm selects recordings: ordered, and not beside an exponential target.
+  e = error_of(R"({"name": "m", "kind": "calibration",
+      "run": {"preset": "small", "protocol": {"kind": "monotonic", "rate_mm_s": 3}},
+      "calibration": {"parameters": {"h11": [100, 300]},
+                      "target": {"recordings": "x", "rate_mm_s": 3, "diameter_mm": [1.4, 1.1]}}})");
+  ASSERT_EQ(e.errors().size(), 1u);
+  EXPECT_EQ(e.errors()[0].pointer, "/calibration/target/diameter_mm");
+  e = error_of(R"({"name": "m", "kind": "calibration",
+      "run": {"preset": "small", "protocol": {"kind": "monotonic", "rate_mm_s": 3}},
+      "calibration": {"parameters": {"h11": [100, 300]},
+                      "target": {"exponential": {"a_n": 0.023, "b": 6.551},
+                                 "diameter_mm": [1.1, 1.4]}}})");
+  ASSERT_EQ(e.errors().size(), 1u);
+  EXPECT_EQ(e.errors()[0].pointer, "/calibration/target/diameter_mm");
+}
+
 TEST(Kinds, ValidationRatesComeFromTheRecordingsLessTheCalibrationRate) {
   Campaign c = from_text(R"({"name": "v", "kind": "validation", "seeds": {"count": 2},
       "run": {"preset": "coarse", "lambda": 2, "protocol": {"kind": "monotonic"}},
@@ -220,6 +286,28 @@ TEST(Identity, JobIdIsTheHashOfTheDocumentedCanonicalText) {
   EXPECT_EQ(expand(c)[0].job_id, job_id(jobs[0].run_config, 5, {}, kSolverVersion));
   ASSERT_NE(std::string(kSolverVersion), "9.9.9");
   EXPECT_NE(expand(c)[0].job_id, jobs[0].job_id);
+}
+
+TEST(Identity, MechanismsArePartOfTheParameterSetAndTimeScaleIsNot) {
+  const std::string plain = R"({"name": "p", "kind": "ensemble", "seeds": {"list": [5]},
+      "run": {"preset": "coarse", "lambda": 2, "protocol": {"kind": "monotonic", "rate_mm_s": 1}}})";
+  const std::string with = R"({"name": "p", "kind": "ensemble", "seeds": {"list": [5]},
+      "run": {"preset": "coarse", "lambda": 2, "protocol": {"kind": "monotonic", "rate_mm_s": 1},
+              "mechanisms": {"maxwell": {"stiffness_ratio": 2, "relaxation_time_s": 1}}}})";
+  const auto a = expand(from_text(plain), {.solver_version = "9.9.9"});
+  const auto b = expand(from_text(with), {.solver_version = "9.9.9"});
+  EXPECT_NE(a[0].param_set_id, b[0].param_set_id);
+  // The documented derivation (campaign.h): from the id without mechanisms.
+  EXPECT_EQ(b[0].param_set_id,
+            json::sha256_hex(R"({"mechanisms":{"maxwell":{"relaxation_time_s":1,)"
+                             R"("stiffness_ratio":2}},"model":")" +
+                             a[0].param_set_id + R"("})"));
+  // The same mechanisms at another simulated speed: another job, the same parameter set.
+  std::string scaled = with;
+  scaled.replace(scaled.find("\"run\""), 5, R"("simulated_rate_mm_s": 50, "run")");
+  const auto c = expand(from_text(scaled), {.solver_version = "9.9.9"});
+  EXPECT_NE(c[0].job_id, b[0].job_id);
+  EXPECT_EQ(c[0].param_set_id, b[0].param_set_id);
 }
 
 TEST(Identity, ChangingOneRateChangesOnlyThatRatesJobs) {

@@ -5,8 +5,10 @@
 
 #include <array>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <thread>
 
+#include "orchestrator/campaign/campaign.h"
 #include "orchestrator/store/migrations.h"
 
 namespace tetragel::store {
@@ -127,6 +129,59 @@ TEST_F(MigrationsTest, OutOfOrderListIsRejected) {
   constexpr std::array gap = {Migration{1, "a", "SELECT 1"}, Migration{3, "c", "SELECT 1"}};
   Database db(path_);
   EXPECT_THROW(migrate(db, gap), Error);
+}
+
+TEST_F(MigrationsTest, Version3StoresReKeyTheirMechanismRunsAndReAggregate) {
+  // A store written before mechanisms were part of a parameter set: the run with a Maxwell
+  // element carries the id of the same model without it.
+  const nlohmann::json plain = nlohmann::json::parse(R"({"preset": "small", "lambda": 2,
+      "overrides": {}, "protocol": {"kind": "monotonic", "rate_mm_s": 1}})");
+  nlohmann::json with = plain;
+  with["mechanisms"] = {{"maxwell", {{"stiffness_ratio", 2}, {"relaxation_time_s", 1}}}};
+  const std::string old_id = campaign::param_set_id(plain, {}, "1.0");
+  ASSERT_NE(old_id, campaign::param_set_id(with, {}, "1.0"));
+  {
+    Database db(path_);
+    ASSERT_EQ(migrate(db, migrations().first(3)), 3);
+    db.execute(R"sql(
+      INSERT INTO campaigns (id, name, kind, definition_json, definition_sha256, retries,
+                             on_failure, aggregates_stale, created_at, updated_at)
+      VALUES (1, 'plain', 'ensemble', '{}', 'x', 0, 'keep_going', 0, 't', 't'),
+             (2, 'with', 'calibration', ')sql" +
+               nlohmann::json{{"run", with}}.dump() +
+               R"sql(', 'y', 0, 'keep_going', 0, 't', 't');)sql");
+    Statement job = db.prepare(
+        "INSERT INTO jobs (job_id, kind, config_json, seed, param_set_id, rate_mm_s, protocol, "
+        "solver_version, created_at, updated_at) "
+        "VALUES (?1, 'bead', ?2, 1, ?3, 1, 'monotonic', '1.0', 't', 't')");
+    job.bind(1, std::string(64, 'a')).bind(2, plain.dump()).bind(3, old_id).run();
+    job.reset();
+    job.bind(1, std::string(64, 'b')).bind(2, with.dump()).bind(3, old_id).run();
+    db.execute("INSERT INTO campaign_jobs VALUES (1, '" + std::string(64, 'a') + "', 0), (2, '" +
+               std::string(64, 'b') + "', 0)");
+    db.execute("UPDATE campaigns SET aggregates_stale = 0");
+    db.execute(
+        "INSERT INTO calibration_points (campaign_id, position, stage, iteration, "
+        "parameters_json, param_set_id) VALUES (2, 0, 'factorial', 0, '{}', '" +
+        old_id + "')");
+  }
+  Database db(path_);
+  EXPECT_EQ(migrate(db), latest_schema_version() - 3);
+  auto text = [&](const std::string& sql) {
+    Statement q = db.prepare(sql);
+    EXPECT_TRUE(q.step()) << sql;
+    return q.column_text(0);
+  };
+  // The run with the mechanism now has the id a fresh expansion gives it; the other is as it was.
+  EXPECT_EQ(text("SELECT param_set_id FROM jobs WHERE job_id LIKE 'b%'"),
+            campaign::param_set_id(with, {}, "1.0"));
+  EXPECT_EQ(text("SELECT param_set_id FROM jobs WHERE job_id LIKE 'a%'"), old_id);
+  EXPECT_EQ(text("SELECT param_set_id FROM calibration_points"),
+            campaign::param_set_id(with, {}, "1.0"));
+  // Only the campaign holding a re-keyed job re-aggregates.
+  EXPECT_EQ(text("SELECT group_concat(aggregates_stale) FROM (SELECT aggregates_stale FROM "
+                 "campaigns ORDER BY id)"),
+            "0,1");
 }
 
 TEST_F(MigrationsTest, TwoProcessesOpeningAFreshFileMigrateOnce) {
