@@ -10,9 +10,11 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <optional>
 #include <set>
 #include <stdexcept>
 #include <tuple>
+#include <utility>
 
 #include "orchestrator/app/campaign_cli.h"
 #include "orchestrator/campaign/campaign.h"
@@ -21,6 +23,7 @@
 #include "orchestrator/diagnose/model.h"
 #include "orchestrator/diagnose/name.h"
 #include "orchestrator/diagnose/report.h"
+#include "solver/json/canonical.h"
 
 namespace tetragel::app {
 
@@ -88,15 +91,116 @@ diagnose::Diagnosis name_and_model(const diagnose::LocateResult& located,
 // every rate of the recording set, written to the report folder (checked by the campaign loader
 // first). Running them puts the new parameter set in the database; `diagnose` with them as the
 // model campaigns then compares the solver's "after" with the recordings, size by size.
+// The mechanism's member the solver fit calibrates, with its bounds: the Maxwell element's
+// stiffness ratio over its prior (the surrogate's bead-level amplitude maps to it only
+// roughly, docs/diagnose.md), the permeability within a decade around the surrogate's.
+std::optional<std::pair<std::string, nlohmann::json>> calibrated_member(
+    const nlohmann::json& run_fragment) {
+  const nlohmann::json& mechanisms = run_fragment.at("mechanisms");
+  if (mechanisms.contains("maxwell"))
+    return std::pair{std::string("maxwell.stiffness_ratio"), nlohmann::json{0.1, 10.0}};
+  if (mechanisms.contains("drainage")) {
+    const double k = mechanisms.at("drainage").at("permeability_m2").get<double>();
+    return std::pair{std::string("drainage.permeability_m2"), nlohmann::json{k / 3.0, 3.0 * k}};
+  }
+  return std::nullopt;
+}
+
+// What the solver fit of a named mechanism needs to know about the model campaigns: each one's
+// bead size and the recorded monotonic rates the diagnosis compared.
+struct FitContext {
+  std::map<std::int64_t, double> bead_size_mm;  // by campaign id; absent: unknown
+  std::vector<double> monotonic_rates_mm_s;     // increasing
+  bool several_sizes = false;
+};
+
+// The calibration campaign of the solver fit: the first monotonic model's run with the
+// mechanism on, its calibrated member searched on the solver (calibrated_member) against the
+// recordings at one training rate (the lower middle of the compared monotonic rates), of that
+// model's bead size when the recordings hold several, with the model's first 8 seeds (paired
+// with the model bead by bead). Null when the mechanism has no calibrated member.
+nlohmann::json calibration_campaign(const diagnose::ModelSetting& m,
+                                    const store::CampaignInfo& model, const DiagnoseArgs& args,
+                                    const FitContext& fit) {
+  const auto member = calibrated_member(m.run_fragment);
+  const nlohmann::json& def = model.record.definition;
+  if (!member || fit.monotonic_rates_mm_s.empty() || !def.contains("run")) return nullptr;
+  const double rate = fit.monotonic_rates_mm_s[(fit.monotonic_rates_mm_s.size() - 1) / 2];
+  nlohmann::json run = def.at("run");
+  run.merge_patch(m.run_fragment);
+  run["protocol"]["rate_mm_s"] = rate;
+  nlohmann::json target = {{"recordings", args.recordings}, {"rate_mm_s", rate}};
+  if (const auto size = fit.bead_size_mm.find(model.id);
+      fit.several_sizes && size != fit.bead_size_mm.end())
+    target["diameter_mm"] = {size->second / 1.1, size->second * 1.1};
+  nlohmann::json seeds = nlohmann::json::array();
+  try {
+    const campaign::Campaign c =
+        campaign::load_campaign(json::parse_document(def.dump(), "model"), args.report);
+    for (std::size_t i = 0; i < c.seeds.size() && i < 8; ++i) seeds.push_back(c.seeds[i]);
+  } catch (const campaign::CampaignError&) {
+    seeds = nlohmann::json::array({1, 2, 3, 4, 5, 6, 7, 8});
+  }
+  std::string name =
+      model.record.name + "-calibrate-" + diagnose::to_string(m.mechanism) + "-" + args.recordings;
+  if (name.size() > 100) name.resize(100);
+  nlohmann::json c = {
+      {"name", name},
+      {"kind", "calibration"},
+      {"description", "tetragel diagnose: the solver fit of " + diagnose::to_string(m.mechanism) +
+                          "'s " + member->first + " against recording set '" + args.recordings +
+                          "' at " + json::canonical_dump(nlohmann::json(rate)) +
+                          " mm/s, on campaign '" + model.record.name + "''s run"},
+      {"run", run},
+      {"seeds", {{"list", seeds}}},
+      {"calibration",
+       {{"parameters", {{member->first, member->second}}},
+        {"target", target},
+        {"objective", {{"form", "relative"}, {"window", {0.10, 0.50}}}},
+        {"screening", "none"},
+        {"initial_points", 3},
+        {"batch_size", 2},
+        {"min_iterations", 2},
+        {"max_iterations", 3},
+        {"seed", 1}}}};
+  if (def.contains("failure_policy")) c["failure_policy"] = def.at("failure_policy");
+  if (args.quasi_static && def.at("run").contains("protocol") &&
+      def.at("run").at("protocol").contains("rate_mm_s"))
+    c["simulated_rate_mm_s"] = def.at("run").at("protocol").at("rate_mm_s");
+  return c;
+}
+
 nlohmann::json prepare_verification(const diagnose::Diagnosis& d,
                                     const std::vector<const store::CampaignInfo*>& models,
-                                    const DiagnoseArgs& args, const Context& context) {
+                                    const DiagnoseArgs& args, const Context& context,
+                                    const FitContext& fit) {
   if (args.report.empty() || !d.name.possible || d.name.mechanism == diagnose::Mechanism::kNone)
     return nullptr;
   nlohmann::json campaigns = nlohmann::json::array(), commands = nlohmann::json::array();
+  nlohmann::json calibrations = nlohmann::json::array();
   for (const diagnose::ModelSetting& m : d.model) {
     if (m.run_fragment.is_null()) continue;
     const std::string mechanism = diagnose::to_string(m.mechanism);
+    // The solver fit first: its best value replaces the surrogate's in the verification
+    // campaigns (scripts/verify_winner.py).
+    if (const nlohmann::json c = calibration_campaign(m, *models.front(), args, fit);
+        !c.is_null()) {
+      const std::string file_name = "calibrate-" + mechanism + ".json";
+      const std::filesystem::path file = std::filesystem::path(args.report) / file_name;
+      try {
+        campaign::load_campaign(json::parse_document(c.dump(2), file.string()), args.report);
+        diagnose::write_report_file(args.report, file_name, c.dump(2) + "\n");
+        calibrations.push_back({{"mechanism", mechanism},
+                                {"model", models.front()->record.name},
+                                {"file", file.string()},
+                                {"name", c.at("name")},
+                                {"parameter", c["calibration"]["parameters"].begin().key()},
+                                {"rate_mm_s", c["run"]["protocol"]["rate_mm_s"]}});
+        commands.push_back("tetragel run " + file.string() + " --db " + context.database);
+      } catch (const campaign::CampaignError& e) {
+        calibrations.push_back({{"mechanism", mechanism}, {"error", e.what()}});
+      }
+    }
     std::string rediagnose;
     for (const store::CampaignInfo* info : models) {
       const nlohmann::json& model = info->record.definition;
@@ -157,10 +261,12 @@ nlohmann::json prepare_verification(const diagnose::Diagnosis& d,
   }
   if (campaigns.empty()) return nullptr;
   return {{"status",
-           "prepared, not run: validation campaigns with the winner switched on (one per "
-           "monotonic model campaign) are in the report folder; run them and diagnose the "
-           "recordings against them for the solver's RMSLE after (rmsle_after here is the "
-           "surrogate's)"},
+           "prepared, not run: a calibration of the winner's parameter on the solver and "
+           "validation campaigns with the winner switched on (one per monotonic model campaign) "
+           "are in the report folder; scripts/verify_winner.py runs the calibration, puts its "
+           "best value into the validation campaigns, runs them and diagnoses the recordings "
+           "against them for the solver's RMSLE after (rmsle_after here is the surrogate's)"},
+          {"calibrations", calibrations},
           {"campaigns", campaigns},
           {"commands", commands}};
 }
@@ -220,14 +326,21 @@ int run_diagnose(const DiagnoseArgs& args, const Context& context) {
   options.grid_start = grid.start;
   options.grid_step = grid.step;
   diagnose::LocateInputs inputs;
+  FitContext fit;
   std::string names;
   try {
     diagnose::GatherOptions gather;
     gather.quasi_static = args.quasi_static;
     // Models of several bead sizes: each recording meets the model of its size.
     for (const store::CampaignInfo& info : infos) {
-      for (const double d : diagnose::model_bead_sizes_mm(db, info.id, grid))
+      for (const double d : diagnose::model_bead_sizes_mm(db, info.id, grid)) {
         gather.model_bead_sizes_mm.push_back(d);
+        fit.bead_size_mm.emplace(info.id, d);
+      }
+    }
+    for (const double d : gather.model_bead_sizes_mm) {
+      fit.several_sizes =
+          fit.several_sizes || !diagnose::same_bead_size(d, gather.model_bead_sizes_mm.front());
     }
     // Which campaign compares each parameter set, protocol, (recorded) rate and bead size: two
     // campaigns of one model, protocol and size would compare the same recordings twice.
@@ -249,8 +362,7 @@ int run_diagnose(const DiagnoseArgs& args, const Context& context) {
             throw UsageError("campaigns '" + o.campaign + "' and '" + info.record.name +
                              "' both compare the " + g.protocol +
                              " recordings of one parameter set and bead size: give one campaign "
-                             "per protocol and size (mechanisms are not part of the parameter "
-                             "set: diagnose a model with a mechanism on its own)");
+                             "per protocol and size");
         }
         owners.push_back({g.param_set_id, g.protocol, g.rate_mm_s, d, info.record.name});
       }
@@ -281,7 +393,14 @@ int run_diagnose(const DiagnoseArgs& args, const Context& context) {
   // Name runs whether or not Locate found something: Locate compares rate-group means, Name also
   // sees batches and the replicates' scatter.
   diagnose::Diagnosis diagnosis = name_and_model(result, inputs, args, options);
-  diagnosis.verification = prepare_verification(diagnosis, monotonic_models, args, context);
+  for (const diagnose::GroupInput& g : inputs.groups) {
+    if (g.protocol != "monotonic") continue;
+    if (std::none_of(fit.monotonic_rates_mm_s.begin(), fit.monotonic_rates_mm_s.end(),
+                     [&](double r) { return stats::same_rate(r, g.rate_mm_s); }))
+      fit.monotonic_rates_mm_s.push_back(g.rate_mm_s);
+  }
+  std::sort(fit.monotonic_rates_mm_s.begin(), fit.monotonic_rates_mm_s.end());
+  diagnosis.verification = prepare_verification(diagnosis, monotonic_models, args, context, fit);
   if (!args.report.empty()) diagnose::write_report(args.report, result, rc, &diagnosis);
   if (args.format == "json") {
     std::cout << diagnose::report_json(result, rc, &diagnosis).dump(2) << '\n';

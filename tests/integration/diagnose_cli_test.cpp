@@ -378,11 +378,36 @@ void DiagnoseCli::rate_stiffening_of_two_sizes() {
         EXPECT_EQ(pairs.at(0), "water-water") << pairs.dump();
       }
     }
+    // The solver fit: a calibration of the mechanism's parameter on the first model's run, at
+    // the lower middle of the recorded rates (25, 50, 100: 50), against the recordings of that
+    // model's size only (1.26 mm, not the 1.11 mm beads), its time scaled to that rate.
+    SCOPED_TRACE("calibrate-" + mechanism + ".json");
+    ASSERT_TRUE(fs::exists(report / ("calibrate-" + mechanism + ".json")));
+    const Json c = Json::parse(read_text(report / ("calibrate-" + mechanism + ".json")));
+    EXPECT_EQ(c.at("kind"), "calibration");
+    EXPECT_TRUE(c.at("calibration")
+                    .at("parameters")
+                    .contains(mechanism == "viscoelastic" ? "maxwell.stiffness_ratio"
+                                                          : "drainage.permeability_m2"))
+        << c.dump();
+    EXPECT_DOUBLE_EQ(c.at("run").at("protocol").at("rate_mm_s").get<double>(), 50.0);
+    EXPECT_DOUBLE_EQ(c.at("run").at("diameter_ratio").get<double>(), 0.6);
+    EXPECT_EQ(c.at("simulated_rate_mm_s"), 100);
+    const Json& d = c.at("calibration").at("target").at("diameter_mm");
+    const double big = std::stod(height_), small = std::stod(small_height_);
+    EXPECT_LT(d.at(0).get<double>(), big);
+    EXPECT_GT(d.at(1).get<double>(), big);
+    EXPECT_GT(d.at(0).get<double>(), small) << d.dump();
+    EXPECT_LE(c.at("seeds").at("list").size(), 8u);
   }
   ASSERT_GT(solver_settings, 0u) << j.at("model").dump();
   const Json& verification = j.at("verification");
   EXPECT_EQ(verification.at("campaigns").size(), 2 * solver_settings) << verification.dump();
-  // The commands: run each campaign, then diagnose the recordings against both sizes' runs.
+  EXPECT_EQ(verification.at("calibrations").size(), solver_settings) << verification.dump();
+  // The commands: the calibration first, then run each campaign, then diagnose the recordings
+  // against both sizes' runs.
+  const std::string first = verification.at("commands").front().get<std::string>();
+  EXPECT_NE(first.find("/calibrate-"), std::string::npos) << first;
   const std::string last = verification.at("commands").back().get<std::string>();
   EXPECT_EQ(last.rfind("tetragel diagnose --campaign sim-verify-", 0), 0u) << last;
   EXPECT_NE(last.find("--campaign sim-small-verify-"), std::string::npos) << last;
