@@ -296,8 +296,10 @@ def main():
             # One entry per verified mechanism (a tie has two): the best. Monotonic cells only
             # (the verification campaigns are monotonic), with their own before.
             best = min(verified["verified"], key=lambda v: v["mean"]["solver_after"]["relative"])
-            s["solver_before_relative"] = best["mean"]["before"]["relative"]
-            s["solver_after_relative"] = best["mean"]["solver_after"]["relative"]
+            # Held out from the solver fit when there was one (its training cells left out).
+            mean = best.get("mean_held_out") if verified.get("fitted") else best["mean"]
+            s["solver_before_relative"] = mean["before"]["relative"]
+            s["solver_after_relative"] = mean["solver_after"]["relative"]
         results[name] = s
         print("%-16s truth %-13s named %-26s conf %.2f  concealed %-5s  RMSLE %.3f -> %.3f" % (
             name, spec["label"], s["named"], s["confidence"] or 0.0, s["concealed"],
@@ -330,7 +332,7 @@ def main():
         lines.append("| %s | " % t + " | ".join(str(matrix[t][c] or "") for c in columns) + " |")
     lines += ["", "| set | amplitude | located (entries) | named | confidence | concealed at every "
               "rate (max z / z_crit) | held-out RMSLE before -> after (relative; log1p) | "
-              "solver: monotonic before -> after (relative; --verify) |",
+              "solver: monotonic before -> after (relative; --verify; held out from the solver fit) |",
               "|---|---|---|---|---|---|---|---|"]
     for r in results.values():
         solver = r.get("solver_after_relative")

@@ -86,7 +86,9 @@ def main():
                                 % (shlex.quote(c["name"]), shlex.quote(db))))
         if q.get("best") is None:
             sys.exit("%s: calibration %s has no best point" % (report_file, c["name"]))
+        target = json.load(open(c["file"]))["calibration"]["target"]
         fitted[c["mechanism"]] = {"calibration": c["name"], "rate_mm_s": c["rate_mm_s"],
+                                  "diameter_mm": target.get("diameter_mm"),
                                   "parameters": q["best"]["parameters"],
                                   "objective": q["best"]["objective"],
                                   "mechanisms": q["best"]["mechanisms"],
@@ -117,6 +119,16 @@ def main():
             verified_dirs.append(argv[argv.index("--report") + 1])
         tetragel(" ".join(shlex.quote(a) for a in argv))
 
+    def trained_on(row):
+        """The cell is the solver fit's training data: its rate and, when the fit took one bead
+        size, its size."""
+        for f in fitted.values():
+            d, lo_hi = row.get("diameter_mm"), f["diameter_mm"]
+            if abs(row["rate"] - f["rate_mm_s"]) <= 1e-9 * f["rate_mm_s"] and (
+                    lo_hi is None or d is None or lo_hi[0] <= d <= lo_hi[1]):
+                return True
+        return False
+
     before = {cell(r): r for r in report["rmsle_before"]}
     surrogate = {cell(r): r for r in report["rmsle_after"]}
     out = {"report": report_file, "mechanism": report["mechanism"],
@@ -137,6 +149,7 @@ def main():
             if key[0] != "monotonic":
                 continue
             rows.append({"protocol": key[0], "rate": key[1], "batch": key[2],
+                         "training": trained_on(before[key]),
                          "before": {f: before[key].get(f) for f in ("relative", "log1p")},
                          "surrogate_after": {f: surrogate.get(key, {}).get(f)
                                              for f in ("relative", "log1p")},
@@ -144,30 +157,36 @@ def main():
                                           for f in ("relative", "log1p")}})
         summary = {k: {f: mean([r[k][f] for r in rows]) for f in ("relative", "log1p")}
                    for k in ("before", "surrogate_after", "solver_after")}
+        # The held-out mean: every cell but the solver fit's training data.
+        held = [r for r in rows if not r["training"]]
+        summary_held = {k: {f: mean([r[k][f] for r in held]) for f in ("relative", "log1p")}
+                        for k in ("before", "surrogate_after", "solver_after")}
         out["verified"].append({
             "report": os.path.join(vdir, "report.json"),
             "campaign": verified.get("campaign"),
             "mechanism_left": verified["mechanism"],
             "located_left": len(verified["located"]),
-            "rows": rows, "mean": summary})
+            "rows": rows, "mean": summary, "mean_held_out": summary_held})
         lines += ["Against `%s`: what the diagnosis still finds with the mechanism on: `%s`, "
                   "%d located entries." % (verified.get("campaign"), verified["mechanism"],
                                            len(verified["located"])), "",
                   "| rate [mm/s] | batch | before | surrogate after (held out) | solver after%s |"
                   % (" (calibrated)" if fitted else ""),
                   "|---|---|---|---|---|"]
-        trained = {f["rate_mm_s"] for f in fitted.values()}
         for r in rows:
-            r["training_rate"] = any(abs(r["rate"] - t) <= 1e-9 * t for t in trained)
             lines.append("| %g%s | %s | %s | %s | %s |" % (
-                r["rate"], " (fit)" if r["training_rate"] else "", r["batch"] or "-",
+                r["rate"], " (fit)" if r["training"] else "", r["batch"] or "-",
                 fmt(r["before"]["relative"]),
                 fmt(r["surrogate_after"]["relative"]), fmt(r["solver_after"]["relative"])))
         lines.append("| mean | | %s | %s | %s |" % tuple(
             fmt(summary[k]["relative"]) for k in ("before", "surrogate_after", "solver_after")))
+        if fitted:
+            lines.append("| mean held out | | %s | %s | %s |" % tuple(
+                fmt(summary_held[k]["relative"])
+                for k in ("before", "surrogate_after", "solver_after")))
         lines += ["", "RMSLE, relative form, strain 0.10-0.50 (log1p form in verification.json)." +
-                  (" (fit): the solver fit's training rate, in sample; every other cell held "
-                   "out from it." if fitted else "")]
+                  (" (fit): the solver fit's training data (its rate and bead size), in sample; "
+                   "every other cell is held out from it." if fitted else "")]
     with open(os.path.join(args.report, "verification.json"), "w") as f:
         json.dump(out, f, indent=1)
     with open(os.path.join(args.report, "verification.md"), "w") as f:

@@ -968,7 +968,7 @@ std::vector<RmsleRow> before_after(const std::vector<NameGroup>& groups,
       const calibrate::Comparison before = calibrate::compare(baseline, recorded, grid, window);
       const calibrate::Comparison after = calibrate::compare(predicted, recorded, grid, window);
       rows.push_back({c.protocol, c.rate_mm_s, c.batch, before.rmsle_log1p, before.rmsle_relative,
-                      after.rmsle_log1p, after.rmsle_relative, after.points});
+                      after.rmsle_log1p, after.rmsle_relative, after.points, c.mean_diameter_mm});
     }
   }
   std::sort(rows.begin(), rows.end(), [](const RmsleRow& a, const RmsleRow& b) {

@@ -186,6 +186,7 @@ struct RmsleRow {
   std::string batch;
   std::optional<double> before_log1p, before_relative, after_log1p, after_relative;
   std::size_t points = 0;
+  double diameter_mm = 0.0;  // the cell's recordings' mean diameter
 };
 
 struct NameResult {

@@ -135,6 +135,7 @@ Json rmsle_json(const std::vector<RmsleRow>& rows, bool after) {
                 {"relative", opt(after ? r.after_relative : r.before_relative)},
                 {"points", r.points}};
     if (!r.batch.empty()) row["batch"] = r.batch;
+    if (r.diameter_mm > 0.0) row["diameter_mm"] = r.diameter_mm;
     out.push_back(row);
   }
   return out;
