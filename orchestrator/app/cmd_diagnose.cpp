@@ -85,12 +85,6 @@ diagnose::Diagnosis name_and_model(const diagnose::LocateResult& located,
   return d;
 }
 
-// Step 4 proper, prepared: for each named solver mechanism and each monotonic model campaign
-// (one per bead size) a validation campaign, that campaign's run with the fitted mechanism
-// switched on (and the cohesion scaled when the fit says the baseline is the fast limit), at
-// every rate of the recording set, written to the report folder (checked by the campaign loader
-// first). Running them puts the new parameter set in the database; `diagnose` with them as the
-// model campaigns then compares the solver's "after" with the recordings, size by size.
 // The mechanism's member the solver fit calibrates, with its bounds: the Maxwell element's
 // stiffness ratio over its prior (the surrogate's bead-level amplitude maps to it only
 // roughly, docs/diagnose.md), the permeability within a decade around the surrogate's.
@@ -131,16 +125,23 @@ nlohmann::json calibration_campaign(const diagnose::ModelSetting& m,
   run["protocol"]["rate_mm_s"] = rate;
   nlohmann::json target = {{"recordings", args.recordings}, {"rate_mm_s", rate}};
   if (const auto size = fit.bead_size_mm.find(model.id);
-      fit.several_sizes && size != fit.bead_size_mm.end())
-    target["diameter_mm"] = {size->second / 1.1, size->second * 1.1};
-  nlohmann::json seeds = nlohmann::json::array();
-  try {
-    const campaign::Campaign c =
-        campaign::load_campaign(json::parse_document(def.dump(), "model"), args.report);
-    for (std::size_t i = 0; i < c.seeds.size() && i < 8; ++i) seeds.push_back(c.seeds[i]);
-  } catch (const campaign::CampaignError&) {
-    seeds = nlohmann::json::array({1, 2, 3, 4, 5, 6, 7, 8});
+      fit.several_sizes && size != fit.bead_size_mm.end()) {
+    // Within 10 % of its size, and nearer to it than to any other model size (in ln d).
+    double half_width = std::log(1.1);
+    for (const auto& [id, other] : fit.bead_size_mm) {
+      if (id != model.id && !diagnose::same_bead_size(other, size->second))
+        half_width = std::min(half_width, 0.5 * std::abs(std::log(other / size->second)));
+    }
+    target["diameter_mm"] = {size->second * std::exp(-half_width),
+                             size->second * std::exp(half_width)};
   }
+  // The model's own beads (its first 8 seeds): the fit is paired with the model. The stored
+  // definition is the resolved one, so this loads (a CampaignError goes to the caller).
+  const campaign::Campaign resolved =
+      campaign::load_campaign(json::parse_document(def.dump(), model.record.name), args.report);
+  nlohmann::json seeds = nlohmann::json::array();
+  for (std::size_t i = 0; i < resolved.seeds.size() && i < 8; ++i)
+    seeds.push_back(resolved.seeds[i]);
   std::string name =
       model.record.name + "-calibrate-" + diagnose::to_string(m.mechanism) + "-" + args.recordings;
   if (name.size() > 100) name.resize(100);
@@ -156,6 +157,7 @@ nlohmann::json calibration_campaign(const diagnose::ModelSetting& m,
       {"calibration",
        {{"parameters", {{member->first, member->second}}},
         {"target", target},
+        // The strain window of the before/after table (Show), in its unit-free form.
         {"objective", {{"form", "relative"}, {"window", {0.10, 0.50}}}},
         {"screening", "none"},
         {"initial_points", 3},
@@ -170,6 +172,13 @@ nlohmann::json calibration_campaign(const diagnose::ModelSetting& m,
   return c;
 }
 
+// Steps 2-4 on the solver, prepared: for each named solver mechanism the calibration of its
+// amplitude on the solver (calibration_campaign), and for each monotonic model campaign (one
+// per bead size) a validation campaign, that campaign's run with the fitted mechanism
+// switched on (and the cohesion scaled when the fit says the baseline is the fast limit), at
+// every rate of the recording set, written to the report folder (checked by the campaign loader
+// first). Running them puts the new parameter set in the database; `diagnose` with them as the
+// model campaigns then compares the solver's "after" with the recordings, size by size.
 nlohmann::json prepare_verification(const diagnose::Diagnosis& d,
                                     const std::vector<const store::CampaignInfo*>& models,
                                     const DiagnoseArgs& args, const Context& context,
@@ -183,11 +192,11 @@ nlohmann::json prepare_verification(const diagnose::Diagnosis& d,
     const std::string mechanism = diagnose::to_string(m.mechanism);
     // The solver fit first: its best value replaces the surrogate's in the verification
     // campaigns (scripts/verify_winner.py).
-    if (const nlohmann::json c = calibration_campaign(m, *models.front(), args, fit);
-        !c.is_null()) {
-      const std::string file_name = "calibrate-" + mechanism + ".json";
-      const std::filesystem::path file = std::filesystem::path(args.report) / file_name;
-      try {
+    const std::string file_name = "calibrate-" + mechanism + ".json";
+    const std::filesystem::path file = std::filesystem::path(args.report) / file_name;
+    try {
+      if (const nlohmann::json c = calibration_campaign(m, *models.front(), args, fit);
+          !c.is_null()) {
         campaign::load_campaign(json::parse_document(c.dump(2), file.string()), args.report);
         diagnose::write_report_file(args.report, file_name, c.dump(2) + "\n");
         calibrations.push_back({{"mechanism", mechanism},
@@ -197,9 +206,9 @@ nlohmann::json prepare_verification(const diagnose::Diagnosis& d,
                                 {"parameter", c["calibration"]["parameters"].begin().key()},
                                 {"rate_mm_s", c["run"]["protocol"]["rate_mm_s"]}});
         commands.push_back("tetragel run " + file.string() + " --db " + context.database);
-      } catch (const campaign::CampaignError& e) {
-        calibrations.push_back({{"mechanism", mechanism}, {"error", e.what()}});
       }
+    } catch (const campaign::CampaignError& e) {
+      calibrations.push_back({{"mechanism", mechanism}, {"error", e.what()}});
     }
     std::string rediagnose;
     for (const store::CampaignInfo* info : models) {
@@ -342,10 +351,11 @@ int run_diagnose(const DiagnoseArgs& args, const Context& context) {
       fit.several_sizes =
           fit.several_sizes || !diagnose::same_bead_size(d, gather.model_bead_sizes_mm.front());
     }
-    // Which campaign compares each parameter set, protocol, (recorded) rate and bead size: two
-    // campaigns of one model, protocol and size would compare the same recordings twice.
+    // Which campaign compares each protocol, (recorded) rate and bead size: two campaigns of one
+    // protocol and size would compare the same recordings twice (two of one model), or mix two
+    // models in one diagnosis (each is diagnosed on its own).
     struct Owner {
-      std::string param_set_id, protocol;
+      std::string protocol;
       double rate_mm_s = 0.0, size_mm = 0.0;
       std::string campaign;
     };
@@ -356,15 +366,14 @@ int run_diagnose(const DiagnoseArgs& args, const Context& context) {
       for (const diagnose::GroupInput& g : one.groups) {
         const double d = g.sim_size_mm.value_or(0.0);
         for (const Owner& o : owners) {
-          if (o.campaign != info.record.name && o.param_set_id == g.param_set_id &&
-              o.protocol == g.protocol && stats::same_rate(o.rate_mm_s, g.rate_mm_s) &&
-              diagnose::same_bead_size(o.size_mm, d))
+          if (o.campaign != info.record.name && o.protocol == g.protocol &&
+              stats::same_rate(o.rate_mm_s, g.rate_mm_s) && diagnose::same_bead_size(o.size_mm, d))
             throw UsageError("campaigns '" + o.campaign + "' and '" + info.record.name +
                              "' both compare the " + g.protocol +
-                             " recordings of one parameter set and bead size: give one campaign "
-                             "per protocol and size");
+                             " recordings of one bead size: give one campaign per protocol and "
+                             "size, of one model (diagnose another model on its own)");
         }
-        owners.push_back({g.param_set_id, g.protocol, g.rate_mm_s, d, info.record.name});
+        owners.push_back({g.protocol, g.rate_mm_s, d, info.record.name});
       }
       merge_inputs(inputs, std::move(one));
       names += (names.empty() ? "" : ", ") + info.record.name;

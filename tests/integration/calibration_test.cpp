@@ -19,6 +19,7 @@
 #include <set>
 #include <sstream>
 #include <thread>
+#include <utility>
 
 #include "tests/support/process.h"
 #include "tests/support/truth_curve.h"
@@ -68,25 +69,41 @@ class CalibrationCampaign : public ::testing::Test {
     Json truth = Json::parse(R"({"preset": "small", "lambda": 2, "diameter_ratio": 0.6,
       "protocol": {"kind": "monotonic", "rate_mm_s": 100, "max_strain": 0.5}})");
     truth["overrides"]["cohesion"] = {{"h11", kTrueH11}, {"s_max", kTrueSmax}};
-    std::ofstream(dir_ / "truth.json") << truth.dump(2);
+    make_recordings("truth", truth, dir_ / "recordings");
+  }
+  // One solver run of `truth` (seed 1) as 3 synthetic recordings at 100 mm/s in `out`.
+  static void make_recordings(const std::string& name, const Json& truth, const fs::path& out) {
+    std::ofstream(dir_ / (name + ".json")) << truth.dump(2);
+    const fs::path h5 = dir_ / (name + ".h5"), csv_file = dir_ / (name + ".csv");
     ASSERT_EQ(
-        run({(kBin / "tetragel-solver").string(), "run", "--config", (dir_ / "truth.json").string(),
-             "--seed", "1", "--out", (dir_ / "truth.h5").string(), "--quiet"})
+        run({(kBin / "tetragel-solver").string(), "run", "--config",
+             (dir_ / (name + ".json")).string(), "--seed", "1", "--out", h5.string(), "--quiet"})
             .code,
         0);
-    const Exit csv = test::write_truth_curve(dir_, dir_ / "truth.h5", dir_ / "truth.csv");
+    const Exit csv = test::write_truth_curve(dir_, h5, csv_file);
     ASSERT_EQ(csv.code, 0) << csv.err;
     const std::string height = csv.out.substr(0, csv.out.find('\n'));
-    const Exit synth =
-        run({(kBin / "tetragel").string(), "synth", "--out", (dir_ / "recordings").string(),
-             "--truth", "csv", "--truth-file", (dir_ / "truth.csv").string(), "--truth-diameter",
-             height, "--diameter", height, "--diameter-sd", "0", "--rates", "100", "--replicates",
-             "3", "--max-strain", "0.5", "--seed", "7",
-             // 100 mm/s crosses the bead in ms: sample as fast as that needs;
-             // the small bead's forces are mN at small strain: a 10x finer load
-             // cell than the paper's (0.1 mN resolution, 0.2 mN offset).
-             "--sample-rate", "50000", "--start-height", "1.4", "--force-resolution", "0.0001",
-             "--force-offset-sd", "0.0002", "--force-noise", "0.00003"});
+    // 100 mm/s crosses the bead in ms: sample as fast as that needs; the small bead's forces are
+    // mN at small strain: a 10x finer load cell than the paper's (0.1 mN resolution, 0.2 mN
+    // offset).
+    std::vector<std::string> argv = {
+        (kBin / "tetragel").string(), "synth", "--out", out.string(), "--truth", "csv"};
+    const std::vector<std::pair<std::string, std::string>> options = {
+        {"--truth-file", csv_file.string()},
+        {"--truth-diameter", height},
+        {"--diameter", height},
+        {"--diameter-sd", "0"},
+        {"--rates", "100"},
+        {"--replicates", "3"},
+        {"--max-strain", "0.5"},
+        {"--seed", "7"},
+        {"--sample-rate", "50000"},
+        {"--start-height", "1.4"},
+        {"--force-resolution", "0.0001"},
+        {"--force-offset-sd", "0.0002"},
+        {"--force-noise", "0.00003"}};
+    for (const auto& [flag, value] : options) argv.insert(argv.end(), {flag, value});
+    const Exit synth = run(argv);
     ASSERT_EQ(synth.code, 0) << synth.out << synth.err;
   }
   static void TearDownTestSuite() {
@@ -232,51 +249,10 @@ TEST_F(CalibrationCampaign, CalibratesAMechanismParameterOnTheSolver) {
     "protocol": {"kind": "monotonic", "rate_mm_s": 100, "max_strain": 0.5},
     "mechanisms": {"maxwell": {"stiffness_ratio": 5, "relaxation_time_s": 1,
                                "pairs": ["water-water"]}}})");
-  std::ofstream(dir_ / "truth-maxwell.json") << truth.dump(2);
-  ASSERT_EQ(run({(kBin / "tetragel-solver").string(), "run", "--config",
-                 (dir_ / "truth-maxwell.json").string(), "--seed", "1", "--out",
-                 (dir_ / "truth-maxwell.h5").string(), "--quiet"})
-                .code,
-            0);
-  const Exit csv =
-      test::write_truth_curve(dir_, dir_ / "truth-maxwell.h5", dir_ / "truth-maxwell.csv");
-  ASSERT_EQ(csv.code, 0) << csv.err;
-  const std::string height = csv.out.substr(0, csv.out.find('\n'));
-  Exit e = run({(kBin / "tetragel").string(),
-                "synth",
-                "--out",
-                (dir_ / "recordings-maxwell").string(),
-                "--truth",
-                "csv",
-                "--truth-file",
-                (dir_ / "truth-maxwell.csv").string(),
-                "--truth-diameter",
-                height,
-                "--diameter",
-                height,
-                "--diameter-sd",
-                "0",
-                "--rates",
-                "100",
-                "--replicates",
-                "3",
-                "--max-strain",
-                "0.5",
-                "--seed",
-                "7",
-                "--sample-rate",
-                "50000",
-                "--start-height",
-                "1.4",
-                "--force-resolution",
-                "0.0001",
-                "--force-offset-sd",
-                "0.0002",
-                "--force-noise",
-                "0.00003"});
-  ASSERT_EQ(e.code, 0) << e.out << e.err;
+  make_recordings("truth-maxwell", truth, dir_ / "recordings-maxwell");
+  if (HasFatalFailure()) return;
   fs::create_directories(dir_ / "m");
-  e = tetragel(
+  Exit e = tetragel(
       "m", {"recordings", "import", (dir_ / "recordings-maxwell").string(), "--name", "maxwell"});
   ASSERT_EQ(e.code, 0) << e.out << e.err;
   const fs::path file = dir_ / "calibration-maxwell.json";

@@ -223,8 +223,8 @@ TEST(DiagnosePhasesQuasiStatic, ReplayedBranchesAndOneAcceleratedModelForEveryRa
                       "--recordings", "both"});
     EXPECT_EQ(e.code, 2) << e.out << e.err;
     EXPECT_NE(e.err.find("given twice"), std::string::npos) << e.err;
-    // Two campaigns of one parameter set and protocol (the mechanism is not part of it): the
-    // same recordings would be compared twice.
+    // Two campaigns of one protocol and size (here two models: one with a mechanism): the same
+    // recordings would be compared twice, by two models in one diagnosis.
     e = dir.tetragel({"diagnose", "--campaign", "model-hold", "--campaign", "model-maxwell",
                       "--recordings", "rec-hold", "--quasi-static"});
     EXPECT_EQ(e.code, 2) << e.out << e.err;
