@@ -14,9 +14,10 @@ When the report has a calibration campaign of the winner (DIR/calibrate-*.json, 
 "verification.calibrations": the mechanism's parameter searched on the solver against the
 recordings at one training rate), it runs first, and the validation campaigns run with its best
 value in place of the surrogate's (DIR/verify-*-calibrated.json, campaigns named "-calibrated").
-The solver's after is then held out at every rate but the training rate (the other parameters,
-e.g. the relaxation time, are the surrogate's, fitted on all the recordings); without a
-calibration it is an in-sample check of the surrogate's parameters. The surrogate's after is
+The solver's after is then held out in every cell but the fit's own (its rate, and its bead size
+when the recordings hold several; the other parameters, e.g. the relaxation time, are the
+surrogate's, fitted on all the recordings); without a calibration it is an in-sample check of
+the surrogate's parameters. The surrogate's after is
 held out (each cell predicted by the fold that left its rate out).
 
   /usr/bin/python3 scripts/verify_winner.py DIR [--bin build/bin]
