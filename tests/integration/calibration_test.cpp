@@ -272,7 +272,8 @@ TEST_F(CalibrationCampaign, CalibratesAMechanismParameterOnTheSolver) {
     "batch_size": 2, "min_iterations": 1, "max_iterations": 1, "seed": 1
   }
 })";
-  e = tetragel("m", {"run", file.string(), "--workers", "2", "--quiet"});
+  // One worker: ctest -j2 starts this suite beside the proof's (COST), both CPU-bound.
+  e = tetragel("m", {"run", file.string(), "--workers", "1", "--quiet"});
   ASSERT_EQ(e.code, 0) << e.out << e.err;
   e = tetragel("m", {"query", "calibration", "--campaign", "calib-maxwell", "--format", "json"});
   ASSERT_EQ(e.code, 0) << e.err;
