@@ -105,7 +105,6 @@ std::optional<std::pair<std::string, nlohmann::json>> calibrated_member(
 struct FitContext {
   std::map<std::int64_t, double> bead_size_mm;  // by campaign id; absent: unknown
   std::vector<double> monotonic_rates_mm_s;     // increasing
-  bool several_sizes = false;
 };
 
 // The calibration campaign of the solver fit: the first monotonic model's run with the
@@ -124,16 +123,19 @@ nlohmann::json calibration_campaign(const diagnose::ModelSetting& m,
   run.merge_patch(m.run_fragment);
   run["protocol"]["rate_mm_s"] = rate;
   nlohmann::json target = {{"recordings", args.recordings}, {"rate_mm_s", rate}};
-  if (const auto size = fit.bead_size_mm.find(model.id);
-      fit.several_sizes && size != fit.bead_size_mm.end()) {
-    // Within 10 % of its size, and nearer to it than to any other model size (in ln d).
+  if (const auto size = fit.bead_size_mm.find(model.id); size != fit.bead_size_mm.end()) {
+    // When the models have other sizes: the recordings within 10 % of this one, and nearer to
+    // it than to any other model size (in ln d).
     double half_width = std::log(1.1);
+    bool other_sizes = false;
     for (const auto& [id, other] : fit.bead_size_mm) {
-      if (id != model.id && !diagnose::same_bead_size(other, size->second))
-        half_width = std::min(half_width, 0.5 * std::abs(std::log(other / size->second)));
+      if (id == model.id || diagnose::same_bead_size(other, size->second)) continue;
+      other_sizes = true;
+      half_width = std::min(half_width, 0.5 * std::abs(std::log(other / size->second)));
     }
-    target["diameter_mm"] = {size->second * std::exp(-half_width),
-                             size->second * std::exp(half_width)};
+    if (other_sizes)
+      target["diameter_mm"] = {size->second * std::exp(-half_width),
+                               size->second * std::exp(half_width)};
   }
   // The model's own beads (its first 8 seeds): the fit is paired with the model. The stored
   // definition is the resolved one, so this loads (a CampaignError goes to the caller).
@@ -346,10 +348,6 @@ int run_diagnose(const DiagnoseArgs& args, const Context& context) {
         gather.model_bead_sizes_mm.push_back(d);
         fit.bead_size_mm.emplace(info.id, d);
       }
-    }
-    for (const double d : gather.model_bead_sizes_mm) {
-      fit.several_sizes =
-          fit.several_sizes || !diagnose::same_bead_size(d, gather.model_bead_sizes_mm.front());
     }
     // Which campaign compares each protocol, (recorded) rate and bead size: two campaigns of one
     // protocol and size would compare the same recordings twice (two of one model), or mix two

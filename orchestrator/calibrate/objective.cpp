@@ -41,15 +41,19 @@ std::vector<RateCurve> recording_mean_curves(store::Database& db, const std::str
                                              const std::optional<DiameterRange>& diameter_mm) {
   const recordings::SetAnalysis analysis = analyse(db, set, grid);
   std::vector<RateCurve> out;
-  for (recordings::RateGroup g : analysis.groups) {
-    if (g.protocol != recordings::ProtocolKind::kMonotonic) continue;
+  for (const recordings::RateGroup& all : analysis.groups) {
+    if (all.protocol != recordings::ProtocolKind::kMonotonic) continue;
+    // The group as analysed, or its replicates of the diameter range summarised again.
+    std::optional<recordings::RateGroup> subset;
     if (diameter_mm) {
-      std::erase_if(g.members, [&](std::size_t i) {
+      subset = all;
+      std::erase_if(subset->members, [&](std::size_t i) {
         const double d = analysis.recordings[i].diameter_mm;
         return d < diameter_mm->lo_mm || d > diameter_mm->hi_mm;
       });
-      recordings::summarise_group(g, analysis.recordings, analysis.options);
+      recordings::summarise_group(*subset, analysis.recordings, analysis.options);
     }
+    const recordings::RateGroup& g = subset ? *subset : all;
     if (g.members.empty()) continue;
     RateCurve r{g.rate_mm_s, {}};
     r.curve.force_n.resize(grid.points);

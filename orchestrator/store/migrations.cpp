@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "orchestrator/campaign/campaign.h"
@@ -302,21 +303,21 @@ CREATE TABLE calibration_state (
 void rekey_mechanism_param_sets(Database& db) {
   // Read first, then write: SQLite does not promise which rows a SELECT visits while the same
   // table is updated under it.
-  struct Rekey {
-    std::string job_id;
+  std::vector<std::pair<std::string, std::string>> jobs;  // job_id, new param_set_id
+  struct Point {
     std::int64_t campaign_id = 0, position = 0;
     std::string new_id;
   };
-  std::vector<Rekey> jobs, points;
+  std::vector<Point> points;
   {
     Statement q = db.prepare(
         "SELECT job_id, param_set_id, json_extract(config_json, '$.mechanisms') FROM jobs "
         "WHERE param_set_id IS NOT NULL AND "
         "json_extract(config_json, '$.mechanisms') IS NOT NULL");
     while (q.step()) {
-      jobs.push_back({q.column_text(0), 0, 0,
-                      campaign::param_set_id_with_mechanisms(
-                          q.column_text(1), nlohmann::json::parse(q.column_text(2)))});
+      jobs.emplace_back(q.column_text(0),
+                        campaign::param_set_id_with_mechanisms(
+                            q.column_text(1), nlohmann::json::parse(q.column_text(2))));
     }
   }
   {
@@ -326,7 +327,7 @@ void rekey_mechanism_param_sets(Database& db) {
         "JOIN campaigns c ON c.id = p.campaign_id "
         "WHERE json_extract(c.definition_json, '$.run.mechanisms') IS NOT NULL");
     while (q.step()) {
-      points.push_back({"", q.column_int64(0), q.column_int64(1),
+      points.push_back({q.column_int64(0), q.column_int64(1),
                         campaign::param_set_id_with_mechanisms(
                             q.column_text(2), nlohmann::json::parse(q.column_text(3)))});
     }
@@ -335,15 +336,15 @@ void rekey_mechanism_param_sets(Database& db) {
   Statement stale = db.prepare(
       "UPDATE campaigns SET aggregates_stale = 1 "
       "WHERE id IN (SELECT campaign_id FROM campaign_jobs WHERE job_id = ?1)");
-  for (const Rekey& r : jobs) {
+  for (const auto& [job_id, new_id] : jobs) {
     job.reset();
-    job.bind(1, r.job_id).bind(2, r.new_id).run();
+    job.bind(1, job_id).bind(2, new_id).run();
     stale.reset();
-    stale.bind(1, r.job_id).run();
+    stale.bind(1, job_id).run();
   }
   Statement point = db.prepare(
       "UPDATE calibration_points SET param_set_id = ?3 WHERE campaign_id = ?1 AND position = ?2");
-  for (const Rekey& r : points) {
+  for (const Point& r : points) {
     point.reset();
     point.bind(1, r.campaign_id).bind(2, r.position).bind(3, r.new_id).run();
   }
