@@ -16,6 +16,23 @@ namespace {
   throw Error(message, rc);
 }
 
+// Runs `step` until it does not fail with SQLITE_BUSY/LOCKED, at most options.max_attempts times,
+// the pause doubling from initial_backoff up to max_backoff; the last error goes to the caller.
+template <typename Step>
+void retry_while_busy(const TransactionOptions& options, Step step) {
+  auto backoff = options.initial_backoff;
+  for (int attempt = 1;; ++attempt) {
+    try {
+      step();
+      return;
+    } catch (const Error& error) {
+      if (!error.busy() || attempt >= options.max_attempts) throw;
+    }
+    std::this_thread::sleep_for(backoff);
+    backoff = std::min(backoff * 2, options.max_backoff);
+  }
+}
+
 }  // namespace
 
 Error::Error(const std::string& message, int sqlite_code)
@@ -51,11 +68,14 @@ Database::Database(const std::filesystem::path& path, const DatabaseOptions& opt
   try {
     execute("PRAGMA foreign_keys = ON");
     if (!options.read_only) {
-      // journal_mode returns a row, so it cannot go through execute().
+      // journal_mode returns a row, so it cannot go through execute(). Switching a fresh file
+      // to WAL needs its exclusive lock; when two processes open the file at once, both hold
+      // SHARED and SQLite answers one of them SQLITE_BUSY at once instead of calling the busy
+      // handler (waiting could deadlock). That one retries, with the transactions' backoff.
       Statement journal(*this, options.journal == JournalMode::kWal
                                    ? "PRAGMA journal_mode = WAL"
                                    : "PRAGMA journal_mode = DELETE");
-      journal.step();
+      retry_while_busy(TransactionOptions{}, [&] { journal.step(); });
       const std::string mode = journal.column_text(0);
       const std::string wanted = options.journal == JournalMode::kWal ? "wal" : "delete";
       if (mode != wanted) {
@@ -270,18 +290,11 @@ Transaction::Transaction(Database& db, const TransactionOptions& options)
   if (db.in_transaction()) {
     throw Error("a transaction is already open on " + db.path().string(), SQLITE_MISUSE);
   }
-  auto backoff = options.initial_backoff;
-  for (attempts_ = 1;; ++attempts_) {
-    try {
-      db_.execute("BEGIN IMMEDIATE");
-      open_ = true;
-      return;
-    } catch (const Error& error) {
-      if (!error.busy() || attempts_ >= options.max_attempts) throw;
-    }
-    std::this_thread::sleep_for(backoff);
-    backoff = std::min(backoff * 2, options.max_backoff);
-  }
+  retry_while_busy(options, [&] {
+    ++attempts_;
+    db_.execute("BEGIN IMMEDIATE");
+  });
+  open_ = true;
 }
 
 Transaction::~Transaction() {
@@ -301,18 +314,8 @@ void Transaction::commit() {
   }
   // With the rollback journal a COMMIT can meet readers still holding SHARED locks; the busy
   // timeout waits for them, and a retry after it is still safe because nothing was written yet.
-  auto backoff = options_.initial_backoff;
-  for (int attempt = 1;; ++attempt) {
-    try {
-      db_.execute("COMMIT");
-      open_ = false;
-      return;
-    } catch (const Error& error) {
-      if (!error.busy() || attempt >= options_.max_attempts) throw;
-    }
-    std::this_thread::sleep_for(backoff);
-    backoff = std::min(backoff * 2, options_.max_backoff);
-  }
+  retry_while_busy(options_, [&] { db_.execute("COMMIT"); });
+  open_ = false;
 }
 
 }  // namespace tetragel::store
