@@ -251,7 +251,7 @@ def main():
     parser.add_argument("--no-run", action="store_true",
                         help="do not run the campaigns (they must be done already)")
     parser.add_argument("--verify", nargs="*", default=[],
-                        help="run these sets' winners on the solver (scripts/verify_winner.py: "
+                        help="run these sets' winners on the solver (tetragel verify: "
                              "the report's verification campaigns, ~30 min a set when not "
                              "done yet) and add the solver's RMSLE after")
     args = parser.parse_args()
@@ -290,8 +290,8 @@ def main():
         s.update({"set": name, "truth": spec["label"], "amplitude": spec["amplitude"],
                   "solver_after_relative": None})
         if name in args.verify and report.get("verification"):
-            run(["/usr/bin/python3", os.path.join(ROOT, "scripts", "verify_winner.py"),
-                 report_dir, "--bin", args.bin])
+            run([args.bin + "/tetragel", "verify", report_dir, "--db", args.db,
+                 "--workers", args.workers, "--format", "json"])
             verified = json.load(open(os.path.join(report_dir, "verification.json")))
             # One entry per verified mechanism (a tie has two): the best. Monotonic cells only
             # (the verification campaigns are monotonic), with their own before.

@@ -7,10 +7,17 @@ include(GoogleTest)
 # The longest suites (seconds on this 2-core machine, clean-clone ctest -j2). ctest starts tests
 # with a higher COST first; a clean clone has no cost data of earlier runs and would start these
 # last, leaving one core idle while they finish.
+set(TETRAGEL_TEST_COST_calibration_test 380)
 set(TETRAGEL_TEST_COST_diagnosis_proof_test 320)
-set(TETRAGEL_TEST_COST_calibration_test 280)
+set(TETRAGEL_TEST_COST_diagnose_cli_test 240)
 set(TETRAGEL_TEST_COST_diagnose_phases_quasi_static_test 180)
 set(TETRAGEL_TEST_COST_mechanism_signature_test 100)
+# Suites whose SetUpTestSuite runs the solver (a bead realisation and its synthetic recordings):
+# one ctest test for the whole executable, so that the fixture is made once, not once per test
+# (gtest_discover_tests runs every test in a process of its own). A failure names its test in the
+# output.
+set(TETRAGEL_TEST_WHOLE_calibration_test ON)
+set(TETRAGEL_TEST_WHOLE_diagnose_cli_test ON)
 
 function(tetragel_add_tests tier)
   file(GLOB files CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${tier}/*_test.cpp)
@@ -24,7 +31,12 @@ function(tetragel_add_tests tier)
     if(DEFINED TETRAGEL_TEST_COST_${name})
       set(cost ${TETRAGEL_TEST_COST_${name}})
     endif()
-    gtest_discover_tests(${name} PROPERTIES LABELS ${tier} COST ${cost} DISCOVERY_TIMEOUT 60)
+    if(TETRAGEL_TEST_WHOLE_${name})
+      add_test(NAME ${name} COMMAND ${name})
+      set_tests_properties(${name} PROPERTIES LABELS ${tier} COST ${cost})
+    else()
+      gtest_discover_tests(${name} PROPERTIES LABELS ${tier} COST ${cost} DISCOVERY_TIMEOUT 60)
+    endif()
   endforeach()
 endfunction()
 

@@ -23,6 +23,7 @@ void add_query_commands(CLI::App& app, Context& context);    // query ..., aggre
 void add_plot_command(CLI::App& app, Context& context);      // plot
 void add_repair_command(CLI::App& app, Context& context);    // repair
 void add_diagnose_command(CLI::App& app, Context& context);  // diagnose (cmd_diagnose.cpp)
+void add_verify_command(CLI::App& app, Context& context);    // verify (cmd_verify.cpp)
 // query calibration, query validation (cmd_calibration.cpp), under `query`.
 void add_calibration_queries(CLI::App& query, Context& context);
 
@@ -44,6 +45,15 @@ std::optional<int> run_if_calibration(store::Database& db, const std::string& na
                                       spdlog::logger& log, Format format, bool quiet);
 nlohmann::json validation_document(store::Database& db, const store::CampaignInfo& campaign,
                                    const std::string& recordings);
+
+// `tetragel run FILE --quiet [--workers N]` in this process (0 workers: one per core): submits
+// the campaign and runs it to its end; returns run's exit code (0 when every job is done).
+int run_campaign_file(const std::string& file, std::size_t workers, const Context& context);
+// `tetragel diagnose --campaign C... --recordings SET --report DIR` in this process, printing
+// nothing; returns the report.json document it wrote.
+nlohmann::json diagnose_into_report(const std::vector<std::string>& campaigns,
+                                    const std::string& recordings,
+                                    const std::filesystem::path& report, const Context& context);
 
 // --results DIR; empty means the folder of the database (results/ for the default database).
 std::filesystem::path results_root(const Context& context, const std::string& results_option);

@@ -193,7 +193,7 @@ nlohmann::json prepare_verification(const diagnose::Diagnosis& d,
     if (m.run_fragment.is_null()) continue;
     const std::string mechanism = diagnose::to_string(m.mechanism);
     // The solver fit first: its best value replaces the surrogate's in the verification
-    // campaigns (scripts/verify_winner.py).
+    // campaigns (tetragel verify, cmd_verify.cpp).
     const std::string file_name = "calibrate-" + mechanism + ".json";
     const std::filesystem::path file = std::filesystem::path(args.report) / file_name;
     try {
@@ -274,9 +274,11 @@ nlohmann::json prepare_verification(const diagnose::Diagnosis& d,
   return {{"status",
            "prepared, not run: a calibration of the winner's parameter on the solver and "
            "validation campaigns with the winner switched on (one per monotonic model campaign) "
-           "are in the report folder; scripts/verify_winner.py runs the calibration, puts its "
+           "are in the report folder; `tetragel verify` (command) runs the calibration, puts its "
            "best value into the validation campaigns, runs them and diagnoses the recordings "
-           "against them for the solver's RMSLE after (rmsle_after here is the surrogate's)"},
+           "against them for the solver's RMSLE after (rmsle_after here is the surrogate's; "
+           "commands are the same steps one by one, with the surrogate's values)"},
+          {"command", "tetragel verify " + args.report + " --db " + context.database},
           {"calibrations", calibrations},
           {"campaigns", campaigns},
           {"commands", commands}};
@@ -311,7 +313,10 @@ void drop_compared_elsewhere(diagnose::LocateInputs& inputs) {
   inputs.not_compared = std::move(kept);
 }
 
-int run_diagnose(const DiagnoseArgs& args, const Context& context) {
+// The whole diagnosis: writes the report folder when one is given, prints the report to `out`
+// (table or JSON as args.format says) unless it is null, and returns report.json's document.
+nlohmann::json diagnose_campaigns(const DiagnoseArgs& args, const Context& context,
+                                  std::ostream* out) {
   diagnose::LocateOptions options;
   if (!args.window.empty()) {
     if (args.window.size() != 2 || !(args.window[0] < args.window[1])) {
@@ -409,16 +414,33 @@ int run_diagnose(const DiagnoseArgs& args, const Context& context) {
   std::sort(fit.monotonic_rates_mm_s.begin(), fit.monotonic_rates_mm_s.end());
   diagnosis.verification = prepare_verification(diagnosis, monotonic_models, args, context, fit);
   if (!args.report.empty()) diagnose::write_report(args.report, result, rc, &diagnosis);
+  nlohmann::json document = diagnose::report_json(result, rc, &diagnosis);
+  if (out == nullptr) return document;
   if (args.format == "json") {
-    std::cout << diagnose::report_json(result, rc, &diagnosis).dump(2) << '\n';
+    *out << document.dump(2) << '\n';
   } else {
-    std::cout << diagnose::report_text(result, rc, &diagnosis);
-    if (!args.report.empty()) std::cout << "report: " << args.report << "/report.{md,json}\n";
+    *out << diagnose::report_text(result, rc, &diagnosis);
+    if (!args.report.empty()) *out << "report: " << args.report << "/report.{md,json}\n";
   }
+  return document;
+}
+
+int run_diagnose(const DiagnoseArgs& args, const Context& context) {
+  diagnose_campaigns(args, context, &std::cout);
   return kExitOk;
 }
 
 }  // namespace
+
+nlohmann::json diagnose_into_report(const std::vector<std::string>& campaigns,
+                                    const std::string& recordings,
+                                    const std::filesystem::path& report, const Context& context) {
+  DiagnoseArgs args;
+  args.campaigns = campaigns;
+  args.recordings = recordings;
+  args.report = report.string();
+  return diagnose_campaigns(args, context, nullptr);
+}
 
 void add_diagnose_command(CLI::App& app, Context& context) {
   auto args = std::make_shared<DiagnoseArgs>();

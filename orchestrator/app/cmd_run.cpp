@@ -229,6 +229,14 @@ int run_run(const RunArgs& args, const Context& context) {
 
 }  // namespace
 
+int run_campaign_file(const std::string& file, std::size_t workers, const Context& context) {
+  RunArgs args;
+  args.file = file;
+  args.workers = workers;
+  args.quiet = true;
+  return run_run(args, context);
+}
+
 void add_run_commands(CLI::App& app, Context& context) {
   auto args = std::make_shared<RunArgs>();
   CLI::App* run = app.add_subcommand(

@@ -28,6 +28,7 @@ constexpr CommandGroup kCommandGroups[] = {
     {"plot", tetragel::app::add_plot_command},
     {"repair", tetragel::app::add_repair_command},
     {"diagnose", tetragel::app::add_diagnose_command},
+    {"verify", tetragel::app::add_verify_command},
 };
 
 std::string join_arguments(int argc, char** argv) {

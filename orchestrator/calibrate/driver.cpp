@@ -324,6 +324,17 @@ CalibrationSummary run_calibration(store::Database& db, const campaign::Campaign
         break;
       }
     }
+    if (state.stage == "screening" &&
+        std::none_of(points.begin(), points.end(), [](const auto& p) { return p.objective; })) {
+      // Not one point of the start design has a curve: an optimiser has nothing to learn from,
+      // and its proposals would fail the same way (a parameter range the solver cannot run).
+      // The stored stage stays "screening"; read_calibration reports it as "failed".
+      log.error(
+          "calibration '{}': every point of the start design failed ({} points; tetragel status "
+          "--campaign {} gives the solver's errors); nothing to optimise",
+          campaign.name, points.size(), campaign.name);
+      break;
+    }
     if (state.stage == "screening") {
       std::vector<std::string> active;
       if (factorial) {
@@ -407,6 +418,10 @@ CalibrationReport read_calibration(store::Database& db, std::int64_t campaign_id
   const State state = read_state(db, campaign_id);
   r.stage = state.exists ? state.stage : "screening";
   r.points = load_points(db, campaign_id);
+  if (r.stage == "screening" && !r.points.empty() &&
+      std::all_of(r.points.begin(), r.points.end(),
+                  [](const CalibrationPoint& p) { return p.status == "failed"; }))
+    r.stage = "failed";  // run_calibration stops there (every start point failed)
   if (!state.anova.is_null()) r.anova = state.anova.get<AnovaTable>();
   if (!state.active.is_null()) {
     r.active = state.active.at("active").get<std::vector<std::string>>();

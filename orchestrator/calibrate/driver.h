@@ -47,7 +47,8 @@ struct CalibrationPoint {
 };
 
 struct CalibrationReport {
-  std::string stage;  // screening | optimisation | converged | max_iterations
+  std::string stage;  // screening | optimisation | converged | max_iterations | failed (every start
+                      // point failed: not stored, read from the points)
   std::vector<CalibrationPoint> points;
   std::optional<AnovaTable> anova;
   std::vector<std::string> active;  // parameters that went on to the optimisation

@@ -731,6 +731,11 @@ void diagnosis_sections(std::ostringstream& out, const LocateResult& r, const Di
     return;
   }
   out << d.verification.value("status", std::string()) << '\n';
+  if (d.verification.contains("command")) {
+    out << (markdown ? "\n    " : "  ") << d.verification.at("command").get<std::string>()
+        << (markdown ? "\n\nor step by step, with the surrogate's values:\n\n"
+                     : "\n  or step by step, with the surrogate's values:\n");
+  }
   for (const Json& c : d.verification.value("commands", Json::array()))
     out << (markdown ? "    " : "  ") << c.get<std::string>() << '\n';
 }

@@ -206,7 +206,9 @@ store::AttemptFailure failure_of(const TaskResult& r, const fs::path& log_file) 
         f.retriable = false;
         break;
       case 3:
+        // The solver is deterministic for a seed: the same job goes unstable at the same step.
         f.error += " (simulation unstable)";
+        f.retriable = false;
         break;
       case 127:
         f.error += " (could not be executed)";

@@ -11,7 +11,8 @@
 //       model, that model meets them all;
 //   (e) both sizes recorded stiffer at faster rates: a rate mechanism is named, and diagnose
 //       writes one verification campaign per named solver mechanism and bead size, the Maxwell
-//       element on the pairs that carry the model's load.
+//       element on the pairs that carry the model's load; tetragel verify runs the solver fit
+//       and those campaigns, and records the solver's RMSLE after and the new parameter set.
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <sys/wait.h>
@@ -22,6 +23,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 
 #include "tests/support/process.h"
@@ -233,6 +235,12 @@ TEST_F(DiagnoseCli, ScaledRecordingsAreLocatedAsAUniformFactor) {
   std::size_t files = 0;
   for ([[maybe_unused]] const auto& f : fs::directory_iterator(report)) ++files;
   EXPECT_EQ(files, 2u);
+  // Nothing was named, so verify has nothing to run: a usage error that names the report's
+  // member, and the report is left as it was.
+  e = tetragel({"verify", report.string()});
+  EXPECT_EQ(e.code, 2) << e.out << e.err;
+  EXPECT_NE(e.err.find("report.json: /verification"), std::string::npos) << e.err;
+  EXPECT_EQ(Json::parse(read_text(report / "report.json")), j);
 
   e = tetragel({"diagnose", "--campaign", "sim", "--recordings", "scaled"});
   ASSERT_EQ(e.code, 0) << e.err;
@@ -412,6 +420,68 @@ void DiagnoseCli::rate_stiffening_of_two_sizes() {
   EXPECT_EQ(last.rfind("tetragel diagnose --campaign sim-verify-", 0), 0u) << last;
   EXPECT_NE(last.find("--campaign sim-small-verify-"), std::string::npos) << last;
   EXPECT_NE(last.find("--recordings stiffening"), std::string::npos) << last;
+
+  // tetragel verify: the fit on the solver, its best value in the validation campaigns of both
+  // sizes, those run at every recorded rate and the recordings diagnosed against them.
+  // A mechanism the solver cannot run over the fit's range (a drag too strong for this coarse
+  // bead's time step) is reported as failed, with the solver's error, and the command exits 1;
+  // the other mechanisms are verified all the same.
+  const Exit v = tetragel({"verify", report.string(), "--workers", "2", "--format", "json"});
+  const Json out = Json::parse(v.out);
+  EXPECT_EQ(Json::parse(read_text(report / "verification.json")), out);
+  EXPECT_EQ(v.code, out.at("failed").empty() ? 0 : 1) << v.err;
+  EXPECT_EQ(out.at("fitted").size() + out.at("failed").size(), solver_settings) << out.dump();
+  for (const Json& f : out.at("failed")) {
+    EXPECT_NE(f.at("error").get<std::string>().find("first solver error: "), std::string::npos)
+        << f.dump();
+    EXPECT_EQ(f.at("stage"), "failed") << f.dump();
+  }
+  ASSERT_GE(out.at("fitted").size(), 1u) << out.dump();
+  for (const Json& f : out.at("fitted")) {
+    EXPECT_DOUBLE_EQ(f.at("rate_mm_s").get<double>(), 50.0);
+    EXPECT_EQ(f.at("parameters").size(), 1u) << f.dump();
+    EXPECT_TRUE(f.at("objective").is_number()) << f.dump();
+  }
+  const std::size_t verified_settings = out.at("fitted").size();
+  ASSERT_EQ(out.at("verified").size(), verified_settings) << out.dump();
+  for (const Json& verified : out.at("verified")) {
+    ASSERT_TRUE(fs::exists(verified.at("report").get<std::string>()));
+    // Three rates of two sizes: one cell the fit's own (50 mm/s, the larger bead), five held out,
+    // each with the model's before and the solver's after.
+    ASSERT_EQ(verified.at("rows").size(), 6u) << verified.dump();
+    std::size_t training = 0;
+    std::set<std::pair<double, double>> cells;  // (rate, bead size): the sizes are not mixed
+    for (const Json& r : verified.at("rows")) {
+      SCOPED_TRACE(r.dump());
+      cells.insert({r.at("rate").get<double>(), r.at("diameter_mm").get<double>()});
+      EXPECT_TRUE(r.at("before").at("relative").is_number());
+      EXPECT_TRUE(r.at("solver_after").at("relative").is_number());
+      if (r.at("training").get<bool>()) {
+        ++training;
+        EXPECT_DOUBLE_EQ(r.at("rate").get<double>(), 50.0);
+        EXPECT_GT(r.at("diameter_mm").get<double>(), std::stod(small_height_) * 1.05);
+      }
+    }
+    EXPECT_EQ(training, 1u);
+    EXPECT_EQ(cells.size(), 6u);
+    EXPECT_TRUE(verified.at("mean_held_out").at("solver_after").is_number());
+  }
+  // report.json records it: the solver's after per cell and the new parameter sets, which the
+  // database holds (the fitted campaigns' done jobs).
+  const Json after = Json::parse(read_text(report / "report.json"));
+  EXPECT_EQ(after.at("rmsle_after_solver").size(), 6 * verified_settings);
+  EXPECT_TRUE(after.at("model").at("stored_in_database").get<bool>());
+  const std::string md = read_text(report / "report.md");
+  EXPECT_NE(md.find("\n## Solver verification (tetragel verify)\n"), std::string::npos) << md;
+  EXPECT_NE(md.find("| 50 (fit) |"), std::string::npos) << md;
+  ASSERT_EQ(after.at("model").at("parameter_sets").size(), 2 * verified_settings);
+  for (const Json& p : after.at("model").at("parameter_sets")) {
+    const std::string name = p.at("campaign").get<std::string>();
+    EXPECT_EQ(name.substr(name.size() - 11), "-calibrated");
+    const Exit s = tetragel({"status", "--campaign", name, "--format", "json"});
+    ASSERT_EQ(s.code, 0) << s.err;
+    EXPECT_NE(s.out.find(p.at("param_set_id").get<std::string>()), std::string::npos) << s.out;
+  }
 }
 
 TEST_F(DiagnoseCli, UnknownRecordingSetIsAUsageError) {

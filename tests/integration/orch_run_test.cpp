@@ -393,7 +393,8 @@ TEST_F(OrchestratorRun, AbortPolicyStopsTheCampaignAtTheFirstFailedJob) {
   EXPECT_EQ(e.code, 1);
   EXPECT_EQ(count("SELECT count(*) FROM jobs WHERE state = 'failed'"), 1);
   EXPECT_EQ(count("SELECT count(*) FROM jobs WHERE state = 'queued'"), 4);
-  EXPECT_EQ(count("SELECT count(*) FROM attempts"), 2);  // the first job, retried once
+  // The first job, not retried: a deterministic solver goes unstable the same way again.
+  EXPECT_EQ(count("SELECT count(*) FROM attempts"), 1);
   store::Database db = store::open_results_database(db_path_);
   store::Statement q =
       db.prepare("SELECT error, stderr_tail FROM job_status WHERE state = 'failed'");

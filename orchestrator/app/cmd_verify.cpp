@@ -1,0 +1,476 @@
+// tetragel verify REPORT_DIR [--workers N] [--format table|csv|json] [--db PATH]
+// Issue 8 §3 steps 3-4 on the solver. `diagnose --report DIR` names a mechanism and prepares, in
+// DIR, the solver fit of its parameter (calibrate-MECHANISM.json) and one validation campaign
+// per monotonic model campaign with the mechanism switched on (verify-*.json). This command runs
+// them: the fit first, its best value into copies of the validation campaigns (named
+// "-calibrated"), those at every recorded rate, and a diagnosis of the recordings against them
+// (DIR/verified-MECHANISM/). It then sets the solver's RMSLE after beside the model's before and
+// the surrogate's after, cell by cell, marks the fit's own cells, writes DIR/verification.json
+// and DIR/verification.md, and records the result in DIR/report.json (rmsle_after_solver, the
+// new parameter set). Rerunning resumes: done realisations are not run again. docs/diagnose.md,
+// "The solver fit".
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <iterator>
+#include <map>
+#include <memory>
+#include <optional>
+#include <set>
+#include <sstream>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "orchestrator/app/campaign_cli.h"
+#include "orchestrator/campaign/campaign.h"
+#include "orchestrator/diagnose/locate_inputs.h"
+#include "orchestrator/diagnose/report.h"
+#include "orchestrator/stats/aggregate.h"
+#include "solver/json/canonical.h"
+
+namespace tetragel::app {
+namespace {
+
+namespace fs = std::filesystem;
+using Json = nlohmann::json;
+
+struct VerifyArgs {
+  std::string report;
+  std::size_t workers = 0;  // 0: one per core
+  Format format = Format::kTable;
+};
+
+Json read_json(const fs::path& file) {
+  std::ifstream in(file);
+  if (!in)
+    throw UsageError(file.string() + ": cannot read it (the folder diagnose --report wrote)");
+  try {
+    return Json::parse(in);
+  } catch (const Json::parse_error& e) {
+    throw UsageError(file.string() + ": not JSON: " + e.what());
+  }
+}
+
+// A file the report names, looked up in the report folder given on this command line (the
+// report may have been written from another working directory).
+fs::path in_report(const fs::path& dir, const Json& entry, const std::string& pointer) {
+  const fs::path file = dir / fs::path(entry.at("file").get<std::string>()).filename();
+  if (!fs::exists(file)) {
+    throw UsageError((dir / "report.json").string() + ": " + pointer + "/file: " + file.string() +
+                     " is missing");
+  }
+  return file;
+}
+
+// The solver fit of one mechanism, once its calibration has run.
+struct Fit {
+  std::string mechanism, calibration;
+  double rate_mm_s = 0.0;
+  Json diameter_mm;  // [lo, hi] or null: which recordings the fit saw
+  Json parameters, mechanisms, identifiability;
+  double objective = 0.0;
+};
+
+// One cell (protocol, rate, batch, bead size) of the recordings: two sizes of one batch name
+// are two cells.
+struct CellKey {
+  std::string protocol, batch;
+  double rate_mm_s = 0.0, diameter_mm = 0.0;  // 0: one size
+};
+
+CellKey key_of(const Json& row) {
+  return {row.at("protocol").get<std::string>(), row.value("batch", std::string()),
+          row.at("rate").get<double>(), row.value("diameter_mm", 0.0)};
+}
+
+bool same_cell(const CellKey& a, const CellKey& b) {
+  return a.protocol == b.protocol && a.batch == b.batch &&
+         stats::same_rate(a.rate_mm_s, b.rate_mm_s) &&
+         (a.diameter_mm == b.diameter_mm || diagnose::same_bead_size(a.diameter_mm, b.diameter_mm));
+}
+
+const Json* find_cell(const Json& rows, const CellKey& key) {
+  for (const Json& r : rows) {
+    if (same_cell(key_of(r), key)) return &r;
+  }
+  return nullptr;
+}
+
+std::optional<double> value_of(const Json* row, const char* form) {
+  if (row == nullptr || !row->contains(form) || row->at(form).is_null()) return std::nullopt;
+  return row->at(form).get<double>();
+}
+
+// The cell is the solver fit's training data: its rate and, when the fit took one bead size,
+// that size.
+bool trained_on(const Json& row, const std::vector<Fit>& fits) {
+  for (const Fit& f : fits) {
+    if (!stats::same_rate(row.at("rate").get<double>(), f.rate_mm_s)) continue;
+    if (f.diameter_mm.is_null() || !row.contains("diameter_mm")) return true;
+    const double d = row.at("diameter_mm").get<double>();
+    if (f.diameter_mm.at(0).get<double>() <= d && d <= f.diameter_mm.at(1).get<double>())
+      return true;
+  }
+  return false;
+}
+
+struct Mean {
+  double sum = 0.0;
+  int n = 0;
+  void add(std::optional<double> v) {
+    if (v) {
+      sum += *v;
+      ++n;
+    }
+  }
+  Json json() const { return n > 0 ? Json(sum / n) : Json(nullptr); }
+};
+
+std::string three(const Json& v) {
+  if (v.is_null()) return "-";
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(3);
+  s << v.get<double>();
+  return s.str();
+}
+
+// Runs one campaign file to its end; false (with the exit code) when it did not finish.
+bool run_to_end(const fs::path& file, const std::string& what, const VerifyArgs& args,
+                const Context& context, int& code) {
+  std::cerr << "verify: " << what << " (" << file.string() << ")\n";
+  code = run_campaign_file(file.string(), args.workers, context);
+  if (code != kExitOk) {
+    std::cerr << "verify: " << file.string() << " did not finish (exit code " << code
+              << "); tetragel status shows its jobs; rerun tetragel verify to resume\n";
+  }
+  return code == kExitOk;
+}
+
+int run_verify(const VerifyArgs& args, const Context& context) {
+  const fs::path dir = args.report;
+  const fs::path report_file = dir / "report.json";
+  Json report = read_json(report_file);
+  const Json verification = report.value("verification", Json());
+  if (!verification.is_object() || !verification.contains("campaigns")) {
+    throw UsageError(report_file.string() +
+                     ": /verification: no verification campaign (mechanism " +
+                     report.value("mechanism", Json()).dump() + ": nothing to run on the solver)");
+  }
+  const std::string recordings = report.at("recordings").get<std::string>();
+  int code = kExitOk;
+
+  // The solver fit: each calibration, then its best point's mechanisms.
+  std::vector<Fit> fits;
+  Json failed_fits = Json::array();
+  const auto fit_failed = [&](const std::string& mechanism) {
+    for (const Json& f : failed_fits) {
+      if (f.at("mechanism") == mechanism) return true;
+    }
+    return false;
+  };
+  const Json calibrations = verification.value("calibrations", Json::array());
+  for (std::size_t i = 0; i < calibrations.size(); ++i) {
+    const Json& c = calibrations[i];
+    if (!c.contains("file")) {
+      std::cerr << "verify: no solver fit of " << c.value("mechanism", std::string("?")) << ": "
+                << c.value("error", std::string("not prepared")) << '\n';
+      continue;
+    }
+    const std::string pointer = "/verification/calibrations/" + std::to_string(i);
+    const fs::path file = in_report(dir, c, pointer);
+    const std::string mechanism = c.at("mechanism").get<std::string>();
+    const bool finished = run_to_end(file, "the solver fit of " + mechanism, args, context, code);
+    store::Database db = open_existing_database(context);
+    store::JobStore store(db);
+    const store::CampaignInfo info = resolve_campaign(store, c.at("name").get<std::string>());
+    const Json doc = calibration_document(db, info);
+    if (!finished && doc.at("stage") != "failed") return code;  // interrupted: rerun resumes
+    if (doc.at("best").is_null() || !doc.at("best").contains("mechanisms")) {
+      // The solver could not run the mechanism over the fit's range: say why, in the solver's
+      // words, and verify the other mechanisms (their campaigns are independent).
+      std::string why = "no point of the fit has a curve";
+      for (const store::JobRow& job : store.jobs(info.id, store::JobState::kFailed)) {
+        why += "; first solver error: " + job.error;
+        break;
+      }
+      std::cerr << "verify: the solver fit of " << mechanism << " failed: " << why << '\n';
+      failed_fits.push_back({{"mechanism", mechanism},
+                             {"calibration", info.record.name},
+                             {"stage", doc.at("stage")},
+                             {"error", why}});
+      continue;
+    }
+    const Json campaign_file = read_json(file);
+    Fit f;
+    f.mechanism = c.at("mechanism").get<std::string>();
+    f.calibration = c.at("name").get<std::string>();
+    f.rate_mm_s = c.at("rate_mm_s").get<double>();
+    f.diameter_mm = campaign_file.at("calibration").at("target").value("diameter_mm", Json());
+    f.parameters = doc.at("best").at("parameters");
+    f.objective = doc.at("best").at("objective").get<double>();
+    f.mechanisms = doc.at("best").at("mechanisms");
+    f.identifiability = doc.at("identifiability");
+    fits.push_back(std::move(f));
+  }
+  const auto fit_of = [&](const std::string& mechanism) -> const Fit* {
+    for (const Fit& f : fits) {
+      if (f.mechanism == mechanism) return &f;
+    }
+    return nullptr;
+  };
+
+  // The validation campaigns, with the fitted value where there is one (a copy named
+  // "-calibrated"); then each mechanism's campaigns diagnosed together, one per bead size.
+  std::map<std::string, std::vector<std::string>> names_by_mechanism;
+  Json parameter_sets = Json::array();
+  const Json& campaigns = verification.at("campaigns");
+  for (std::size_t i = 0; i < campaigns.size(); ++i) {
+    const Json& v = campaigns[i];
+    if (!v.contains("file")) continue;  // diagnose could not build it; report.json says why
+    const std::string mechanism = v.at("mechanism").get<std::string>();
+    // Its fit could not run: the surrogate's value lies in the range that failed.
+    if (fit_failed(mechanism)) continue;
+    fs::path file = in_report(dir, v, "/verification/campaigns/" + std::to_string(i));
+    Json campaign = read_json(file);
+    if (const Fit* f = fit_of(mechanism)) {
+      std::string name = campaign.at("name").get<std::string>();
+      if (name.size() > 89) name.resize(89);
+      campaign["name"] = name + "-calibrated";
+      campaign["run"]["mechanisms"] = f->mechanisms;
+      std::string fitted;
+      for (const auto& [p, value] : f->parameters.items())
+        fitted += (fitted.empty() ? "" : ", ") + p;
+      campaign["description"] = campaign.at("description").get<std::string>() +
+                                "; the calibrated " + fitted + " of " + f->calibration;
+      const std::string stem = file.stem().string() + "-calibrated.json";
+      diagnose::write_report_file(dir, stem, campaign.dump(2) + "\n");
+      file = dir / stem;
+    }
+    if (!run_to_end(file, "the solver with " + mechanism + " on", args, context, code)) return code;
+    // Its parameter set, as the run stored it (the rates come from the recording set).
+    store::Database db = open_existing_database(context);
+    const campaign::Campaign loaded =
+        resolve_with_database(db, campaign::load_campaign_file(file.string()));
+    const std::vector<campaign::JobSpec> jobs = campaign::expand(loaded);
+    std::set<std::string> ids;
+    for (const campaign::JobSpec& job : jobs) ids.insert(job.param_set_id);
+    for (const std::string& id : ids)
+      parameter_sets.push_back({{"campaign", loaded.name}, {"param_set_id", id}});
+    names_by_mechanism[mechanism].push_back(loaded.name);
+  }
+  if (names_by_mechanism.empty() && failed_fits.empty()) {
+    throw UsageError(report_file.string() +
+                     ": /verification/campaigns: none was prepared (each entry gives its error)");
+  }
+
+  const Json& before = report.at("rmsle_before");
+  const Json& surrogate = report.at("rmsle_after");
+  Json out = {{"report", report_file.string()},
+              {"mechanism", report.at("mechanism")},
+              {"parameters", report.at("parameters")},
+              {"fitted", Json::array()},
+              {"failed", failed_fits},
+              {"verified", Json::array()}};
+  for (const Fit& f : fits) {
+    out["fitted"].push_back({{"mechanism", f.mechanism},
+                             {"calibration", f.calibration},
+                             {"rate_mm_s", f.rate_mm_s},
+                             {"diameter_mm", f.diameter_mm},
+                             {"parameters", f.parameters},
+                             {"objective", f.objective},
+                             {"mechanisms", f.mechanisms},
+                             {"identifiability", f.identifiability}});
+  }
+  std::ostringstream md;
+  md << "# Solver verification of `" << report.at("mechanism").get<std::string>() << "` ("
+     << report_file.string() << ")\n\n";
+  for (const Fit& f : fits) {
+    std::string values;
+    for (const auto& [p, value] : f.parameters.items())
+      values += (values.empty() ? "" : ", ") + p + " = " + json::canonical_dump(value);
+    md << "Solver fit of " << f.mechanism << " (calibration `" << f.calibration << "`, at "
+       << json::canonical_dump(Json(f.rate_mm_s)) << " mm/s): " << values << ", objective "
+       << three(Json(f.objective))
+       << " (relative RMSLE of the mean curve); the verification runs with it.\n\n";
+  }
+  for (const Json& f : failed_fits) {
+    md << "Solver fit of " << f.at("mechanism").get<std::string>() << " (calibration `"
+       << f.at("calibration").get<std::string>()
+       << "`) **failed**: " << f.at("error").get<std::string>()
+       << ". Not verified on the solver.\n\n";
+  }
+  Table table{{{"mechanism"},
+               {"rate_mm_s", 3},
+               {"batch"},
+               {"diameter_mm", 3},
+               {"fit_cell"},
+               {"before", 3},
+               {"surrogate_after", 3},
+               {"solver_after", 3}},
+              {}};
+  Json solver_rows = Json::array();
+  for (const auto& [mechanism, names] : names_by_mechanism) {
+    const fs::path verified_dir = dir / ("verified-" + mechanism);
+    std::cerr << "verify: diagnosing " << recordings << " against the solver with " << mechanism
+              << " on (" << verified_dir.string() << ")\n";
+    const Json verified = diagnose_into_report(names, recordings, verified_dir, context);
+    // The verification diagnosis's "before" is the mechanism-on model against the recordings.
+    const Json& solver = verified.at("rmsle_before");
+    Json rows = Json::array();
+    Mean all[3], held[3];
+    for (const Json& b : before) {
+      const CellKey key = key_of(b);
+      if (key.protocol != "monotonic") continue;
+      const bool training = trained_on(b, fits);
+      const Json* s = find_cell(surrogate, key);
+      const Json* v = find_cell(solver, key);
+      Json row = {{"protocol", key.protocol},
+                  {"rate", key.rate_mm_s},
+                  {"batch", key.batch},
+                  {"training", training}};
+      if (b.contains("diameter_mm")) row["diameter_mm"] = b.at("diameter_mm");
+      for (const char* form : {"relative", "log1p"}) {
+        row["before"][form] = value_of(&b, form) ? Json(*value_of(&b, form)) : Json(nullptr);
+        row["surrogate_after"][form] = value_of(s, form) ? Json(*value_of(s, form)) : Json(nullptr);
+        row["solver_after"][form] = value_of(v, form) ? Json(*value_of(v, form)) : Json(nullptr);
+      }
+      const std::optional<double> rel[3] = {value_of(&b, "relative"), value_of(s, "relative"),
+                                            value_of(v, "relative")};
+      for (int k = 0; k < 3; ++k) {
+        all[k].add(rel[k]);
+        if (!training) held[k].add(rel[k]);
+      }
+      table.rows.push_back(
+          row_of(mechanism, key.rate_mm_s, key.batch.empty() ? "-" : key.batch,
+                 key.diameter_mm > 0.0 ? Cell(key.diameter_mm) : Cell(std::monostate{}), training,
+                 cell(rel[0]), cell(rel[1]), cell(rel[2])));
+      Json solver_row = {{"protocol", key.protocol},
+                         {"rate", key.rate_mm_s},
+                         {"relative", row["solver_after"]["relative"]},
+                         {"log1p", row["solver_after"]["log1p"]},
+                         {"held_out", !training},
+                         {"mechanism", mechanism}};
+      if (!key.batch.empty()) solver_row["batch"] = key.batch;
+      if (b.contains("diameter_mm")) solver_row["diameter_mm"] = b.at("diameter_mm");
+      solver_rows.push_back(solver_row);
+      rows.push_back(std::move(row));
+    }
+    const char* kinds[3] = {"before", "surrogate_after", "solver_after"};
+    Json mean, mean_held;
+    for (int k = 0; k < 3; ++k) {
+      mean[kinds[k]] = all[k].json();
+      mean_held[kinds[k]] = held[k].json();
+    }
+    out["verified"].push_back({{"report", (verified_dir / "report.json").string()},
+                               {"campaigns", names},
+                               {"mechanism_left", verified.at("mechanism")},
+                               {"located_left", verified.at("located").size()},
+                               {"rows", rows},
+                               {"mean", mean},
+                               {"mean_held_out", mean_held}});
+    md << "Against `" << verified.at("campaign").get<std::string>()
+       << "`: what the diagnosis still finds with the mechanism on: `"
+       << verified.at("mechanism").get<std::string>() << "`, " << verified.at("located").size()
+       << " located entries.\n\n"
+       << "| rate [mm/s] | batch | bead [mm] | before | surrogate after (held out) | solver after"
+       << (fits.empty() ? "" : " (calibrated)") << " |\n|---|---|---|---|---|---|\n";
+    for (const Json& r : rows) {
+      md << "| " << json::canonical_dump(r.at("rate"))
+         << (r.at("training").get<bool>() ? " (fit)" : "") << " | "
+         << (r.at("batch").get<std::string>().empty() ? "-" : r.at("batch").get<std::string>())
+         << " | " << three(r.value("diameter_mm", Json())) << " | "
+         << three(r["before"]["relative"]) << " | " << three(r["surrogate_after"]["relative"])
+         << " | " << three(r["solver_after"]["relative"]) << " |\n";
+    }
+    md << "| mean | | | " << three(mean["before"]) << " | " << three(mean["surrogate_after"])
+       << " | " << three(mean["solver_after"]) << " |\n";
+    if (!fits.empty()) {
+      md << "| mean held out | | | " << three(mean_held["before"]) << " | "
+         << three(mean_held["surrogate_after"]) << " | " << three(mean_held["solver_after"])
+         << " |\n";
+    }
+    md << "\nRMSLE, relative form, strain 0.10-0.50 (log1p form in verification.json)."
+       << (fits.empty() ? " Without a solver fit the solver runs the surrogate's values: an "
+                          "in-sample check of them."
+                        : " (fit): the solver fit's training data (its rate and bead size), in "
+                          "sample; every other cell is held out from it.")
+       << "\n\n";
+  }
+  diagnose::write_report_file(dir, "verification.json", out.dump(1) + "\n");
+  diagnose::write_report_file(dir, "verification.md", md.str());
+
+  // report.json: the solver's after beside the surrogate's, and the new parameter set.
+  report["rmsle_after_solver"] = solver_rows;
+  report["verification"]["status"] =
+      "run by tetragel verify: verification.json and verification.md in this folder; "
+      "rmsle_after_solver is the solver's with the mechanism on" +
+      std::string(fits.empty() ? " (the surrogate's values)" : " (its solver-fitted value)");
+  if (names_by_mechanism.empty()) {
+    report["verification"]["status"] =
+        "run by tetragel verify: the solver fit failed for every mechanism (verification.json "
+        "\"failed\" says why); nothing verified on the solver";
+  }
+  report["verification"]["result"] = {{"fitted", out["fitted"]},
+                                      {"failed", failed_fits},
+                                      {"file", (dir / "verification.json").string()}};
+  for (const Json& v : out["verified"]) {
+    report["verification"]["result"]["verified"].push_back({{"campaigns", v["campaigns"]},
+                                                            {"mechanism_left", v["mechanism_left"]},
+                                                            {"located_left", v["located_left"]},
+                                                            {"mean", v["mean"]},
+                                                            {"mean_held_out", v["mean_held_out"]}});
+  }
+  if (report.contains("model") && report["model"].is_object() && !parameter_sets.empty()) {
+    report["model"]["stored_in_database"] = true;
+    report["model"].erase("why_not_stored");
+    report["model"]["parameter_sets"] = parameter_sets;
+  }
+  diagnose::write_report_file(dir, "report.json", report.dump(2) + "\n");
+  // report.md gains the same table (replacing the one an earlier verify appended).
+  if (std::ifstream in(dir / "report.md"); in) {
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    constexpr std::string_view kSection = "\n## Solver verification (tetragel verify)\n";
+    if (const auto at = text.find(kSection); at != std::string::npos) text.resize(at);
+    std::string table = md.str();
+    table = table.substr(table.find('\n') + 1);  // its own title goes
+    diagnose::write_report_file(dir, "report.md", text + std::string(kSection) + table);
+  }
+
+  if (args.format == Format::kJson) {
+    std::cout << out.dump(2) << '\n';
+  } else if (args.format == Format::kCsv) {
+    print(std::cout, table, args.format);
+  } else {
+    std::cout << md.str() << "report: " << (dir / "verification.{md,json}").string() << '\n';
+  }
+  // A mechanism that could not be fitted on the solver is a failure of this command, even when
+  // another one was verified.
+  return failed_fits.empty() ? kExitOk : kExitFailure;
+}
+
+}  // namespace
+
+void add_verify_command(CLI::App& app, Context& context) {
+  auto args = std::make_shared<VerifyArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "verify",
+      "Run on the solver what diagnose --report prepared: the fit of the named mechanism's "
+      "parameter, the model with the fitted mechanism at every recorded rate, and a diagnosis "
+      "against it; prints the held-out RMSLE before and after (model, surrogate, solver) and "
+      "records the new parameter set in the report (rerun to resume)");
+  cmd->add_option("report", args->report, "The report folder of tetragel diagnose --report")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  cmd->add_option("--workers,-j", args->workers, "Solver processes at once (default: one per core)")
+      ->check(CLI::Range(1, 4096));
+  add_format_option(*cmd, args->format);
+  add_database_option(*cmd, context);
+  cmd->callback([args, &context] {
+    context.action = [args, &context] { return run_verify(*args, context); };
+  });
+}
+
+}  // namespace tetragel::app
