@@ -77,25 +77,39 @@ struct Fit {
 // are two cells.
 struct CellKey {
   std::string protocol, batch;
-  double rate_mm_s = 0.0, diameter_mm = 0.0;  // 0: one size
+  double rate_mm_s = 0.0;
+  std::optional<double> diameter_mm;  // absent: the set has one size
 };
 
 CellKey key_of(const Json& row) {
-  return {row.at("protocol").get<std::string>(), row.value("batch", std::string()),
-          row.at("rate").get<double>(), row.value("diameter_mm", 0.0)};
+  CellKey key{row.at("protocol").get<std::string>(), row.value("batch", std::string()),
+              row.at("rate").get<double>(), std::nullopt};
+  if (row.contains("diameter_mm")) key.diameter_mm = row.at("diameter_mm").get<double>();
+  return key;
 }
 
-bool same_cell(const CellKey& a, const CellKey& b) {
-  return a.protocol == b.protocol && a.batch == b.batch &&
-         stats::same_rate(a.rate_mm_s, b.rate_mm_s) &&
-         (a.diameter_mm == b.diameter_mm || diagnose::same_bead_size(a.diameter_mm, b.diameter_mm));
-}
-
+// The row of `rows` that is the cell `key`: same protocol, batch and rate, and of the bead sizes
+// within same_bead_size the nearest in ln d.
 const Json* find_cell(const Json& rows, const CellKey& key) {
+  const Json* best = nullptr;
+  double best_distance = 0.0;
   for (const Json& r : rows) {
-    if (same_cell(key_of(r), key)) return &r;
+    const CellKey k = key_of(r);
+    if (k.protocol != key.protocol || k.batch != key.batch ||
+        !stats::same_rate(k.rate_mm_s, key.rate_mm_s) ||
+        k.diameter_mm.has_value() != key.diameter_mm.has_value())
+      continue;
+    double distance = 0.0;
+    if (key.diameter_mm) {
+      if (!diagnose::same_bead_size(*k.diameter_mm, *key.diameter_mm)) continue;
+      distance = std::abs(std::log(*k.diameter_mm / *key.diameter_mm));
+    }
+    if (best == nullptr || distance < best_distance) {
+      best = &r;
+      best_distance = distance;
+    }
   }
-  return nullptr;
+  return best;
 }
 
 std::optional<double> value_of(const Json* row, const char* form) {
@@ -105,15 +119,11 @@ std::optional<double> value_of(const Json* row, const char* form) {
 
 // The cell is the solver fit's training data: its rate and, when the fit took one bead size,
 // that size.
-bool trained_on(const Json& row, const std::vector<Fit>& fits) {
-  for (const Fit& f : fits) {
-    if (!stats::same_rate(row.at("rate").get<double>(), f.rate_mm_s)) continue;
-    if (f.diameter_mm.is_null() || !row.contains("diameter_mm")) return true;
-    const double d = row.at("diameter_mm").get<double>();
-    if (f.diameter_mm.at(0).get<double>() <= d && d <= f.diameter_mm.at(1).get<double>())
-      return true;
-  }
-  return false;
+bool trained_on(const CellKey& cell, const Fit& fit) {
+  if (!stats::same_rate(cell.rate_mm_s, fit.rate_mm_s)) return false;
+  if (fit.diameter_mm.is_null() || !cell.diameter_mm) return true;
+  return fit.diameter_mm.at(0).get<double>() <= *cell.diameter_mm &&
+         *cell.diameter_mm <= fit.diameter_mm.at(1).get<double>();
 }
 
 struct Mean {
@@ -127,6 +137,18 @@ struct Mean {
   }
   Json json() const { return n > 0 ? Json(sum / n) : Json(nullptr); }
 };
+
+// The three columns of the table, for one cell or as means.
+template <typename T>
+struct Columns {
+  T before, surrogate_after, solver_after;
+};
+
+Json columns_json(const Columns<Mean>& m) {
+  return {{"before", m.before.json()},
+          {"surrogate_after", m.surrogate_after.json()},
+          {"solver_after", m.solver_after.json()}};
+}
 
 std::string three(const Json& v) {
   if (v.is_null()) return "-";
@@ -144,7 +166,7 @@ bool run_to_end(const fs::path& file, const std::string& what, const VerifyArgs&
   code = run_campaign_file(file.string(), args.workers, context);
   if (code != kExitOk) {
     std::cerr << "verify: " << file.string() << " did not finish (exit code " << code
-              << "); tetragel status shows its jobs; rerun tetragel verify to resume\n";
+              << "); tetragel status shows its jobs\n";
   }
   return code == kExitOk;
 }
@@ -159,12 +181,21 @@ int run_verify(const VerifyArgs& args, const Context& context) {
                      ": /verification: no verification campaign (mechanism " +
                      report.value("mechanism", Json()).dump() + ": nothing to run on the solver)");
   }
+  // What verify reads of the report, checked before anything runs.
+  for (const char* member : {"recordings", "mechanism"}) {
+    if (!report.contains(member) || !report.at(member).is_string())
+      throw UsageError(report_file.string() + ": /" + member + ": a string is required");
+  }
+  for (const char* member : {"rmsle_before", "rmsle_after"}) {
+    if (!report.contains(member) || !report.at(member).is_array())
+      throw UsageError(report_file.string() + ": /" + member + ": an array is required");
+  }
   const std::string recordings = report.at("recordings").get<std::string>();
   int code = kExitOk;
 
   // The solver fit: each calibration, then its best point's mechanisms.
   std::vector<Fit> fits;
-  Json failed_fits = Json::array();
+  Json failed_fits = Json::array(), failed_runs = Json::array();
   const auto fit_failed = [&](const std::string& mechanism) {
     for (const Json& f : failed_fits) {
       if (f.at("mechanism") == mechanism) return true;
@@ -187,11 +218,14 @@ int run_verify(const VerifyArgs& args, const Context& context) {
     store::JobStore store(db);
     const store::CampaignInfo info = resolve_campaign(store, c.at("name").get<std::string>());
     const Json doc = calibration_document(db, info);
-    if (!finished && doc.at("stage") != "failed") return code;  // interrupted: rerun resumes
+    if (!finished && doc.at("stage") != "failed") {
+      std::cerr << "verify: interrupted; rerun tetragel verify to resume\n";
+      return code;
+    }
     if (doc.at("best").is_null() || !doc.at("best").contains("mechanisms")) {
       // The solver could not run the mechanism over the fit's range: say why, in the solver's
       // words, and verify the other mechanisms (their campaigns are independent).
-      std::string why = "no point of the fit has a curve";
+      std::string why = "no point of the fit gave a curve that reaches the objective window";
       for (const store::JobRow& job : store.jobs(info.id, store::JobState::kFailed)) {
         why += "; first solver error: " + job.error;
         break;
@@ -249,9 +283,38 @@ int run_verify(const VerifyArgs& args, const Context& context) {
       diagnose::write_report_file(dir, stem, campaign.dump(2) + "\n");
       file = dir / stem;
     }
-    if (!run_to_end(file, "the solver with " + mechanism + " on", args, context, code)) return code;
+    const bool complete =
+        run_to_end(file, "the solver with " + mechanism + " on", args, context, code);
     // Its parameter set, as the run stored it (the rates come from the recording set).
     store::Database db = open_existing_database(context);
+    if (!complete) {
+      // Interrupted (jobs still queued or running): a rerun resumes. Ended with failed jobs: the
+      // solver fails them the same way again, so the done ones are compared and the failures
+      // reported.
+      store::JobStore store(db);
+      const store::CampaignInfo info =
+          resolve_campaign(store, campaign.at("name").get<std::string>());
+      const auto jobs = store.jobs(info.id);
+      std::size_t done = 0, failed = 0;
+      std::string first_error;
+      for (const store::JobRow& job : jobs) {
+        done += job.state == store::JobState::kDone;
+        if (job.state == store::JobState::kFailed && failed++ == 0) first_error = job.error;
+      }
+      if (done + failed < jobs.size()) {
+        std::cerr << "verify: interrupted; rerun tetragel verify to resume\n";
+        return code;
+      }
+      failed_runs.push_back({{"mechanism", mechanism},
+                             {"campaign", info.record.name},
+                             {"failed", failed},
+                             {"jobs", jobs.size()},
+                             {"error", "first solver error: " + first_error}});
+      std::cerr << "verify: " << failed << " of " << jobs.size() << " realisations of "
+                << info.record.name << " failed (first solver error: " << first_error
+                << "); the done ones are compared\n";
+      if (done == 0) continue;
+    }
     const campaign::Campaign loaded =
         resolve_with_database(db, campaign::load_campaign_file(file.string()));
     const std::vector<campaign::JobSpec> jobs = campaign::expand(loaded);
@@ -261,7 +324,7 @@ int run_verify(const VerifyArgs& args, const Context& context) {
       parameter_sets.push_back({{"campaign", loaded.name}, {"param_set_id", id}});
     names_by_mechanism[mechanism].push_back(loaded.name);
   }
-  if (names_by_mechanism.empty() && failed_fits.empty()) {
+  if (names_by_mechanism.empty() && failed_fits.empty() && failed_runs.empty()) {
     throw UsageError(report_file.string() +
                      ": /verification/campaigns: none was prepared (each entry gives its error)");
   }
@@ -273,6 +336,7 @@ int run_verify(const VerifyArgs& args, const Context& context) {
               {"parameters", report.at("parameters")},
               {"fitted", Json::array()},
               {"failed", failed_fits},
+              {"failed_runs", failed_runs},
               {"verified", Json::array()}};
   for (const Fit& f : fits) {
     out["fitted"].push_back({{"mechanism", f.mechanism},
@@ -295,6 +359,11 @@ int run_verify(const VerifyArgs& args, const Context& context) {
        << json::canonical_dump(Json(f.rate_mm_s)) << " mm/s): " << values << ", objective "
        << three(Json(f.objective))
        << " (relative RMSLE of the mean curve); the verification runs with it.\n\n";
+  }
+  for (const Json& f : failed_runs) {
+    md << "Campaign `" << f.at("campaign").get<std::string>() << "`: " << f.at("failed").dump()
+       << " of " << f.at("jobs").dump() << " realisations **failed** ("
+       << f.at("error").get<std::string>() << "); the done ones are compared.\n\n";
   }
   for (const Json& f : failed_fits) {
     md << "Solver fit of " << f.at("mechanism").get<std::string>() << " (calibration `"
@@ -319,34 +388,47 @@ int run_verify(const VerifyArgs& args, const Context& context) {
     const Json verified = diagnose_into_report(names, recordings, verified_dir, context);
     // The verification diagnosis's "before" is the mechanism-on model against the recordings.
     const Json& solver = verified.at("rmsle_before");
+    // Held out only from this mechanism's own solver fit; without one the solver ran the
+    // surrogate's values, fitted on every recording: in sample everywhere.
+    const Fit* fit = fit_of(mechanism);
     Json rows = Json::array();
-    Mean all[3], held[3];
+    Columns<Mean> all, held;
     for (const Json& b : before) {
       const CellKey key = key_of(b);
       if (key.protocol != "monotonic") continue;
-      const bool training = trained_on(b, fits);
-      const Json* s = find_cell(surrogate, key);
-      const Json* v = find_cell(solver, key);
+      const bool training = fit == nullptr || trained_on(key, *fit);
+      const Columns<const Json*> found{&b, find_cell(surrogate, key), find_cell(solver, key)};
+      const Columns<std::optional<double>> relative{value_of(found.before, "relative"),
+                                                    value_of(found.surrogate_after, "relative"),
+                                                    value_of(found.solver_after, "relative")};
+      const auto both_forms = [](const Json* r) {
+        Json forms;
+        for (const char* form : {"relative", "log1p"}) {
+          const auto v = value_of(r, form);
+          forms[form] = v ? Json(*v) : Json(nullptr);
+        }
+        return forms;
+      };
       Json row = {{"protocol", key.protocol},
                   {"rate", key.rate_mm_s},
                   {"batch", key.batch},
-                  {"training", training}};
-      if (b.contains("diameter_mm")) row["diameter_mm"] = b.at("diameter_mm");
-      for (const char* form : {"relative", "log1p"}) {
-        row["before"][form] = value_of(&b, form) ? Json(*value_of(&b, form)) : Json(nullptr);
-        row["surrogate_after"][form] = value_of(s, form) ? Json(*value_of(s, form)) : Json(nullptr);
-        row["solver_after"][form] = value_of(v, form) ? Json(*value_of(v, form)) : Json(nullptr);
+                  {"training", training},
+                  {"before", both_forms(found.before)},
+                  {"surrogate_after", both_forms(found.surrogate_after)},
+                  {"solver_after", both_forms(found.solver_after)}};
+      if (key.diameter_mm) row["diameter_mm"] = *key.diameter_mm;
+      all.before.add(relative.before);
+      all.surrogate_after.add(relative.surrogate_after);
+      all.solver_after.add(relative.solver_after);
+      if (!training) {
+        held.before.add(relative.before);
+        held.surrogate_after.add(relative.surrogate_after);
+        held.solver_after.add(relative.solver_after);
       }
-      const std::optional<double> rel[3] = {value_of(&b, "relative"), value_of(s, "relative"),
-                                            value_of(v, "relative")};
-      for (int k = 0; k < 3; ++k) {
-        all[k].add(rel[k]);
-        if (!training) held[k].add(rel[k]);
-      }
-      table.rows.push_back(
-          row_of(mechanism, key.rate_mm_s, key.batch.empty() ? "-" : key.batch,
-                 key.diameter_mm > 0.0 ? Cell(key.diameter_mm) : Cell(std::monostate{}), training,
-                 cell(rel[0]), cell(rel[1]), cell(rel[2])));
+      table.rows.push_back(row_of(mechanism, key.rate_mm_s, key.batch.empty() ? "-" : key.batch,
+                                  key.diameter_mm ? Cell(*key.diameter_mm) : Cell(std::monostate{}),
+                                  training, cell(relative.before), cell(relative.surrogate_after),
+                                  cell(relative.solver_after)));
       Json solver_row = {{"protocol", key.protocol},
                          {"rate", key.rate_mm_s},
                          {"relative", row["solver_after"]["relative"]},
@@ -354,32 +436,33 @@ int run_verify(const VerifyArgs& args, const Context& context) {
                          {"held_out", !training},
                          {"mechanism", mechanism}};
       if (!key.batch.empty()) solver_row["batch"] = key.batch;
-      if (b.contains("diameter_mm")) solver_row["diameter_mm"] = b.at("diameter_mm");
+      if (key.diameter_mm) solver_row["diameter_mm"] = *key.diameter_mm;
       solver_rows.push_back(solver_row);
       rows.push_back(std::move(row));
     }
-    const char* kinds[3] = {"before", "surrogate_after", "solver_after"};
-    Json mean, mean_held;
-    for (int k = 0; k < 3; ++k) {
-      mean[kinds[k]] = all[k].json();
-      mean_held[kinds[k]] = held[k].json();
-    }
-    out["verified"].push_back({{"report", (verified_dir / "report.json").string()},
+    const Json mean = columns_json(all), mean_held = columns_json(held);
+    // The re-diagnosis names a mechanism, "none", or nothing (null) when naming was not possible.
+    const std::string left = verified.at("mechanism").is_string()
+                                 ? verified.at("mechanism").get<std::string>()
+                                 : "not named: " + verified.value("naming", std::string());
+    out["verified"].push_back({{"mechanism", mechanism},
+                               {"report", (verified_dir / "report.json").string()},
                                {"campaigns", names},
+                               {"calibrated", fit != nullptr},
                                {"mechanism_left", verified.at("mechanism")},
                                {"located_left", verified.at("located").size()},
                                {"rows", rows},
                                {"mean", mean},
                                {"mean_held_out", mean_held}});
-    md << "Against `" << verified.at("campaign").get<std::string>()
-       << "`: what the diagnosis still finds with the mechanism on: `"
-       << verified.at("mechanism").get<std::string>() << "`, " << verified.at("located").size()
+    md << "Against `" << verified.value("campaign", std::string()) << "`: what the diagnosis still "
+       << "finds with " << mechanism << " on: `" << left << "`, " << verified.at("located").size()
        << " located entries.\n\n"
        << "| rate [mm/s] | batch | bead [mm] | before | surrogate after (held out) | solver after"
-       << (fits.empty() ? "" : " (calibrated)") << " |\n|---|---|---|---|---|---|\n";
+       << (fit != nullptr ? " (calibrated)" : " (surrogate's values)")
+       << " |\n|---|---|---|---|---|---|\n";
     for (const Json& r : rows) {
       md << "| " << json::canonical_dump(r.at("rate"))
-         << (r.at("training").get<bool>() ? " (fit)" : "") << " | "
+         << (fit != nullptr && r.at("training").get<bool>() ? " (fit)" : "") << " | "
          << (r.at("batch").get<std::string>().empty() ? "-" : r.at("batch").get<std::string>())
          << " | " << three(r.value("diameter_mm", Json())) << " | "
          << three(r["before"]["relative"]) << " | " << three(r["surrogate_after"]["relative"])
@@ -387,16 +470,16 @@ int run_verify(const VerifyArgs& args, const Context& context) {
     }
     md << "| mean | | | " << three(mean["before"]) << " | " << three(mean["surrogate_after"])
        << " | " << three(mean["solver_after"]) << " |\n";
-    if (!fits.empty()) {
+    if (fit != nullptr) {
       md << "| mean held out | | | " << three(mean_held["before"]) << " | "
          << three(mean_held["surrogate_after"]) << " | " << three(mean_held["solver_after"])
          << " |\n";
     }
     md << "\nRMSLE, relative form, strain 0.10-0.50 (log1p form in verification.json)."
-       << (fits.empty() ? " Without a solver fit the solver runs the surrogate's values: an "
-                          "in-sample check of them."
-                        : " (fit): the solver fit's training data (its rate and bead size), in "
-                          "sample; every other cell is held out from it.")
+       << (fit == nullptr ? " Without a solver fit the solver runs the surrogate's values: an "
+                            "in-sample check of them."
+                          : " (fit): the solver fit's training data (its rate and bead size), in "
+                            "sample; every other cell is held out from it.")
        << "\n\n";
   }
   diagnose::write_report_file(dir, "verification.json", out.dump(1) + "\n");
@@ -410,11 +493,13 @@ int run_verify(const VerifyArgs& args, const Context& context) {
       std::string(fits.empty() ? " (the surrogate's values)" : " (its solver-fitted value)");
   if (names_by_mechanism.empty()) {
     report["verification"]["status"] =
-        "run by tetragel verify: the solver fit failed for every mechanism (verification.json "
-        "\"failed\" says why); nothing verified on the solver";
+        "run by tetragel verify: nothing verified on the solver (verification.json's \"failed\" "
+        "and \"failed_runs\" say why)";
   }
   report["verification"]["result"] = {{"fitted", out["fitted"]},
                                       {"failed", failed_fits},
+                                      {"failed_runs", failed_runs},
+                                      {"verified", Json::array()},
                                       {"file", (dir / "verification.json").string()}};
   for (const Json& v : out["verified"]) {
     report["verification"]["result"]["verified"].push_back({{"campaigns", v["campaigns"]},
@@ -446,9 +531,9 @@ int run_verify(const VerifyArgs& args, const Context& context) {
   } else {
     std::cout << md.str() << "report: " << (dir / "verification.{md,json}").string() << '\n';
   }
-  // A mechanism that could not be fitted on the solver is a failure of this command, even when
-  // another one was verified.
-  return failed_fits.empty() ? kExitOk : kExitFailure;
+  // A mechanism that could not be fitted, or realisations that failed, are a failure of this
+  // command, even when the rest was verified.
+  return failed_fits.empty() && failed_runs.empty() ? kExitOk : kExitFailure;
 }
 
 }  // namespace

@@ -429,13 +429,21 @@ void DiagnoseCli::rate_stiffening_of_two_sizes() {
   const Exit v = tetragel({"verify", report.string(), "--workers", "2", "--format", "json"});
   const Json out = Json::parse(v.out);
   EXPECT_EQ(Json::parse(read_text(report / "verification.json")), out);
-  EXPECT_EQ(v.code, out.at("failed").empty() ? 0 : 1) << v.err;
+  // Measured: the drainage fit ([k/3, 3k] around the surrogate's k ~ 1e-13 m^2) needs
+  // dt x drag / mass = 3.2 ... 25 on this bead, above the solver's limit 2, at every start point.
+  const bool drainage_named = named.find("drainage") != std::string::npos;
+  EXPECT_EQ(v.code, drainage_named ? 1 : 0) << v.err;
   EXPECT_EQ(out.at("fitted").size() + out.at("failed").size(), solver_settings) << out.dump();
+  ASSERT_EQ(out.at("failed").size(), drainage_named ? 1u : 0u) << out.dump();
   for (const Json& f : out.at("failed")) {
-    EXPECT_NE(f.at("error").get<std::string>().find("first solver error: "), std::string::npos)
-        << f.dump();
+    EXPECT_EQ(f.at("mechanism"), "drainage");
     EXPECT_EQ(f.at("stage"), "failed") << f.dump();
+    EXPECT_NE(f.at("error").get<std::string>().find("first solver error: "), std::string::npos);
+    EXPECT_NE(f.at("error").get<std::string>().find("drainage drag is too strong"),
+              std::string::npos)
+        << f.dump();
   }
+  EXPECT_TRUE(out.at("failed_runs").empty()) << out.dump();
   ASSERT_GE(out.at("fitted").size(), 1u) << out.dump();
   for (const Json& f : out.at("fitted")) {
     EXPECT_DOUBLE_EQ(f.at("rate_mm_s").get<double>(), 50.0);
@@ -469,7 +477,10 @@ void DiagnoseCli::rate_stiffening_of_two_sizes() {
   // report.json records it: the solver's after per cell and the new parameter sets, which the
   // database holds (the fitted campaigns' done jobs).
   const Json after = Json::parse(read_text(report / "report.json"));
-  EXPECT_EQ(after.at("rmsle_after_solver").size(), 6 * verified_settings);
+  ASSERT_EQ(after.at("rmsle_after_solver").size(), 6 * verified_settings);
+  std::size_t in_sample = 0;
+  for (const Json& r : after.at("rmsle_after_solver")) in_sample += !r.at("held_out").get<bool>();
+  EXPECT_EQ(in_sample, verified_settings);  // the one fitted cell of each mechanism
   EXPECT_TRUE(after.at("model").at("stored_in_database").get<bool>());
   const std::string md = read_text(report / "report.md");
   EXPECT_NE(md.find("\n## Solver verification (tetragel verify)\n"), std::string::npos) << md;
