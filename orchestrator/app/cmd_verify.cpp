@@ -29,6 +29,7 @@
 #include "orchestrator/diagnose/report.h"
 #include "orchestrator/stats/aggregate.h"
 #include "solver/json/canonical.h"
+#include "solver/json/parse.h"
 
 namespace tetragel::app {
 namespace {
@@ -42,14 +43,12 @@ struct VerifyArgs {
   Format format = Format::kTable;
 };
 
+// A file of the report folder; json::parse_file's "path:line:column: message" as a usage error.
 Json read_json(const fs::path& file) {
-  std::ifstream in(file);
-  if (!in)
-    throw UsageError(file.string() + ": cannot read it (the folder diagnose --report wrote)");
   try {
-    return Json::parse(in);
-  } catch (const Json::parse_error& e) {
-    throw UsageError(file.string() + ": not JSON: " + e.what());
+    return json::parse_file(file.string());
+  } catch (const std::runtime_error& e) {
+    throw UsageError(e.what());
   }
 }
 
@@ -239,8 +238,8 @@ int run_verify(const VerifyArgs& args, const Context& context) {
     }
     const Json campaign_file = read_json(file);
     Fit f;
-    f.mechanism = c.at("mechanism").get<std::string>();
-    f.calibration = c.at("name").get<std::string>();
+    f.mechanism = mechanism;
+    f.calibration = info.record.name;
     f.rate_mm_s = c.at("rate_mm_s").get<double>();
     f.diameter_mm = campaign_file.at("calibration").at("target").value("diameter_mm", Json());
     f.parameters = doc.at("best").at("parameters");

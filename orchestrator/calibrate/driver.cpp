@@ -99,6 +99,13 @@ Point point_of(const std::vector<Parameter>& parameters, const Json& values) {
   return x;
 }
 
+// Every point has ended failed (none pending or evaluated): at the screening stage, the start
+// design gave the optimiser nothing to learn from.
+bool every_point_failed(const std::vector<CalibrationPoint>& points) {
+  return !points.empty() && std::all_of(points.begin(), points.end(),
+                                        [](const auto& p) { return p.status == "failed"; });
+}
+
 // Evaluates the pending points whose realisations have all ended (done or failed).
 void evaluate(store::Database& db, const Setup& setup, spdlog::logger& log) {
   const auto reports = stats::aggregate_campaign(db, setup.campaign_id, setup.grid);
@@ -324,8 +331,7 @@ CalibrationSummary run_calibration(store::Database& db, const campaign::Campaign
         break;
       }
     }
-    if (state.stage == "screening" &&
-        std::none_of(points.begin(), points.end(), [](const auto& p) { return p.objective; })) {
+    if (state.stage == "screening" && every_point_failed(points)) {
       // Not one point of the start design has a curve: an optimiser has nothing to learn from,
       // and its proposals would fail the same way (a parameter range the solver cannot run).
       // The stored stage stays "screening"; read_calibration reports it as "failed".
@@ -418,10 +424,8 @@ CalibrationReport read_calibration(store::Database& db, std::int64_t campaign_id
   const State state = read_state(db, campaign_id);
   r.stage = state.exists ? state.stage : "screening";
   r.points = load_points(db, campaign_id);
-  if (r.stage == "screening" && !r.points.empty() &&
-      std::all_of(r.points.begin(), r.points.end(),
-                  [](const CalibrationPoint& p) { return p.status == "failed"; }))
-    r.stage = "failed";  // run_calibration stops there (every start point failed)
+  if (r.stage == "screening" && every_point_failed(r.points))
+    r.stage = "failed";  // run_calibration stops there
   if (!state.anova.is_null()) r.anova = state.anova.get<AnovaTable>();
   if (!state.active.is_null()) {
     r.active = state.active.at("active").get<std::vector<std::string>>();
