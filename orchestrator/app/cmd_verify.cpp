@@ -9,6 +9,7 @@
 // and DIR/verification.md, and records the result in DIR/report.json (rmsle_after_solver, the
 // new parameter set). Rerunning resumes: done realisations are not run again. docs/diagnose.md,
 // "The solver fit".
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -39,7 +40,8 @@ using Json = nlohmann::json;
 
 struct VerifyArgs {
   std::string report;
-  std::size_t workers = 0;  // 0: one per core
+  std::vector<std::string> mechanisms;  // empty: every prepared one
+  std::size_t workers = 0;              // 0: one per core
   Format format = Format::kTable;
 };
 
@@ -192,6 +194,31 @@ int run_verify(const VerifyArgs& args, const Context& context) {
   const std::string recordings = report.at("recordings").get<std::string>();
   int code = kExitOk;
 
+  // --mechanism: verify these of the prepared mechanisms (e.g. one of a tie), skip the others.
+  std::set<std::string> prepared;
+  for (const char* list : {"calibrations", "campaigns"}) {
+    for (const Json& entry : verification.value(list, Json::array()))
+      if (entry.contains("mechanism") && entry.at("mechanism").is_string())
+        prepared.insert(entry.at("mechanism").get<std::string>());
+  }
+  for (const std::string& m : args.mechanisms) {
+    if (prepared.count(m) == 0) {
+      std::string names;
+      for (const std::string& p : prepared) names += (names.empty() ? "" : ", ") + p;
+      throw UsageError(report_file.string() + ": /verification: no verification of '" + m +
+                       "' was prepared (prepared: " + (names.empty() ? "none" : names) + ")");
+    }
+  }
+  Json skipped = Json::array();
+  for (const std::string& p : prepared)
+    if (!args.mechanisms.empty() &&
+        std::find(args.mechanisms.begin(), args.mechanisms.end(), p) == args.mechanisms.end())
+      skipped.push_back(p);
+  const auto selected = [&](const std::string& mechanism) {
+    return args.mechanisms.empty() || std::find(args.mechanisms.begin(), args.mechanisms.end(),
+                                                mechanism) != args.mechanisms.end();
+  };
+
   // The solver fit: each calibration, then its best point's mechanisms.
   std::vector<Fit> fits;
   Json failed_fits = Json::array(), failed_runs = Json::array();
@@ -212,6 +239,7 @@ int run_verify(const VerifyArgs& args, const Context& context) {
     const std::string pointer = "/verification/calibrations/" + std::to_string(i);
     const fs::path file = in_report(dir, c, pointer);
     const std::string mechanism = c.at("mechanism").get<std::string>();
+    if (!selected(mechanism)) continue;
     const bool finished = run_to_end(file, "the solver fit of " + mechanism, args, context, code);
     store::Database db = open_existing_database(context);
     store::JobStore store(db);
@@ -264,6 +292,7 @@ int run_verify(const VerifyArgs& args, const Context& context) {
     const Json& v = campaigns[i];
     if (!v.contains("file")) continue;  // diagnose could not build it; report.json says why
     const std::string mechanism = v.at("mechanism").get<std::string>();
+    if (!selected(mechanism)) continue;
     // Its fit could not run: the surrogate's value lies in the range that failed.
     if (fit_failed(mechanism)) continue;
     fs::path file = in_report(dir, v, "/verification/campaigns/" + std::to_string(i));
@@ -336,6 +365,7 @@ int run_verify(const VerifyArgs& args, const Context& context) {
               {"fitted", Json::array()},
               {"failed", failed_fits},
               {"failed_runs", failed_runs},
+              {"skipped", skipped},
               {"verified", Json::array()}};
   for (const Fit& f : fits) {
     out["fitted"].push_back({{"mechanism", f.mechanism},
@@ -358,6 +388,11 @@ int run_verify(const VerifyArgs& args, const Context& context) {
        << json::canonical_dump(Json(f.rate_mm_s)) << " mm/s): " << values << ", objective "
        << three(Json(f.objective))
        << " (relative RMSLE of the mean curve); the verification runs with it.\n\n";
+  }
+  if (!skipped.empty()) {
+    std::string names;
+    for (const Json& m : skipped) names += (names.empty() ? "`" : "`, `") + m.get<std::string>();
+    md << "Not verified by this run (`--mechanism`): " << names << "`.\n\n";
   }
   for (const Json& f : failed_runs) {
     md << "Campaign `" << f.at("campaign").get<std::string>() << "`: " << f.at("failed").dump()
@@ -495,11 +530,10 @@ int run_verify(const VerifyArgs& args, const Context& context) {
         "run by tetragel verify: nothing verified on the solver (verification.json's \"failed\" "
         "and \"failed_runs\" say why)";
   }
-  report["verification"]["result"] = {{"fitted", out["fitted"]},
-                                      {"failed", failed_fits},
-                                      {"failed_runs", failed_runs},
-                                      {"verified", Json::array()},
-                                      {"file", (dir / "verification.json").string()}};
+  report["verification"]["result"] = {
+      {"fitted", out["fitted"]},    {"failed", failed_fits},
+      {"failed_runs", failed_runs}, {"skipped", skipped},
+      {"verified", Json::array()},  {"file", (dir / "verification.json").string()}};
   for (const Json& v : out["verified"]) {
     report["verification"]["result"]["verified"].push_back({{"campaigns", v["campaigns"]},
                                                             {"mechanism_left", v["mechanism_left"]},
@@ -548,6 +582,9 @@ void add_verify_command(CLI::App& app, Context& context) {
   cmd->add_option("report", args->report, "The report folder of tetragel diagnose --report")
       ->required()
       ->check(CLI::ExistingDirectory);
+  cmd->add_option("--mechanism", args->mechanisms,
+                  "Verify only this prepared mechanism (repeatable; e.g. one of a tie): its "
+                  "solver fit and campaigns; the others are listed as skipped");
   cmd->add_option("--workers,-j", args->workers, "Solver processes at once (default: one per core)")
       ->check(CLI::Range(1, 4096));
   add_format_option(*cmd, args->format);

@@ -12,9 +12,10 @@ namespace {
 
 using Json = nlohmann::json;
 
-// The explicit drag is stable on the lambda = 2 bead only above this permeability
-// (docs/mechanisms.md §2, measured drag step numbers); gel values need a time scale.
-constexpr double kStablePermeabilityLambda2 = 4e-12;  // m^2
+// Below this permeability (times the time scale) the drag step number of the lambda = 2 bead's
+// tetrapods exceeds ~2 (docs/mechanisms.md §2, measured): the implicit drag stays accurate, its
+// solve takes more iterations per step.
+constexpr double kCheapDragPermeabilityLambda2 = 1e-12;  // m^2
 // The solver's drainage default drag range (docs/mechanisms.md §2).
 constexpr double kDrainageRangeFactor = 2.0;
 
@@ -120,7 +121,6 @@ ModelSetting rate_stiffening(const Evidence& e, const NameResult& r, const Model
                                                       in.viscosity_pa_s);
       s.settings["modulus_m_pa"] = *in.sim_reduced_modulus_pa;
       s.settings["permeability_m2"] = k;
-      s.settings["time_scale_for_stable_drag_lambda_2"] = kStablePermeabilityLambda2 / k;
       s.run_fragment = {{"mechanisms",
                          {{"drainage",
                            {{"permeability_m2", k},
@@ -129,12 +129,14 @@ ModelSetting rate_stiffening(const Evidence& e, const NameResult& r, const Model
       s.notes.push_back("M is taken as the baseline's apparent reduced modulus Y*_app (" +
                         number(*in.sim_reduced_modulus_pa) +
                         " Pa; for nu ~ 0.1 the drained constrained modulus differs by ~3 %)");
-      if (k < kStablePermeabilityLambda2) {
+      if (k < kCheapDragPermeabilityLambda2) {
         s.notes.push_back("k = " + number(k) +
-                          " m^2 is below the explicit drag's stability limit "
-                          "(~4e-12 m^2 at lambda = 2): run with \"time_scale\" >= " +
-                          number(kStablePermeabilityLambda2 / k) +
-                          " where the baseline is quasi-static (docs/mechanisms.md §3)");
+                          " m^2: at lambda = 2 the drag step number exceeds ~2 below ~1e-12 m^2; "
+                          "the implicit drag is accurate there, but each step's solve takes "
+                          "more iterations: a \"time_scale\" >= " +
+                          number(kCheapDragPermeabilityLambda2 / k) +
+                          " where the baseline is quasi-static keeps it cheap "
+                          "(docs/mechanisms.md §2-3)");
       }
     } else {
       s.run_fragment = nullptr;

@@ -202,7 +202,8 @@ inline double maxwell_energy(double stiffness, double elongation) {
 // smooth weight w (docs/mechanisms.md derives it). Written pairwise, F_fj = -c_f w_fj (v_f - v_j)
 // with c_f = (mu / k) V_f / W_f, and applied equal and opposite: momentum is conserved and the
 // power c_f w_fj |v_f - v_j|^2 is always dissipated. The solver does not apply it as a force (an
-// explicit drag is unstable for dt c_f w / m > 2) but as the exact impulse of drainage_impulse.
+// explicit drag is unstable for dt c_f w / m > 2): it is implicit in each half kick
+// (solver/engine/drainage_drag.cpp).
 struct DrainageParams {
   double permeability;  // k [m^2]
   double viscosity;     // mu [Pa s]
@@ -225,38 +226,6 @@ inline double drainage_coefficient(const DrainageParams& p, double fluid_volume,
 // Force on i of the pair (i, j): -c w (v_i - v_j), c the coefficient of the pair's fluid sphere.
 inline Vec3 drainage_force(double coefficient, double weight, const Vec3& relative_velocity) {
   return relative_velocity * (-coefficient * weight);
-}
-
-// ---- drainage, the drag's time update: exact two-body exchange (docs/mechanisms.md §2) ---------
-// The drag of one fluid-network pair, F_f = -gamma u (u = v_f - v_p, v_p the velocity of the
-// network sphere's centre), acting alone over a step on a fluid sphere (inverse mass 1/m_f) and
-// a rigid network body (inverse mass 1/m_b, isotropic inverse inertia 1/I, the sphere's centre at
-// the arm a from the body's centre): du/dt = -gamma K u with the 3x3 mobility
-//   K = (1/m_f + 1/m_b) 1 + (|a|^2 1 - a a^T) / I,
-// whose eigenvalues are k_par = 1/m_f + 1/m_b along a and k_perp = k_par + |a|^2 / I across.
-// Exactly, u(dt) = exp(-gamma K dt) u(0), and the impulse given to the body (the fluid sphere
-// gets its opposite) is J = K^-1 (u(0) - u(dt)):
-//   J = u_par (1 - e^{-gamma k_par dt}) / k_par + u_perp (1 - e^{-gamma k_perp dt}) / k_perp.
-// Momentum is conserved exactly, and the kinetic energy falls by (u0 K^-1 u0 - u1 K^-1 u1) / 2
-// >= 0 for any gamma dt: the update is unconditionally stable. (A free network sphere: 1/I = 0.)
-struct DragPartner {
-  double inv_mass_fluid;  // 1 / m_f [1/kg]
-  double inv_mass_body;   // 1 / m_b [1/kg]
-  double inv_inertia;     // 1 / I of the body [1/(kg m^2)] (0: the force acts at its centre)
-  Vec3 arm;               // network sphere centre - body centre [m]
-};
-
-// Impulse J [N s] on the network body over dt for the relative velocity u = v_f - v_p (the fluid
-// sphere receives -J). gamma_dt = gamma dt [kg].
-inline Vec3 drainage_impulse(const DragPartner& b, double gamma_dt, const Vec3& u) {
-  const double k_par = b.inv_mass_fluid + b.inv_mass_body;
-  const double a2 = norm2(b.arm);
-  const double k_perp = k_par + a2 * b.inv_inertia;
-  // Component of u along the arm (none for a zero arm).
-  const Vec3 u_par = a2 > 0.0 ? b.arm * (dot(u, b.arm) / a2) : Vec3{};
-  const Vec3 u_perp = u - u_par;
-  return u_par * (-std::expm1(-gamma_dt * k_par) / k_par) +
-         u_perp * (-std::expm1(-gamma_dt * k_perp) / k_perp);
 }
 
 // ---- drainage, pore pressure: an equation of state on the local volume fraction ----------------

@@ -23,10 +23,10 @@
 // Mechanisms (docs/mechanisms.md): kMaxwell (a Maxwell element on bonded pairs; its state lives in
 // ContactHistory::bond) is a template flag, so that with it off the loop is the same code as
 // without it. Drainage is not in the pair loop at all: its pore-pressure forces are a pass after
-// it (pore_pressure_forces), its drag an exact velocity update at the end of the step
-// (System::drainage_drag), both serial and run only when drainage is on. Drainage widens the
-// neighbour list for its pairs; the pair loop's first pass keeps only the pairs in contact (or
-// cohesion) range, so it evaluates the same contacts as without drainage.
+// it (pore_pressure_forces), its drag implicit in the half kicks
+// (System::drainage_drag, solver/engine/drainage_drag.cpp), both serial and run only when drainage
+// is on. Drainage widens the neighbour list for its pairs; the pair loop's first pass keeps only
+// the pairs in contact (or cohesion) range, so it evaluates the same contacts as without drainage.
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -606,56 +606,6 @@ double System::pore_energy() const {
            contact::pore_energy_density(drainage.pore_pressure->bulk_modulus, phi[i],
                                         pore_reference[i]);
   return u;
-}
-
-// The drag over one step as exact two-body exchanges (laws.h, drainage_impulse), fluid-network
-// pair by pair in list order, each with the velocities the previous exchanges left: every
-// exchange conserves momentum and removes kinetic energy whatever dt, so their sequence is
-// stable for any drag; for small dt it is the explicit drag sum_j -c_f w_fj (v_f - v_j) dt.
-// The coefficients c_f are those of the last force evaluation (same positions).
-void System::drainage_drag() {
-  SphereArrays& sp = spheres;
-  TetrapodArrays& t = tetrapods;
-  const std::vector<double>& c = pair_scratch_.drainage_coefficient;
-  const SpeciesIndex fluid = drainage.fluid;
-  const double inv_f2 = 1.0 / (drainage.params.range_factor * drainage.params.range_factor);
-  for (std::size_t i = 0; i < sp.size(); ++i) {
-    const PairConstants* row = pair.data() + sp.species[i] * n_species;
-    for (std::uint32_t k = neighbors.offsets_[i]; k < neighbors.offsets_[i + 1]; ++k) {
-      const std::uint32_t j = neighbors.neighbors_[k];
-      if (!row[sp.species[j]].drainage) continue;
-      const double rsum = sp.radius[i] + sp.radius[j];
-      const double w =
-          contact::drainage_weight(norm2(sp.position[i] - sp.position[j]), inv_f2 / (rsum * rsum));
-      if (w <= 0.0) continue;
-      const std::size_t f = sp.species[i] == fluid ? i : j;
-      const std::size_t m = f == i ? j : i;
-      if (f >= n_free)
-        throw std::invalid_argument("drainage: the fluid spheres must be free spheres");
-      contact::DragPartner body{inv_mass_[f], 0.0, 0.0, {}};
-      Vec3 vm;
-      std::size_t b = 0;
-      const bool member = m >= n_free;
-      if (member) {
-        b = (m - n_free) / 4;
-        body.inv_mass_body = 1.0 / t.mass;
-        body.inv_inertia = 1.0 / t.inertia;
-        body.arm = sp.position[m] - t.position[b];
-        vm = t.velocity[b] + cross(t.angular_momentum[b] * body.inv_inertia, body.arm);
-      } else {
-        body.inv_mass_body = inv_mass_[m];
-        vm = sp.velocity[m];
-      }
-      const Vec3 impulse = contact::drainage_impulse(body, c[f] * w * dt, sp.velocity[f] - vm);
-      sp.velocity[f] -= impulse * inv_mass_[f];
-      if (member) {
-        t.velocity[b] += impulse * body.inv_mass_body;
-        t.angular_momentum[b] += cross(body.arm, impulse);
-      } else {
-        sp.velocity[m] += impulse * inv_mass_[m];
-      }
-    }
-  }
 }
 
 void System::compute_forces() {

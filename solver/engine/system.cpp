@@ -311,10 +311,34 @@ void System::kick_drift() {
   for (Wall& w : walls) w.point += w.velocity * dt;
 }
 
+void System::drift() {
+  TetrapodArrays& t = tetrapods;
+  const int nt = std::max(1, threads);
+#pragma omp parallel num_threads(nt) if (nt > 1)
+  {
+#pragma omp for schedule(static) nowait
+    for (std::size_t i = 0; i < n_free; ++i) spheres.position[i] += spheres.velocity[i] * dt;
+#pragma omp for schedule(static)
+    for (std::size_t b = 0; b < t.size(); ++b) {
+      t.position[b] += t.velocity[b] * dt;
+      const Vec3 omega = t.angular_momentum[b] * (1.0 / t.inertia);
+      t.orientation[b] = normalized(from_rotation_vector(omega * dt) * t.orientation[b]);
+    }
+  }
+  for (Wall& w : walls) w.point += w.velocity * dt;
+}
+
 void System::step() {
   // Work of the walls on the particles, trapezoidal in time: half with the old forces...
   for (const Wall& w : walls) wall_work_ -= 0.5 * dt * dot(w.force, w.velocity);
-  kick_drift();
+  const bool drag = models.drainage == contact::DrainageKind::kDarcy;
+  if (drag) {  // the drag implicit in the half kick, before the drift uses the velocities
+    half_kick();
+    drainage_drag(0.5 * dt);
+    drift();
+  } else {
+    kick_drift();
+  }
   update_members();
   bool rebuild = neighbors.needs_rebuild(spheres.position);
   for (const Wall& w : walls)
@@ -324,8 +348,8 @@ void System::step() {
   if (external_forces) external_forces(*this);
   reduce_members();
   half_kick();
-  if (models.drainage == contact::DrainageKind::kDarcy) {
-    drainage_drag();
+  if (drag) {
+    drainage_drag(0.5 * dt);
     update_members();  // the member velocities of the bodies the drag changed
   }
   // ... and half with the new ones.
@@ -442,10 +466,10 @@ void System::check_health() const {
   }
   const double drag = drag_step_number();
   if (drag > limits.max_drag_step)
-    fail("the drainage drag is too strong for an accurate step: dt x drag coefficient / mass = " +
-         std::to_string(drag) + " (limit " + std::to_string(limits.max_drag_step) +
-         "; the drag stays stable, but above the limit the split update overstates the Darcy "
-         "flux): raise the permeability, or run with a time scale (docs/mechanisms.md)");
+    fail("the drainage drag's step number dt x drag coefficient / mass = " + std::to_string(drag) +
+         " exceeds limits.max_drag_step = " + std::to_string(limits.max_drag_step) +
+         " (the drag is implicit and stable at any number; the limit is the scene's own): raise "
+         "the limit or the permeability, or lower the time step (docs/mechanisms.md)");
 }
 
 }  // namespace tetragel

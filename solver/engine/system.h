@@ -3,6 +3,7 @@
 // body forces, and the time integration. Built by solver/io/scene.cpp (or the bead generator).
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -102,13 +103,19 @@ struct PairLoopScratch {
 struct SafetyLimits {
   double max_overlap_fraction = 0.5;  // overlap / smaller radius
   double max_step_fraction = 0.05;    // |v| dt / smallest radius
-  // Drainage drag: dt * (sum of a body's drag coefficients) / mass, at most this. The drag update
-  // (exact two-body exchanges, docs/mechanisms.md §2) is stable for any value; the limit is one
-  // of accuracy: split from the other forces, a body of number x drifts through its fluid under a
-  // steady force (x / 2) coth(x / 2) times too fast (+8 % at x = 1, +31 % at 2, x / 2 for
-  // x >> 1). The largest numbers are the tetrapods' (each drags ~17 water spheres); the water
-  // spheres' own, which set the water's Darcy flux, are ~20 times smaller on a bead.
-  double max_drag_step = 2.0;
+  // Drainage drag: dt * (sum of a body's drag coefficients) / mass, at most this (default: no
+  // limit). The drag is implicit in each half kick (docs/mechanisms.md §2): stable, and with
+  // Darcy's steady flux at any value; the number sets how many iterations its solve takes. A
+  // limit is for a user who wants the drag resolved in time (the relative velocity's relaxation
+  // m / Gamma longer than a step).
+  double max_drag_step = std::numeric_limits<double>::infinity();
+};
+
+// The implicit drag's conjugate-gradient solves since the system was built.
+struct DragSolveStats {
+  std::uint64_t solves = 0;
+  double mean_iterations = 0.0;
+  int max_iterations = 0;
 };
 
 class System {
@@ -157,9 +164,11 @@ class System {
   void enable_drainage(const DrainageSettings& d);
   // Rebuilds the neighbour list now (histories carried), e.g. after a mechanism widened a range.
   void refresh_neighbors() { rebuild_neighbors(); }
-  // Largest dt * (drag coefficient sum) / mass over the bodies (0 without drainage); the Darcy
-  // flux is accurate while it stays below limits.max_drag_step (check_health() enforces it).
+  // Largest dt * (drag coefficient sum) / mass over the bodies (0 without drainage): above ~1 the
+  // drag relaxes a relative velocity within a step (the implicit update gives the Darcy limit);
+  // check_health() compares it with limits.max_drag_step.
   double drag_step_number() const;
+  DragSolveStats drag_solve_stats() const;
   // Pore pressure (drainage with pore_pressure): the volume fraction phi of every sphere row (0
   // for non-fluid rows) in the current state, and the energy sum_i V_i e_i(phi_i) (laws.h).
   std::vector<double> pore_volume_fractions() const;
@@ -186,9 +195,36 @@ class System {
   void reduce_members();
   void half_kick();
   void kick_drift();  // half_kick() then the drift, fused
-  // The Darcy drag over one step, applied to the velocities after the second half kick
-  // (solver/engine/forces.cpp): exact two-body exchanges, fluid-network pair by pair.
-  void drainage_drag();
+  void drift();       // positions and orientations over dt, and the walls
+  // The Darcy drag over a half kick of length h, implicit: solves (M + h G) v' = M v for the
+  // velocities after the explicit half kick (solver/engine/drainage_drag.cpp).
+  void drainage_drag(double h);
+  // The fluid-network pairs of the last force evaluation and the solve's preconditioner for h.
+  void build_drag_links(double h);
+  // Relative reduction of the preconditioned residual norm that ends a drag solve, and the
+  // iteration cap beyond which the step fails.
+  static constexpr double kDragSolveTolerance = 1e-6;
+  static constexpr int kDragSolveMaxIterations = 500;
+  struct DragLinks {
+    struct Pair {
+      std::uint32_t fluid;    // free-sphere row of the fluid sphere
+      std::uint32_t partner;  // free-sphere row, or n_free + tetrapod row
+      double gamma;           // c_f w [kg/s]
+      Vec3 arm;               // member centre - body centre (0: a free partner)
+    };
+    std::uint64_t epoch = ~std::uint64_t{0};  // force evaluation the pairs were built at
+    double h = 0.0;                           // the half kick the preconditioner is for
+    std::vector<Pair> pairs;
+    // Translational nodes (free spheres, then bodies) and body rotations.
+    std::vector<double> mass, diag_lin;  // diag_lin, diag_ang: inverse diagonal of M + h G
+    std::vector<Vec3> diag_ang;
+    std::vector<char> coupled;
+    double coupled_mass = 0.0;
+    std::vector<Vec3> x_lin, x_ang, r_lin, r_ang, p_lin, p_ang, q_lin, q_ang, z_lin, z_ang;
+    std::uint64_t solves = 0, iterations = 0;
+    int max_iterations = 0;
+  };
+  DragLinks drag_;
   double wall_work_ = 0.0;
   std::uint64_t epoch_ = 0;
   PairLoopScratch pair_scratch_;

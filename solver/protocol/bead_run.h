@@ -144,6 +144,7 @@ struct ProtocolResult {
   // quasi-static while well below 1e-3.
   double inertial_number = 0.0;
   double drag_step_number = 0.0;  // System::drag_step_number() at the end (0 without drainage)
+  DragSolveStats drag_solve;      // the implicit drag's solves over the protocol
 };
 
 ProtocolResult run_protocol(System& system, const RunSpec& spec,

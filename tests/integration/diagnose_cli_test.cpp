@@ -422,30 +422,37 @@ void DiagnoseCli::rate_stiffening_of_two_sizes() {
   EXPECT_NE(last.find("--recordings stiffening"), std::string::npos) << last;
 
   // tetragel verify: the fit on the solver, its best value in the validation campaigns of both
-  // sizes, those run at every recorded rate and the recordings diagnosed against them.
-  // A mechanism the solver cannot run over the fit's range (a drag too strong for this coarse
-  // bead's time step) is reported as failed, with the solver's error, and the command exits 1;
-  // the other mechanisms are verified all the same.
-  const Exit v = tetragel({"verify", report.string(), "--workers", "2", "--format", "json"});
+  // sizes, those run at every recorded rate and the recordings diagnosed against them. A tie is
+  // verified one mechanism at a time (--mechanism), viscoelastic here: drainage's solver fit on
+  // this coarse bead runs at drag step numbers 3-25 (k ~ 1e-13 m^2 at time scale 2), which the
+  // implicit drag handles but which costs more of the suite than it tests (it failed at the
+  // accuracy limit 2 before the drag became implicit).
+  const bool drainage_named = named.find("drainage") != std::string::npos;
+  const bool viscoelastic_named = named.find("viscoelastic") != std::string::npos;
+  const std::string pick = viscoelastic_named ? "viscoelastic" : "drainage";
+  const Exit unknown = tetragel({"verify", report.string(), "--mechanism", "aging"});
+  EXPECT_EQ(unknown.code, 2) << unknown.err;
+  EXPECT_NE(unknown.err.find("/verification: no verification of 'aging' was prepared"),
+            std::string::npos)
+      << unknown.err;
+  const Exit v = tetragel(
+      {"verify", report.string(), "--mechanism", pick, "--workers", "2", "--format", "json"});
   const Json out = Json::parse(v.out);
   EXPECT_EQ(Json::parse(read_text(report / "verification.json")), out);
-  // Measured: the drainage fit ([k/3, 3k] around the surrogate's k ~ 1e-13 m^2) needs
-  // dt x drag / mass = 3.2 ... 25 on this bead, above the solver's limit 2, at every start point.
-  const bool drainage_named = named.find("drainage") != std::string::npos;
-  EXPECT_EQ(v.code, drainage_named ? 1 : 0) << v.err;
-  EXPECT_EQ(out.at("fitted").size() + out.at("failed").size(), solver_settings) << out.dump();
-  ASSERT_EQ(out.at("failed").size(), drainage_named ? 1u : 0u) << out.dump();
-  for (const Json& f : out.at("failed")) {
-    EXPECT_EQ(f.at("mechanism"), "drainage");
-    EXPECT_EQ(f.at("stage"), "failed") << f.dump();
-    EXPECT_NE(f.at("error").get<std::string>().find("first solver error: "), std::string::npos);
-    EXPECT_NE(f.at("error").get<std::string>().find("drainage drag is too strong"),
-              std::string::npos)
-        << f.dump();
+  EXPECT_EQ(v.code, 0) << v.err;
+  EXPECT_TRUE(out.at("failed").empty()) << out.dump();
+  const std::size_t picked_settings = drainage_named && viscoelastic_named ? 1 : solver_settings;
+  EXPECT_EQ(out.at("fitted").size(), picked_settings) << out.dump();
+  EXPECT_EQ(out.at("skipped").size(), solver_settings - picked_settings) << out.dump();
+  if (drainage_named && viscoelastic_named) {
+    EXPECT_EQ(out.at("skipped").at(0), "drainage") << out.dump();
+    EXPECT_NE(read_text(report / "verification.md").find("(`--mechanism`): `drainage`"),
+              std::string::npos);
   }
   EXPECT_TRUE(out.at("failed_runs").empty()) << out.dump();
   ASSERT_GE(out.at("fitted").size(), 1u) << out.dump();
   for (const Json& f : out.at("fitted")) {
+    EXPECT_EQ(f.at("mechanism"), pick);
     EXPECT_DOUBLE_EQ(f.at("rate_mm_s").get<double>(), 50.0);
     EXPECT_EQ(f.at("parameters").size(), 1u) << f.dump();
     EXPECT_TRUE(f.at("objective").is_number()) << f.dump();

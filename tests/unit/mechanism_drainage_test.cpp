@@ -1,15 +1,20 @@
-// Drainage (solver/contact/laws.h, docs/mechanisms.md §2).
-// The drag: the weight and the coefficient against their closed forms; the exact two-body
-// exchange against the closed form and against a fine numerical integration (with the body's
-// rotation); through a System (spheres apart, so drainage is the only force): a fluid sphere in a
-// uniformly moving heavy network decays at exactly exp(-mu dt / (rho k)) per step, a random cloud
-// conserves momentum and loses kinetic energy at any step number and matches the explicit drag
-// for small steps, a fluid sphere in a ring decays at the two-body Darcy rate, a tetrapod as the
-// network, the step number and its limit.
+// Drainage (solver/contact/laws.h, solver/engine/drainage_drag.cpp, docs/mechanisms.md §2).
+// The drag: the weight and the coefficient against their closed forms; through a System (spheres
+// apart, so drainage is the only force): one step against a dense solve of the implicit system
+// (M + h G) v' = M v (a tetrapod's rotation included), a fluid sphere in a uniformly moving heavy
+// network and in a ring against the closed form of the implicit update and against Darcy's
+// exponential, a steady force driving a fluid sphere through a free or a tetrapod network at
+// Darcy's flux at any step number (where the split update of earlier versions drifted
+// (x/2) coth(x/2) too fast), a random cloud conserving momentum and losing kinetic energy at any
+// step number and matching the explicit drag for small steps, the step number and its limit.
 // The pore pressure: the kernel (normalised, compact, its gradient), the equation of state and its
 // energy, and through a System: the reference recorded at switch-on, zero total force and torque
 // (central pairs), the force equal to minus the derivative of the pore energy, repulsion on
 // compaction; the schemas' refusals.
+// Eigen (the dense reference solve) first: orchestrator/calibrate/eigen.h silences GCC 12's
+// false positive in its AVX-512 kernels.
+#include "orchestrator/calibrate/eigen.h"
+// (Eigen first)
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -91,69 +96,115 @@ Vec3 momentum(const System& sys) {
   return p;
 }
 
-TEST(MechanismDrainage, ExactExchangeMatchesTheTwoBodyClosedForm) {
-  // Two free spheres: u(dt) = u0 exp(-gamma (1/m_f + 1/m_n) dt), J = m* (u0 - u(dt)).
-  const double mf = 2.0, mn = 3.0, gamma = 7.0;
-  const contact::DragPartner b{1.0 / mf, 1.0 / mn, 0.0, {}};
-  const Vec3 u{0.3, -0.2, 0.1};
-  for (const double dt : {1e-4, 0.05, 1.0, 100.0}) {  // gamma dt / m* from 6e-4 to 580
-    const Vec3 j = contact::drainage_impulse(b, gamma * dt, u);
-    const double x = gamma * (1.0 / mf + 1.0 / mn) * dt;
-    const double decay = std::exp(-x);
-    const Vec3 expected = u * (-std::expm1(-x) * mf * mn / (mf + mn));
-    EXPECT_TRUE(RelativelyNear(j.x, expected.x, 1e-14)) << dt;
-    EXPECT_TRUE(RelativelyNear(j.y, expected.y, 1e-14)) << dt;
-    EXPECT_TRUE(RelativelyNear(j.z, expected.z, 1e-14)) << dt;
-    // The relative velocity after the exchange, and the kinetic energy never rises.
-    const Vec3 u1 = u - j * (1.0 / mf + 1.0 / mn);
-    EXPECT_TRUE(RelativelyNear(u1.x, u.x * decay, 1e-12) || std::fabs(u1.x) < 1e-15);
-    EXPECT_LE(norm2(u1), norm2(u));
-  }
+// The implicit half kick's two-body closed form: u' = u / (1 + h gamma (1/m_f + 1/m_n)), and a
+// step (no other force) is two of them.
+double implicit_step_factor(double gamma, double mf, double mn, double dt) {
+  const double x_half = 0.5 * dt * gamma * (1.0 / mf + 1.0 / mn);
+  return 1.0 / ((1.0 + x_half) * (1.0 + x_half));
 }
 
-TEST(MechanismDrainage, ExactExchangeWithARotatingBodyMatchesIntegration) {
-  // A fluid sphere dragging on one sphere of a rigid body (arm a from its centre): integrate
-  // dv_f/dt = -gamma u / m_f, dV/dt = gamma u / M, dL/dt = a x gamma u, u = v_f - V - (L/I) x a,
-  // with RK4 at 20000 steps (a fixed over the step, as in the update) and compare the impulse.
-  const double mf = 1.0, mb = 2.5, inertia = 0.4, gamma = 3.0, dt = 2.0;
-  const Vec3 arm{0.3, 0.4, -0.2};
-  const Vec3 vf0{0.5, -0.1, 0.2}, vb0{-0.1, 0.3, 0.0}, l0{0.05, -0.02, 0.1};
-  struct State {
-    Vec3 vf, vb, l;
-  };
-  auto rate = [&](const State& s) {
-    const Vec3 u = s.vf - s.vb - cross(s.l * (1.0 / inertia), arm);
-    const Vec3 f = u * gamma;
-    return State{f * (-1.0 / mf), f * (1.0 / mb), cross(arm, f)};
-  };
-  auto add = [](const State& a, const State& d, double h) {
-    return State{a.vf + d.vf * h, a.vb + d.vb * h, a.l + d.l * h};
-  };
-  State s{vf0, vb0, l0};
-  const int n = 20000;
-  const double h = dt / n;
-  for (int k = 0; k < n; ++k) {
-    const State k1 = rate(s), k2 = rate(add(s, k1, h / 2)), k3 = rate(add(s, k2, h / 2)),
-                k4 = rate(add(s, k3, h));
-    s = State{s.vf + (k1.vf + k2.vf * 2.0 + k3.vf * 2.0 + k4.vf) * (h / 6),
-              s.vb + (k1.vb + k2.vb * 2.0 + k3.vb * 2.0 + k4.vb) * (h / 6),
-              s.l + (k1.l + k2.l * 2.0 + k3.l * 2.0 + k4.l) * (h / 6)};
+TEST(MechanismDrainage, OneStepSolvesTheImplicitSystem) {
+  // Fluid spheres around one tetrapod and two free network spheres, at a large step number
+  // (> 10), with velocities so small that nothing moves within the step (G is the same
+  // for both half kicks to 1e-12): one step is v' = (A^-1 M)^2 v, A = M + (dt/2) G, assembled here
+  // densely from the pairs' definition (gamma = c_f w, u = v_f - V - omega x a) and solved by
+  // Eigen's LU, against the solver's conjugate gradients.
+  using namespace test;
+  const double circum = 1.0e-4, dt = 4e-6, speed = 1e-12;
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const std::vector<Vec3> fluid = {{3.2e-4, 0, 0},     {0, 3.3e-4, 0.5e-4}, {0, -0.4e-4, 3.4e-4},
+                                   {-3.1e-4, 1e-4, 0}, {1e-4, -3.2e-4, 0},  {0.5e-4, 0, -3.3e-4}};
+  const std::vector<Vec3> net = {{5.4e-4, 0.8e-4, 0}, {-1.0e-4, 5.6e-4, 0}};
+  std::vector<Vec3> fv, nv;
+  for (std::size_t k = 0; k < fluid.size(); ++k) fv.push_back(Vec3{u(rng), u(rng), u(rng)} * speed);
+  for (std::size_t k = 0; k < net.size(); ++k) nv.push_back(Vec3{u(rng), u(rng), u(rng)} * speed);
+  Json s = drag_scene(fluid, fv, net, nv, dt);
+  s["tetrapod"] = {{"species", "net"}, {"sphere_radius", kRn}, {"circumradius", circum}};
+  const Vec3 vb{0.3 * speed, -0.2 * speed, 0.1 * speed};
+  const Vec3 wb{2.0 * speed / circum, 1.0 * speed / circum, -3.0 * speed / circum};
+  s["tetrapods"] = Json::array(
+      {{{"position", vec({0, 0, 0})}, {"velocity", vec(vb)}, {"angular_velocity", vec(wb)}}});
+  System sys = test::build_system(s);
+  ASSERT_EQ(sys.tetrapods.size(), 1u);
+  const std::size_t nf = sys.n_free;  // fluid and free network spheres
+  const int n = static_cast<int>(3 * nf + 6);
+  // Generalized velocities: free spheres (3 each, by row), then the body's V and omega.
+  Eigen::VectorXd v(n);
+  Eigen::VectorXd mass(n);
+  for (std::size_t i = 0; i < nf; ++i)
+    for (int c = 0; c < 3; ++c) {
+      v(3 * i + c) = (&sys.spheres.velocity[i].x)[c];
+      mass(3 * i + c) = sys.spheres.mass[i];
+    }
+  const double inertia = sys.tetrapods.inertia;
+  const Vec3 omega = sys.tetrapods.angular_momentum[0] * (1.0 / inertia);
+  for (int c = 0; c < 3; ++c) {
+    v(3 * nf + c) = (&sys.tetrapods.velocity[0].x)[c];
+    v(3 * nf + 3 + c) = (&omega.x)[c];
+    mass(3 * nf + c) = sys.tetrapods.mass;
+    mass(3 * nf + 3 + c) = inertia;
   }
-  const Vec3 u0 = vf0 - vb0 - cross(l0 * (1.0 / inertia), arm);
-  const Vec3 j =
-      contact::drainage_impulse({1.0 / mf, 1.0 / mb, 1.0 / inertia, arm}, gamma * dt, u0);
-  const Vec3 j_ode = (vf0 - s.vf) * mf;
-  EXPECT_LT(norm(j - j_ode), 1e-10 * norm(j_ode));
-  EXPECT_LT(norm((vb0 + j * (1.0 / mb)) - s.vb), 1e-10 * norm(j_ode) / mb);
-  EXPECT_LT(norm((l0 + cross(arm, j)) - s.l), 1e-10 * norm(j_ode) * norm(arm));
+  // G = sum_p gamma_p J_p^T J_p, J_p the 3 x n map to the pair's relative velocity.
+  const double rc = kFactor * (kRf + kRn);
+  Eigen::MatrixXd g = Eigen::MatrixXd::Zero(n, n);
+  std::vector<std::pair<std::size_t, std::size_t>> pairs;  // (fluid row, network row)
+  for (std::size_t i = 0; i < sys.spheres.size(); ++i)
+    for (std::size_t j = 0; j < sys.spheres.size(); ++j)
+      if (sys.spheres.species[i] == 0 && sys.spheres.species[j] == 1) pairs.emplace_back(i, j);
+  std::vector<double> wsum(sys.spheres.size(), 0.0);
+  auto weight = [&](std::size_t i, std::size_t j) {
+    return contact::drainage_weight(norm2(sys.spheres.position[i] - sys.spheres.position[j]),
+                                    1.0 / (rc * rc));
+  };
+  for (const auto& [i, j] : pairs) wsum[i] += weight(i, j);
+  int coupled = 0;
+  for (const auto& [i, j] : pairs) {
+    const double w = weight(i, j);
+    if (w <= 0.0) continue;
+    ++coupled;
+    const double gamma = kMu / kK * fluid_volume() / wsum[i] * w;
+    Eigen::MatrixXd jac = Eigen::MatrixXd::Zero(3, n);
+    jac.block<3, 3>(0, static_cast<int>(3 * i)) = Eigen::Matrix3d::Identity();
+    if (j < nf) {
+      jac.block<3, 3>(0, static_cast<int>(3 * j)) = -Eigen::Matrix3d::Identity();
+    } else {
+      const Vec3 a = sys.spheres.position[j] - sys.tetrapods.position[0];
+      Eigen::Matrix3d ax;  // a x omega = [a]x omega; u = ... - omega x a = ... + [a]x omega
+      ax << 0, -a.z, a.y, a.z, 0, -a.x, -a.y, a.x, 0;
+      jac.block<3, 3>(0, static_cast<int>(3 * nf)) = -Eigen::Matrix3d::Identity();
+      jac.block<3, 3>(0, static_cast<int>(3 * nf + 3)) = ax;
+    }
+    g += gamma * jac.transpose() * jac;
+  }
+  ASSERT_GE(coupled, 6);
+  const Eigen::MatrixXd a = Eigen::MatrixXd(mass.asDiagonal()) + 0.5 * dt * g;
+  const Eigen::PartialPivLU<Eigen::MatrixXd> lu(a);
+  const Eigen::VectorXd expected = lu.solve(mass.cwiseProduct(lu.solve(mass.cwiseProduct(v))));
+  EXPECT_GT(sys.drag_step_number(), 10.0);
+  sys.step();
+  double err = 0.0, scale = 0.0;
+  for (std::size_t i = 0; i < nf; ++i)
+    for (int c = 0; c < 3; ++c) {
+      err = std::max(err, std::fabs((&sys.spheres.velocity[i].x)[c] - expected(3 * i + c)));
+      scale = std::max(scale, std::fabs(v(3 * i + c) - expected(3 * i + c)));
+    }
+  const Vec3 omega1 = sys.tetrapods.angular_momentum[0] * (1.0 / inertia);
+  for (int c = 0; c < 3; ++c) {
+    err = std::max(err, std::fabs((&sys.tetrapods.velocity[0].x)[c] - expected(3 * nf + c)));
+    err = std::max(err, std::fabs((&omega1.x)[c] - expected(3 * nf + 3 + c)) * circum);
+  }
+  ASSERT_GT(scale, 0.1 * speed);  // the drag changed the velocities by a lot
+  EXPECT_LT(err, 1e-5 * scale) << "max error " << err << " of a change " << scale;
 }
 
-TEST(MechanismDrainage, FluidSphereInAHeavyUniformNetworkDecaysExactly) {
+TEST(MechanismDrainage, FluidSphereInAHeavyUniformNetworkDecaysAsTheImplicitUpdate) {
   // Network spheres at unequal distances (unequal weights), all moving at v_s and 1e6 times
   // denser than the fluid: per step the fluid's relative velocity is multiplied by
-  // exp(-(mu / k) V dt / m_f) = exp(-mu dt / (rho k)) whatever the weights (the pairwise factors
-  // multiply), at a small step number (0.01) and at a large one (50, where an explicit drag
-  // would multiply it by -49 per step).
+  // (1 + x/2)^-2, x = (mu / k) V dt / m_f = mu dt / (rho k) whatever the weights, at a small step
+  // number (0.01: Darcy's exp(-x) to second order; the implicit update is first-order accurate in
+  // this transient, exact in the steady state below) and at a large one (50, where an explicit
+  // drag would multiply it by -49 per step).
   const std::vector<Vec3> net = {
       {1.6e-4, 0, 0}, {0, -2.1e-4, 0}, {0, 0, 2.6e-4}, {-1.9e-4, 1.0e-4, 0}};
   const Vec3 vs{0.01, -0.02, 0.005}, vf{-0.03, 0.01, 0.02};
@@ -161,14 +212,91 @@ TEST(MechanismDrainage, FluidSphereInAHeavyUniformNetworkDecaysExactly) {
     Json s = drag_scene({{0, 0, 0}}, {vf}, net, std::vector<Vec3>(net.size(), vs), dt);
     s["species"][1]["density"] = 1e9;
     System sys = test::build_system(s);
-    sys.limits.max_drag_step = 1e300;  // the accuracy limit, not a stability one
     sys.step();
     const std::size_t f = test::free_row(sys, 0);
     const Vec3 rel = sys.spheres.velocity[f] - sys.spheres.velocity[test::free_row(sys, 1)];
-    const double decay = std::exp(-kMu * dt / (kRho * kK));
-    const Vec3 expected = (vf - vs) * decay;
+    const double x = kMu * dt / (kRho * kK);
+    const Vec3 expected = (vf - vs) * (1.0 / ((1.0 + 0.5 * x) * (1.0 + 0.5 * x)));
     // The network moves by m_f / M ~ 1e-6 of the exchange.
     EXPECT_LT(norm(rel - expected), 1e-5 * norm(vf - vs)) << dt;
+    if (x < 0.1) {  // Darcy's exp(-x) to second order: (1 + x/2)^-2 - e^-x = x^2 / 4 + O(x^3)
+      EXPECT_NEAR(norm(rel - (vf - vs) * std::exp(-x)) / norm(vf - vs), 0.25 * x * x,
+                  0.05 * x * x + 2e-6);
+    }
+  }
+}
+
+// Two free spheres apart (no contact), a fluid and a network one, pushed apart by +F and -F: the
+// relative velocity settles at u = F / gamma, gamma = (mu / k) V_f (one partner: W_f = w, so
+// gamma does not depend on the distance). The drift speed from the positions over the last steps
+// (what the split update got wrong), and the relative velocity at the end.
+struct Drift {
+  double from_positions = 0, velocity = 0;
+};
+Drift steady_drift(double dt, double force, int steps) {
+  System sys = test::build_system(
+      drag_scene({{-1.0e-4, 0, 0}}, {{0, 0, 0}}, {{1.0e-4, 0, 0}}, {{0, 0, 0}}, dt));
+  const std::size_t f = test::free_row(sys, 0), n = test::free_row(sys, 1);
+  sys.external_forces = [&](System& s) {
+    s.spheres.force[f].x -= force;
+    s.spheres.force[n].x += force;
+  };
+  for (int k = 0; k < steps; ++k) sys.step();
+  const double x0 = sys.spheres.position[n].x - sys.spheres.position[f].x;
+  const int tail = 2000;
+  for (int k = 0; k < tail; ++k) sys.step();
+  const double x1 = sys.spheres.position[n].x - sys.spheres.position[f].x;
+  return {(x1 - x0) / (tail * dt), sys.spheres.velocity[n].x - sys.spheres.velocity[f].x};
+}
+
+TEST(MechanismDrainage, SteadyForceDriftsAtDarcysFluxAtAnyStepNumber) {
+  // Darcy: u = F / gamma. The step numbers x = dt gamma / m_n of the lighter network sphere run
+  // from 0.008 to 80; the earlier split update (the drag after the second half kick) drifted at
+  // (x/2) coth(x/2) u: +0.0005 % at 0.008, +0.3 % at 0.2, +31 % at 2, 40 x at 80. The drift from
+  // the positions is good to the positions' round-off (a step moves them by 1e-12 of themselves
+  // at the smallest dt); the velocity to the solve's tolerance.
+  const double gamma = kMu / kK * fluid_volume();
+  const double mn = kRho * network_volume();
+  const double force = 1e-9;
+  for (const double dt : {1e-9, 2.5e-8, 1e-6, 1e-5}) {
+    const double x = dt * gamma / mn;
+    // Transients decay as (1 + x/2)^-2 per step: 30 / x steps below x = 1, 30 above.
+    const int settle = static_cast<int>(30.0 / std::min(x, 1.0));
+    const Drift d = steady_drift(dt, force, settle);
+    EXPECT_TRUE(RelativelyNear(d.from_positions, force / gamma, 2e-5))
+        << "x = " << x << ": " << d.from_positions << " vs Darcy " << force / gamma;
+    EXPECT_TRUE(RelativelyNear(d.velocity, force / gamma, 1e-5)) << "x = " << x;
+  }
+}
+
+TEST(MechanismDrainage, SteadyForceOnATetrapodDriftsAtDarcysFlux) {
+  // A fluid sphere at the centre of a tetrapod (its four members around it at equal weights),
+  // +F on the fluid and -F/4 on each member: u = F / gamma with gamma = (mu / k) V_f for the
+  // fluid's four pairs together, no rotation, at step numbers of the body 0.2 and 200 (where the
+  // split update drifted 100 x too fast).
+  using namespace test;
+  const double circum = 2.5e-4, force = 1e-9;
+  const double gamma = kMu / kK * fluid_volume();
+  for (const double dt : {1e-7, 1e-4}) {
+    Json s = drag_scene({{0, 0, 0}}, {{0, 0, 0}}, {}, {}, dt);
+    s["tetrapod"] = {{"species", "net"}, {"sphere_radius", kRn}, {"circumradius", circum}};
+    s["tetrapods"] = Json::array({{{"position", vec({0, 0, 0})}, {"velocity", vec({0, 0, 0})}}});
+    System sys = test::build_system(s);
+    const std::size_t f = test::free_row(sys, 0);
+    sys.external_forces = [&](System& st) {
+      st.spheres.force[f].y += force;
+      for (std::size_t k = 0; k < 4; ++k) st.spheres.force[st.n_free + k].y -= 0.25 * force;
+    };
+    const double x = sys.drag_step_number();
+    const int settle = static_cast<int>(30.0 / std::min(x, 1.0));
+    for (int k = 0; k < settle; ++k) sys.step();
+    const double y0 = sys.spheres.position[f].y - sys.tetrapods.position[0].y;
+    for (int k = 0; k < 2000; ++k) sys.step();
+    const double y1 = sys.spheres.position[f].y - sys.tetrapods.position[0].y;
+    const double u = (y1 - y0) / (2000 * dt);
+    EXPECT_TRUE(RelativelyNear(u, force / gamma, 1e-5)) << "x = " << x << ": " << u;
+    EXPECT_LT(norm(sys.tetrapods.angular_momentum[0]) / sys.tetrapods.inertia * circum,
+              1e-6 * force / gamma);
   }
 }
 
@@ -218,7 +346,6 @@ TEST(MechanismDrainage, RandomCloudConservesMomentumAndDissipatesAtAnyStep) {
   }
   for (const double dt : {1e-8, 1e-6, 1e-4}) {  // fluid step numbers 0.01, 1, 100
     System sys = test::build_system(drag_scene(fluid, fv, net, nv, dt));
-    sys.limits.max_drag_step = 1e300;
     const Vec3 p0 = momentum(sys);
     double e = sys.energies().kinetic();
     for (int n = 0; n < 20; ++n) {
@@ -258,8 +385,8 @@ TEST(MechanismDrainage, TetrapodMembersAreTheNetwork) {
 TEST(MechanismDrainage, RelativeVelocityDecaysAtTheDarcyRate) {
   // A fluid sphere at the centre of a ring of six network spheres at rest (equal weights): a
   // two-body problem, d(v_f - v_s)/dt = -(mu / (rho k)) (1 + m_f / M) (v_f - v_s) with M the
-  // ring's mass, solved exactly by exp(-rate t). The exchanges run pair by pair, so per step they
-  // differ from the two-body exponential at second order (rate dt = 0.023 here).
+  // ring's mass. The implicit update multiplies it by (1 + rate dt / 2)^-2 per step (to the
+  // solve's tolerance), Darcy's exp(-rate t) to second order in rate dt = 0.023 (0.8 % after 60).
   std::vector<Vec3> net, nv;
   for (int k = 0; k < 6; ++k) {
     const double a = k * std::numbers::pi / 3.0;
@@ -282,31 +409,38 @@ TEST(MechanismDrainage, RelativeVelocityDecaysAtTheDarcyRate) {
     mnet += sys.spheres.mass[row];
   }
   const double rel = sys.spheres.velocity[f].x - vnet.x / mnet;
-  const double expected = 0.01 * std::exp(-rate * steps * dt);
+  const double implicit = 0.01 * std::pow(implicit_step_factor(1.0, 1.0, 1e300, rate * dt), steps);
   EXPECT_LT(rel, 0.01 * 0.5);  // it decayed (t = 1.4 drag times: e^-1.4 ~ 0.25)
-  EXPECT_TRUE(RelativelyNear(rel, expected, 0.01)) << rel << " vs exp " << expected;
+  EXPECT_TRUE(RelativelyNear(rel, implicit, 1e-6)) << rel << " vs " << implicit;
+  EXPECT_TRUE(RelativelyNear(rel, 0.01 * std::exp(-rate * steps * dt), 0.01));
   // Momentum of the whole system is unchanged.
   EXPECT_TRUE(RelativelyNear(momentum(sys).x, m_f * 0.01, 1e-12));
 }
 
-TEST(MechanismDrainage, TheStepNumberIsAnAccuracyLimit) {
+TEST(MechanismDrainage, TheStepNumberIsReportedAndLimitsOnlyWhenAsked) {
   // drag step number of the fluid sphere = dt (mu / k) V / m = dt mu / (rho k); with dt = 1e-8 and
   // k = 1e-12: 1e-8 * 1e-3 / (1e3 * 1e-12) = 0.01. The network sphere (8x lighter) carries the same
-  // drag: its number is 8x larger. At dt = 5e-7 it is 4 > 2: check_health() refuses it (the
-  // Darcy drift would be overstated by (x/2) coth(x/2) - 1 = 93 %), though the run stays stable.
+  // drag: its number is 8x larger. At dt = 5e-7 it is 4: the implicit update runs (no limit by
+  // default) and the two-body relative velocity falls by (1 + 4.5/2)^-2 per step; a scene's own
+  // limit below it makes check_health() refuse it.
   System ok =
       test::build_system(drag_scene({{0, 0, 0}}, {{0.01, 0, 0}}, {{2e-4, 0, 0}}, {{0, 0, 0}}));
   EXPECT_TRUE(RelativelyNear(ok.drag_step_number(), 0.01 * std::pow(kRf / kRn, 3), 1e-12));
   EXPECT_NO_THROW(ok.check_health());
-  System bad = test::build_system(
+  System big = test::build_system(
       drag_scene({{0, 0, 0}}, {{0.01, 0, 0}}, {{2e-4, 0, 0}}, {{0, 0, 0}}, 5e-7));
-  EXPECT_TRUE(RelativelyNear(bad.drag_step_number(), 4.0, 1e-12));
-  EXPECT_THROW(bad.check_health(), std::runtime_error);
-  bad.limits.max_drag_step = 1e300;
-  for (int n = 0; n < 100; ++n) bad.step();
-  EXPECT_NO_THROW(bad.check_health());
-  // Two-body exact: the relative velocity is 0.01 exp(-4 (1 + 1/8) ... ) per step, i.e. gone.
-  EXPECT_LT(std::fabs(bad.spheres.velocity[0].x - bad.spheres.velocity[1].x), 1e-12);
+  EXPECT_TRUE(RelativelyNear(big.drag_step_number(), 4.0, 1e-12));
+  EXPECT_NO_THROW(big.check_health());
+  const double gamma = kMu / kK * fluid_volume();
+  const double factor =
+      implicit_step_factor(gamma, kRho * fluid_volume(), kRho * network_volume(), 5e-7);
+  big.step();
+  EXPECT_TRUE(RelativelyNear(big.spheres.velocity[test::free_row(big, 0)].x -
+                                 big.spheres.velocity[test::free_row(big, 1)].x,
+                             0.01 * factor, 1e-8));
+  EXPECT_GE(big.drag_solve_stats().solves, 2u);
+  big.limits.max_drag_step = 2.0;
+  EXPECT_THROW(big.check_health(), std::runtime_error);
 }
 
 // ---- pore pressure ---------------------------------------------------------------------------

@@ -1,0 +1,223 @@
+// The Darcy drag's time update (docs/mechanisms.md §2): implicit in each half kick.
+//
+// With drainage on, each half kick of the velocity Verlet step is
+//   M v' = M v + h F - h G v',   h = dt / 2,
+// the conservative forces F explicit, the drag implicit: G is the drag's damping matrix, the sum
+// over the fluid-network pairs p of gamma_p J_p^T J_p, with J_p v = u_p = v_f - (V_b + omega_b x
+// a_p) the pair's relative velocity (a_p the network sphere's arm from its body's centre; a free
+// network sphere has no arm). So after the explicit kick (v* = v + h M^-1 F) the velocities solve
+//   (M + h G) v' = M v*.
+// Why implicit in both halves: under a steady force the split update (kick, drift, kick, then
+// the drag) drifts a body through its fluid at (x/2) coth(x/2) F / Gamma, x the step number
+// dt Gamma / m, because the drift uses velocities that the drag has not seen; with both half
+// kicks implicit the steady state is G v = F exactly, Darcy's flux, whatever x. The matrix is
+// symmetric positive definite, so the update dissipates (v'^T M v' <= v*^T M v*) and is stable
+// for any drag; a uniform translation is in G's null space and every pair's impulse is equal
+// and opposite, so the exact solution conserves momentum.
+//
+// The system is solved by conjugate gradients with a (block-)diagonal preconditioner, from
+// v* (for a weak drag the first iterate is the explicit drag); the small momentum error of an
+// inexact solve is removed by a uniform shift of the coupled velocities (in G's null space). The
+// pair list (gamma_p, arms) is built once per force evaluation and serves the step's second half
+// kick and the next step's first (the positions are the same).
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include "solver/engine/system.h"
+
+namespace tetragel {
+
+void System::build_drag_links(double h) {
+  DragLinks& d = drag_;
+  d.epoch = epoch_;
+  d.h = h;
+  d.pairs.clear();
+  SphereArrays& sp = spheres;
+  const TetrapodArrays& t = tetrapods;
+  const std::size_t nb = t.size();
+  const std::size_t nl = n_free + nb;  // translational nodes: free spheres, then bodies
+  const std::vector<double>& c = pair_scratch_.drainage_coefficient;
+  if (c.size() != sp.size()) return;  // before the first force evaluation with drainage
+  const SpeciesIndex fluid = drainage.fluid;
+  const double inv_f2 = 1.0 / (drainage.params.range_factor * drainage.params.range_factor);
+  for (std::size_t i = 0; i < sp.size(); ++i) {
+    const PairConstants* row = pair.data() + sp.species[i] * n_species;
+    for (std::uint32_t k = neighbors.offsets_[i]; k < neighbors.offsets_[i + 1]; ++k) {
+      const std::uint32_t j = neighbors.neighbors_[k];
+      if (!row[sp.species[j]].drainage) continue;
+      const double rsum = sp.radius[i] + sp.radius[j];
+      const double w =
+          contact::drainage_weight(norm2(sp.position[i] - sp.position[j]), inv_f2 / (rsum * rsum));
+      const std::size_t f = sp.species[i] == fluid ? i : j;
+      const std::size_t m = f == i ? j : i;
+      if (w <= 0.0 || c[f] <= 0.0) continue;
+      if (f >= n_free)
+        throw std::invalid_argument("drainage: the fluid spheres must be free spheres");
+      DragLinks::Pair p{static_cast<std::uint32_t>(f), static_cast<std::uint32_t>(m), c[f] * w, {}};
+      if (m >= n_free) {
+        const std::size_t b = (m - n_free) / 4;
+        p.partner = static_cast<std::uint32_t>(n_free + b);
+        p.arm = sp.position[m] - t.position[b];
+      }
+      d.pairs.push_back(p);
+    }
+  }
+  // Masses, and the preconditioner: the inverse diagonal of M + h G (per component for the
+  // rotations). Coupled nodes (those with a pair) carry the momentum correction.
+  d.mass.assign(nl, 0.0);
+  d.diag_lin.assign(nl, 0.0);
+  d.diag_ang.assign(nb, {});
+  for (std::size_t i = 0; i < n_free; ++i) d.mass[i] = sp.mass[i];
+  for (std::size_t b = 0; b < nb; ++b) d.mass[n_free + b] = t.mass;
+  for (const DragLinks::Pair& p : d.pairs) {
+    const double g = h * p.gamma;
+    d.diag_lin[p.fluid] += g;
+    d.diag_lin[p.partner] += g;
+    if (p.partner >= n_free) {
+      const Vec3& a = p.arm;
+      const double a2 = norm2(a);
+      d.diag_ang[p.partner - n_free] += Vec3{a2 - a.x * a.x, a2 - a.y * a.y, a2 - a.z * a.z} * g;
+    }
+  }
+  d.coupled.assign(nl, 0);
+  d.coupled_mass = 0.0;
+  for (std::size_t i = 0; i < nl; ++i) {
+    d.coupled[i] = d.diag_lin[i] > 0.0;
+    if (d.coupled[i]) d.coupled_mass += d.mass[i];
+    d.diag_lin[i] = 1.0 / (d.diag_lin[i] + d.mass[i]);
+  }
+  for (Vec3& a : d.diag_ang)
+    a = {1.0 / (a.x + t.inertia), 1.0 / (a.y + t.inertia), 1.0 / (a.z + t.inertia)};
+}
+
+void System::drainage_drag(double h) {
+  if (drag_.epoch != epoch_ || drag_.h != h) build_drag_links(h);
+  DragLinks& d = drag_;
+  if (d.pairs.empty()) return;
+  SphereArrays& sp = spheres;
+  TetrapodArrays& t = tetrapods;
+  const std::size_t nb = t.size();
+  const std::size_t nl = n_free + nb;
+  const double inv_inertia = nb > 0 ? 1.0 / t.inertia : 0.0;
+  const std::vector<double>& mass = d.mass;
+  const std::vector<double>& dl = d.diag_lin;
+  const std::vector<Vec3>& da = d.diag_ang;
+
+  // y = G x (h G without the factor h), for generalized velocities (linear x_l, angular x_a).
+  auto damping = [&](const std::vector<Vec3>& xl, const std::vector<Vec3>& xa,
+                     std::vector<Vec3>& yl, std::vector<Vec3>& ya) {
+    std::fill(yl.begin(), yl.end(), Vec3{});
+    std::fill(ya.begin(), ya.end(), Vec3{});
+    for (const DragLinks::Pair& p : d.pairs) {
+      Vec3 u = xl[p.fluid] - xl[p.partner];
+      const bool body = p.partner >= n_free;
+      if (body) u -= cross(xa[p.partner - n_free], p.arm);
+      const Vec3 force = u * p.gamma;  // the drag on the partner
+      yl[p.fluid] += force;
+      yl[p.partner] -= force;
+      if (body) ya[p.partner - n_free] -= cross(p.arm, force);
+    }
+  };
+
+  std::vector<Vec3>& xl = d.x_lin;
+  std::vector<Vec3>& xa = d.x_ang;
+  std::vector<Vec3>& rl = d.r_lin;
+  std::vector<Vec3>& ra = d.r_ang;
+  std::vector<Vec3>& pl = d.p_lin;
+  std::vector<Vec3>& pa = d.p_ang;
+  std::vector<Vec3>& ql = d.q_lin;
+  std::vector<Vec3>& qa = d.q_ang;
+  for (std::vector<Vec3>* v : {&xl, &rl, &pl, &ql}) v->assign(nl, {});
+  for (std::vector<Vec3>* v : {&xa, &ra, &pa, &qa}) v->assign(nb, {});
+  for (std::size_t i = 0; i < n_free; ++i) xl[i] = sp.velocity[i];
+  for (std::size_t b = 0; b < nb; ++b) {
+    xl[n_free + b] = t.velocity[b];
+    xa[b] = t.angular_momentum[b] * inv_inertia;
+  }
+  Vec3 p0{};
+  for (std::size_t i = 0; i < nl; ++i) p0 += xl[i] * mass[i];
+
+  // r = M v* - (M + h G) v* = -h G v*.
+  damping(xl, xa, rl, ra);
+  for (Vec3& r : rl) r *= -h;
+  for (Vec3& r : ra) r *= -h;
+  auto precondition = [&]() {
+    for (std::size_t i = 0; i < nl; ++i) pl[i] = rl[i] * dl[i];
+    for (std::size_t b = 0; b < nb; ++b)
+      pa[b] = {ra[b].x * da[b].x, ra[b].y * da[b].y, ra[b].z * da[b].z};
+  };
+  auto dot_all = [&](const std::vector<Vec3>& al, const std::vector<Vec3>& aa,
+                     const std::vector<Vec3>& bl, const std::vector<Vec3>& ba) {
+    double s = 0.0;
+    for (std::size_t i = 0; i < nl; ++i) s += dot(al[i], bl[i]);
+    for (std::size_t b = 0; b < nb; ++b) s += dot(aa[b], ba[b]);
+    return s;
+  };
+  std::vector<Vec3>& zl = d.z_lin;
+  std::vector<Vec3>& za = d.z_ang;
+  precondition();  // p = z = P^-1 r
+  zl = pl;
+  za = pa;
+  double rz = dot_all(rl, ra, zl, za);
+  const double rz0 = rz;
+  const double stop = kDragSolveTolerance * kDragSolveTolerance * rz0;
+  int iterations = 0;
+  while (rz > stop && rz > 0.0) {
+    if (++iterations > kDragSolveMaxIterations)
+      throw std::runtime_error(
+          "the drainage drag's implicit solve did not converge in " +
+          std::to_string(kDragSolveMaxIterations) + " iterations (drag step number " +
+          std::to_string(drag_step_number()) + "): the drag is too strong for this time step");
+    // q = (M + h G) p
+    damping(pl, pa, ql, qa);
+    for (std::size_t i = 0; i < nl; ++i) ql[i] = ql[i] * h + pl[i] * mass[i];
+    for (std::size_t b = 0; b < nb; ++b) qa[b] = qa[b] * h + pa[b] * t.inertia;
+    const double alpha = rz / dot_all(pl, pa, ql, qa);
+    for (std::size_t i = 0; i < nl; ++i) {
+      xl[i] += pl[i] * alpha;
+      rl[i] -= ql[i] * alpha;
+    }
+    for (std::size_t b = 0; b < nb; ++b) {
+      xa[b] += pa[b] * alpha;
+      ra[b] -= qa[b] * alpha;
+    }
+    for (std::size_t i = 0; i < nl; ++i) zl[i] = rl[i] * dl[i];
+    for (std::size_t b = 0; b < nb; ++b)
+      za[b] = {ra[b].x * da[b].x, ra[b].y * da[b].y, ra[b].z * da[b].z};
+    const double rz_new = dot_all(rl, ra, zl, za);
+    const double beta = rz_new / rz;
+    rz = rz_new;
+    for (std::size_t i = 0; i < nl; ++i) pl[i] = zl[i] + pl[i] * beta;
+    for (std::size_t b = 0; b < nb; ++b) pa[b] = za[b] + pa[b] * beta;
+  }
+  ++d.solves;
+  d.iterations += static_cast<std::uint64_t>(iterations);
+  d.max_iterations = std::max(d.max_iterations, iterations);
+
+  // The exact solution conserves momentum; remove an inexact solve's error by a uniform shift of
+  // the coupled nodes (a rigid translation: no pair's relative velocity changes).
+  Vec3 p1{};
+  for (std::size_t i = 0; i < nl; ++i) p1 += xl[i] * mass[i];
+  const Vec3 shift = (p1 - p0) * (1.0 / d.coupled_mass);
+  for (std::size_t i = 0; i < nl; ++i)
+    if (d.coupled[i]) xl[i] -= shift;
+  for (std::size_t i = 0; i < n_free; ++i) sp.velocity[i] = xl[i];
+  for (std::size_t b = 0; b < nb; ++b) {
+    t.velocity[b] = xl[n_free + b];
+    t.angular_momentum[b] = xa[b] * t.inertia;
+  }
+}
+
+DragSolveStats System::drag_solve_stats() const {
+  DragSolveStats s;
+  s.solves = drag_.solves;
+  s.max_iterations = drag_.max_iterations;
+  s.mean_iterations =
+      drag_.solves > 0 ? static_cast<double>(drag_.iterations) / static_cast<double>(drag_.solves)
+                       : 0.0;
+  return s;
+}
+
+}  // namespace tetragel
