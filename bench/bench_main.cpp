@@ -4,6 +4,8 @@
 //   free      tetrapod spheres as free spheres (as LIGGGHTS runs it), central body force
 //   rigid     tetrapods as rigid bodies, central body force
 //   cohesion  rigid tetrapods with the paper's Table 3a cohesion instead of the central force
+//   drainage  cohesion plus the Darcy drag (water through the tetrapods, --permeability) and the
+//             pore pressure (K = 1e6 Pa): the implicit drag's cost against its step number
 // Prints sphere-steps per second and peak memory (table or --format json).
 #include <sys/resource.h>
 #include <time.h>
@@ -92,7 +94,7 @@ Json orientation_of(std::array<Vec3, 4> p, const Vec3& centre, double xi, double
 }
 
 Json bench_scene(const std::vector<CsvSphere>& csv, const std::string& mode, std::uint64_t steps,
-                 double& fit_residual) {
+                 double permeability, double& fit_residual) {
   const double Y = 1e8, nu = 0.3;
   Json s;
   s["time"] = {{"dt", 3.8e-8}, {"steps", steps}, {"sample_every", steps}};
@@ -100,11 +102,20 @@ Json bench_scene(const std::vector<CsvSphere>& csv, const std::string& mode, std
       {{{"name", "water"}, {"youngs_modulus", Y}, {"poisson_ratio", nu}, {"density", 997.0}},
        {{"name", "tetrapod"}, {"youngs_modulus", Y}, {"poisson_ratio", nu}, {"density", 1723.0}}});
   s["wall_material"] = {{"youngs_modulus", Y}, {"poisson_ratio", nu}};
-  const bool cohesion = mode == "cohesion";
+  const bool drainage = mode == "drainage";  // the cohesion case with drag and pore pressure
+  const bool cohesion = mode == "cohesion" || drainage;
   s["models"] = {{"normal", "hertz"},
                  {"tangential", "history"},
                  {"rolling", "epsd2"},
                  {"cohesion", cohesion ? "truncated_harmonic" : "none"}};
+  if (drainage) {
+    s["models"]["drainage"] = "darcy";
+    s["drainage"] = {{"fluid_species", "water"},
+                     {"network_species", "tetrapod"},
+                     {"permeability", permeability},
+                     {"viscosity", 1e-3},
+                     {"bulk_modulus", 1e6}};
+  }
   auto pair = [&](const char* a, const char* b, double h, double seq) {
     Json p = {
         {"species", {a, b}}, {"restitution", 0.3}, {"friction", 0.7}, {"rolling_friction", 0.8}};
@@ -203,8 +214,15 @@ int main(int argc, char** argv) {
   int threads = 1;
   std::string format = "table";
   app.add_option("--scene-dir", dir, "folder with dense_particles.csv")->capture_default_str();
-  app.add_option("--case", mode, "free, rigid or cohesion")
-      ->check(CLI::IsMember({"free", "rigid", "cohesion"}))
+  double permeability = 1e-12;
+  app.add_option("--case", mode,
+                 "free, rigid, cohesion, or drainage (cohesion with the Darcy drag and pore "
+                 "pressure, K = 1e6 Pa)")
+      ->check(CLI::IsMember({"free", "rigid", "cohesion", "drainage"}))
+      ->capture_default_str();
+  app.add_option("--permeability", permeability,
+                 "drainage case: k [m^2] (the drag step number grows as 1 / k)")
+      ->check(CLI::PositiveNumber)
       ->capture_default_str();
   app.add_option("--steps", steps, "time steps to time")->capture_default_str();
   app.add_option("--threads", threads, "threads for the force loop")->capture_default_str();
@@ -214,7 +232,7 @@ int main(int argc, char** argv) {
   try {
     const auto csv = read_csv(dir + "/dense_particles.csv");
     double residual = 0.0;
-    const Json scene_json = bench_scene(csv, mode, steps, residual);
+    const Json scene_json = bench_scene(csv, mode, steps, permeability, residual);
     tetragel::Scene scene = tetragel::load_scene(scene_json, "benchmark scene");
     tetragel::System& sys = scene.system;
     sys.threads = threads;
@@ -229,7 +247,7 @@ int main(int argc, char** argv) {
     double max_speed = 0.0;
     for (const Vec3& v : sys.spheres.velocity) max_speed = std::max(max_speed, tetragel::norm(v));
     const double rate = static_cast<double>(sys.spheres.size() * steps) / secs;
-    const Json out = {
+    Json out = {
         {"case", mode},
         {"threads", threads},
         {"spheres", sys.spheres.size()},
@@ -248,6 +266,11 @@ int main(int argc, char** argv) {
         {"peak_memory_MiB", static_cast<double>(peak_rss_kib()) / 1024.0},
         {"tetrapod_fit_residual_m", residual},
         {"state_hash", state_hash(sys.spheres)}};
+    if (mode == "drainage") {
+      out["permeability_m2"] = permeability;
+      out["drag_step_number"] = sys.drag_step_number();
+      out["drag_solve_iterations_mean"] = sys.drag_solve_stats().mean_iterations;
+    }
     if (format == "json") {
       std::printf("%s\n", out.dump(2).c_str());
     } else {
@@ -257,6 +280,12 @@ int main(int argc, char** argv) {
           mode.c_str(), threads, sys.spheres.size(), static_cast<unsigned long long>(steps), secs,
           rate, cpu_secs, out["peak_memory_MiB"].get<double>(),
           out["contacts_per_sphere"].get<double>(), sys.neighbors.builds());
+      if (mode == "drainage")
+        std::printf(
+            "drainage: k = %.3g m^2, drag step number %.3g, %.3g solver iterations per "
+            "half kick\n",
+            permeability, out["drag_step_number"].get<double>(),
+            out["drag_solve_iterations_mean"].get<double>());
       std::printf("final state hash %016llx\n",
                   static_cast<unsigned long long>(out["state_hash"].get<std::uint64_t>()));
     }

@@ -353,8 +353,9 @@ int run_verify(const VerifyArgs& args, const Context& context) {
     names_by_mechanism[mechanism].push_back(loaded.name);
   }
   if (names_by_mechanism.empty() && failed_fits.empty() && failed_runs.empty()) {
-    throw UsageError(report_file.string() +
-                     ": /verification/campaigns: none was prepared (each entry gives its error)");
+    throw UsageError(report_file.string() + ": /verification/campaigns: none was prepared" +
+                     (args.mechanisms.empty() ? std::string() : " for the selected mechanisms") +
+                     " (each entry gives its error)");
   }
 
   const Json& before = report.at("rmsle_before");

@@ -15,9 +15,11 @@
 // for any drag; a uniform translation is in G's null space and every pair's impulse is equal
 // and opposite, so the exact solution conserves momentum.
 //
-// The system is solved by conjugate gradients with a (block-)diagonal preconditioner, from
-// v* (for a weak drag the first iterate is the explicit drag); the small momentum error of an
-// inexact solve is removed by a uniform shift of the coupled velocities (in G's null space). The
+// The system is solved by conjugate gradients with a diagonal preconditioner, from v* (for a weak
+// drag the first iterate is the explicit drag) or warm from v* plus the previous solve's
+// correction, whichever leaves the smaller residual; it stops at kDragSolveTolerance of the cold
+// residual. The small momentum error of an inexact solve is removed by a uniform shift of the
+// coupled velocities (in G's null space). The
 // pair list (gamma_p, arms) is built once per force evaluation and serves the step's second half
 // kick and the next step's first (the positions are the same).
 #include <algorithm>
@@ -31,15 +33,18 @@ namespace tetragel {
 
 void System::build_drag_links(double h) {
   DragLinks& d = drag_;
-  d.epoch = epoch_;
-  d.h = h;
+  d.epoch = ~std::uint64_t{0};  // valid once complete (a throw below leaves it invalid)
   d.pairs.clear();
   SphereArrays& sp = spheres;
   const TetrapodArrays& t = tetrapods;
   const std::size_t nb = t.size();
   const std::size_t nl = n_free + nb;  // translational nodes: free spheres, then bodies
   const std::vector<double>& c = pair_scratch_.drainage_coefficient;
-  if (c.size() != sp.size()) return;  // before the first force evaluation with drainage
+  if (c.size() != sp.size()) {  // before the first force evaluation with drainage
+    d.epoch = epoch_;
+    d.h = h;
+    return;
+  }
   const SpeciesIndex fluid = drainage.fluid;
   const double inv_f2 = 1.0 / (drainage.params.range_factor * drainage.params.range_factor);
   for (std::size_t i = 0; i < sp.size(); ++i) {
@@ -90,6 +95,8 @@ void System::build_drag_links(double h) {
   }
   for (Vec3& a : d.diag_ang)
     a = {1.0 / (a.x + t.inertia), 1.0 / (a.y + t.inertia), 1.0 / (a.z + t.inertia)};
+  d.epoch = epoch_;
+  d.h = h;
 }
 
 void System::drainage_drag(double h) {
@@ -163,6 +170,32 @@ void System::drainage_drag(double h) {
   double rz = dot_all(rl, ra, zl, za);
   const double rz0 = rz;
   const double stop = kDragSolveTolerance * kDragSolveTolerance * rz0;
+  // Warm start: the previous solve's correction (half a step ago, nearly the same G and v*), kept
+  // when its residual is the smaller; the stop stays relative to the cold residual.
+  std::vector<Vec3>& vsl = d.v_star_lin;
+  std::vector<Vec3>& vsa = d.v_star_ang;
+  vsl = xl;
+  vsa = xa;
+  if (rz > stop && d.delta_lin.size() == nl && d.delta_ang.size() == nb) {
+    damping(d.delta_lin, d.delta_ang, ql, qa);
+    for (std::size_t i = 0; i < nl; ++i) ql[i] = rl[i] - (ql[i] * h + d.delta_lin[i] * mass[i]);
+    for (std::size_t b = 0; b < nb; ++b) qa[b] = ra[b] - (qa[b] * h + d.delta_ang[b] * t.inertia);
+    double rz_warm = 0.0;
+    for (std::size_t i = 0; i < nl; ++i) rz_warm += dot(ql[i], ql[i]) * dl[i];
+    for (std::size_t b = 0; b < nb; ++b)
+      rz_warm +=
+          qa[b].x * qa[b].x * da[b].x + qa[b].y * qa[b].y * da[b].y + qa[b].z * qa[b].z * da[b].z;
+    if (rz_warm < rz) {
+      for (std::size_t i = 0; i < nl; ++i) xl[i] += d.delta_lin[i];
+      for (std::size_t b = 0; b < nb; ++b) xa[b] += d.delta_ang[b];
+      rl.swap(ql);
+      ra.swap(qa);
+      precondition();
+      zl = pl;
+      za = pa;
+      rz = rz_warm;
+    }
+  }
   int iterations = 0;
   while (rz > stop && rz > 0.0) {
     if (++iterations > kDragSolveMaxIterations)
@@ -195,6 +228,10 @@ void System::drainage_drag(double h) {
   ++d.solves;
   d.iterations += static_cast<std::uint64_t>(iterations);
   d.max_iterations = std::max(d.max_iterations, iterations);
+  d.delta_lin.resize(nl);
+  d.delta_ang.resize(nb);
+  for (std::size_t i = 0; i < nl; ++i) d.delta_lin[i] = xl[i] - vsl[i];
+  for (std::size_t b = 0; b < nb; ++b) d.delta_ang[b] = xa[b] - vsa[b];
 
   // The exact solution conserves momentum; remove an inexact solve's error by a uniform shift of
   // the coupled nodes (a rigid translation: no pair's relative velocity changes).
@@ -203,11 +240,14 @@ void System::drainage_drag(double h) {
   const Vec3 shift = (p1 - p0) * (1.0 / d.coupled_mass);
   for (std::size_t i = 0; i < nl; ++i)
     if (d.coupled[i]) xl[i] -= shift;
-  for (std::size_t i = 0; i < n_free; ++i) sp.velocity[i] = xl[i];
-  for (std::size_t b = 0; b < nb; ++b) {
-    t.velocity[b] = xl[n_free + b];
-    t.angular_momentum[b] = xa[b] * t.inertia;
-  }
+  // Written back for the coupled nodes only (the others' velocities are untouched, bit for bit).
+  for (std::size_t i = 0; i < n_free; ++i)
+    if (d.coupled[i]) sp.velocity[i] = xl[i];
+  for (std::size_t b = 0; b < nb; ++b)
+    if (d.coupled[n_free + b]) {
+      t.velocity[b] = xl[n_free + b];
+      t.angular_momentum[b] = xa[b] * t.inertia;
+    }
 }
 
 DragSolveStats System::drag_solve_stats() const {

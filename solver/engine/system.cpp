@@ -182,7 +182,10 @@ void System::enable_drainage(const DrainageSettings& d) {
     pair[d.network * n_species + d.fluid].pore = true;
     pair[d.fluid * n_species + d.fluid].pore = true;
   }
-  pore_reference.clear();  // recorded at the next force evaluation
+  pore_reference.clear();           // recorded at the next force evaluation
+  drag_.epoch = ~std::uint64_t{0};  // the drag's pairs are rebuilt at the next solve
+  drag_.delta_lin.clear();          // no warm start from another setting
+  drag_.delta_ang.clear();
   drainage = d;
   models.drainage = contact::DrainageKind::kDarcy;
 }

@@ -203,7 +203,7 @@ class System {
   void build_drag_links(double h);
   // Relative reduction of the preconditioned residual norm that ends a drag solve, and the
   // iteration cap beyond which the step fails.
-  static constexpr double kDragSolveTolerance = 1e-6;
+  static constexpr double kDragSolveTolerance = 1e-8;
   static constexpr int kDragSolveMaxIterations = 500;
   struct DragLinks {
     struct Pair {
@@ -221,6 +221,8 @@ class System {
     std::vector<char> coupled;
     double coupled_mass = 0.0;
     std::vector<Vec3> x_lin, x_ang, r_lin, r_ang, p_lin, p_ang, q_lin, q_ang, z_lin, z_ang;
+    std::vector<Vec3> v_star_lin, v_star_ang;  // the velocities after the explicit half kick
+    std::vector<Vec3> delta_lin, delta_ang;    // the last solve's correction (the warm start)
     std::uint64_t solves = 0, iterations = 0;
     int max_iterations = 0;
   };

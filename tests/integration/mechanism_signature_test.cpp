@@ -274,10 +274,11 @@ double half_time(const ProtocolResult& r) {
 
 TEST(MechanismSignature, DrainageWithPorePressureRelaxesOnHold) {
   // Measured (seed 7): baseline fraction 0.006 (flat); drag + pore pressure 0.43, T = 0.43 ms,
-  // t1/2 = 0.29 ms, drag step number 1.58. NOT asserted, because it does not hold robustly on
-  // these 25-50-tetrapod beads (docs/mechanisms.md §2 gives the numbers): that the pore pressure
-  // relaxes more or more slowly than the drag alone (here the drag alone gave 0.47, T = 0.36 ms),
-  // and that the time grows with the bead size as d^2.
+  // t1/2 = 0.29 ms, drag step number 1.58 with the split drag of before 2026-12-18; with the
+  // implicit drag 0.46, T = 0.47 ms, t1/2 = 0.24 ms, step number 1.66. NOT asserted, because it
+  // does not hold robustly on these 25-50-tetrapod beads (docs/mechanisms.md §2 gives the numbers):
+  // that the pore pressure relaxes more or more slowly than the drag alone (here the drag alone
+  // gave 0.47, T = 0.36 ms), and that the time grows with the bead size as d^2.
   const double ratio = 0.7;
   const ProtocolResult base = drainage_run(ratio, 0);
   const ProtocolResult pore = drainage_run(ratio, 2);
@@ -294,7 +295,7 @@ TEST(MechanismSignature, DrainageWithPorePressureRelaxesOnHold) {
   EXPECT_GT(rp.fraction, 10.0 * std::fabs(rb.fraction));
   EXPECT_LT(half_time(pore), 0.5 * kDrainHold);  // resolved within the hold
   EXPECT_GT(pore.drag_step_number, 0.0);
-  EXPECT_LT(pore.drag_step_number, 2.0);  // within the accuracy limit
+  EXPECT_LT(pore.drag_step_number, 2.0);  // the regime this test was measured in (split drag)
 }
 
 TEST(MechanismSignature, DrainageParametersAreValidated) {

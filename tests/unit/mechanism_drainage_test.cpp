@@ -253,8 +253,10 @@ TEST(MechanismDrainage, SteadyForceDriftsAtDarcysFluxAtAnyStepNumber) {
   // Darcy: u = F / gamma. The step numbers x = dt gamma / m_n of the lighter network sphere run
   // from 0.008 to 80; the earlier split update (the drag after the second half kick) drifted at
   // (x/2) coth(x/2) u: +0.0005 % at 0.008, +0.3 % at 0.2, +31 % at 2, 40 x at 80. The drift from
-  // the positions is good to the positions' round-off (a step moves them by 1e-12 of themselves
-  // at the smallest dt); the velocity to the solve's tolerance.
+  // the positions is good to their round-off: at the smallest dt a step moves a sphere by 2e-16 m,
+  // and rounding that near-constant increment to the 1.4e-20 m spacing of positions at 1e-4 m
+  // biases it by up to ~3e-5 per sphere (1e-4 is the tolerance); the velocity is good to the
+  // solve's tolerance.
   const double gamma = kMu / kK * fluid_volume();
   const double mn = kRho * network_volume();
   const double force = 1e-9;
@@ -263,10 +265,45 @@ TEST(MechanismDrainage, SteadyForceDriftsAtDarcysFluxAtAnyStepNumber) {
     // Transients decay as (1 + x/2)^-2 per step: 30 / x steps below x = 1, 30 above.
     const int settle = static_cast<int>(30.0 / std::min(x, 1.0));
     const Drift d = steady_drift(dt, force, settle);
-    EXPECT_TRUE(RelativelyNear(d.from_positions, force / gamma, 2e-5))
+    EXPECT_TRUE(RelativelyNear(d.from_positions, force / gamma, 1e-4))
         << "x = " << x << ": " << d.from_positions << " vs Darcy " << force / gamma;
     EXPECT_TRUE(RelativelyNear(d.velocity, force / gamma, 1e-5)) << "x = " << x;
   }
+}
+
+TEST(MechanismDrainage, TheDragFollowsThePositions) {
+  // The pair list is rebuilt at every force evaluation: a fluid sphere leaving a network sphere's
+  // drag range (3e-4 m here) feels no drag once out of it, and its speed stays constant; inside
+  // the range it is slowed. Pushed apart by +F/-F at the edge of the range, their separation
+  // speed falls (drag) and then, past 3e-4 m, grows as F (1/m_f + 1/m_n) t (no drag).
+  const double dt = 1e-7, force = 1e-5;  // Darcy's speed 2.4e-3 m/s: out in ~4e4 steps
+  System sys = test::build_system(
+      drag_scene({{-1.45e-4, 0, 0}}, {{0, 0, 0}}, {{1.45e-4, 0, 0}}, {{0, 0, 0}}, dt));
+  const std::size_t f = test::free_row(sys, 0), n = test::free_row(sys, 1);
+  sys.external_forces = [&](System& s) {
+    s.spheres.force[f].x -= force;
+    s.spheres.force[n].x += force;
+  };
+  const double rc = kFactor * (kRf + kRn);
+  const double inv_mass_sum = 1.0 / (kRho * fluid_volume()) + 1.0 / (kRho * network_volume());
+  int outside = 0;
+  double u_exit = 0.0;
+  for (int k = 0; k < 100000 && outside < 100; ++k) {
+    const double gap = sys.spheres.position[n].x - sys.spheres.position[f].x;
+    const double u = sys.spheres.velocity[n].x - sys.spheres.velocity[f].x;
+    if (gap > rc * (1.0 + 1e-9)) {
+      if (outside == 0) u_exit = u;
+      ++outside;
+    }
+    sys.step();
+  }
+  ASSERT_EQ(outside, 100) << "the spheres never left the drag range";
+  // 100 steps out of range: the speed grew by exactly F (1/m_f + 1/m_n) per unit time.
+  const double u = sys.spheres.velocity[n].x - sys.spheres.velocity[f].x;
+  EXPECT_TRUE(RelativelyNear(u - u_exit, force * inv_mass_sum * 100 * dt, 1e-6))
+      << u - u_exit << " vs " << force * inv_mass_sum * 100 * dt;
+  // Inside the range the drag held them to about Darcy's speed F / gamma at the exit.
+  EXPECT_LT(u_exit, 2.0 * force / (kMu / kK * fluid_volume()));
 }
 
 TEST(MechanismDrainage, SteadyForceOnATetrapodDriftsAtDarcysFlux) {

@@ -1,0 +1,96 @@
+#!/usr/bin/python3
+"""Fits the holds of scripts/drainage-size-scaling.sh's runs and tests t ~ d^2 (a reference check).
+
+For each result file RATIO-K-SEED.h5: the hold (phase 3) fitted as F_inf + A exp(-t/T) (T on a
+fine log grid, F_inf and A by least squares), t_half (the time to half the hold's drop) and the
+relaxed fraction 1 - F(end)/F(start). Prints the per-run table, then per (K, ratio) the means and
+the size ratios of T and t_half against (d2/d1)^2 (drainage) and 1 (a size-independent time).
+"""
+import json
+import math
+import pathlib
+import sys
+
+import h5py
+import numpy as np
+
+
+def hold_fit(t, f):
+    t = t - t[0]
+    best = (math.inf, 0.0, 0.0)
+    for T in np.geomspace(1e-2 * t[-1], 10 * t[-1], 600):
+        x = np.exp(-t / T)
+        a = np.vstack([np.ones_like(x), x]).T
+        coef, *_ = np.linalg.lstsq(a, f, rcond=None)
+        r = float(np.sum((a @ coef - f) ** 2))
+        if r < best[0]:
+            best = (r, T, coef[1] / coef[0] if coef[0] != 0 else math.nan)
+    target = f[0] - 0.5 * (f[0] - f[-1])
+    half = next((t[k] for k in range(len(f)) if f[k] <= target), t[-1])
+    return best[1], best[2], half
+
+
+def main(out):
+    rows = []
+    for h5 in sorted(pathlib.Path(out).glob("*.h5")):
+        ratio, k, seed = h5.stem.split("-", 2)[0], None, None
+        parts = h5.stem.split("-")
+        ratio, seed = parts[0], parts[-1]
+        k = "-".join(parts[1:-1])
+        with h5py.File(h5) as f:
+            s = f["series"]
+            phase = s["phase"][()]
+            t = s["time"][()][phase == 3]
+            force = s["force"][()][phase == 3]
+            derived = json.loads(f.attrs["derived"])
+        if len(t) < 20:
+            print(f"{h5.name}: no hold (ended early?)")
+            continue
+        T, frac, half = hold_fit(t, force)
+        rows.append({"ratio": float(ratio), "k": k, "seed": int(seed), "T": T, "A/Finf": frac,
+                     "t_half": half, "F0": force[0], "kept": force[-1] / force[0],
+                     "x": derived.get("drag_step_number", 0.0),
+                     "iterations": derived.get("drag_solve_iterations", {}).get("mean", 0.0)})
+    print("| ratio | k [m^2] | seed | F(t0) [N] | F(end)/F(t0) | T [ms] | t_half [ms] | drag x | CG its |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r['ratio']} | {r['k']} | {r['seed']} | {r['F0']:.4g} | {r['kept']:.3f} | "
+              f"{1e3 * r['T']:.3g} | {1e3 * r['t_half']:.3g} | {r['x']:.3g} | {r['iterations']:.3g} |")
+    print()
+    print("| k [m^2] | ratio | runs | F(end)/F(t0) | t_half [ms] mean +- se | T [ms] mean +- se |")
+    print("|---|---|---|---|---|---|")
+    groups = {}
+    for r in rows:
+        groups.setdefault((r["k"], r["ratio"]), []).append(r)
+    def ms(v):
+        v = np.array(v)
+        se = v.std(ddof=1) / math.sqrt(len(v)) if len(v) > 1 else math.nan
+        return v.mean(), se
+    for (k, ratio), g in sorted(groups.items()):
+        kept = ms([r["kept"] for r in g])
+        th = ms([1e3 * r["t_half"] for r in g])
+        T = ms([1e3 * r["T"] for r in g])
+        print(f"| {k} | {ratio} | {len(g)} | {kept[0]:.3f} +- {kept[1]:.3f} | "
+              f"{th[0]:.3g} +- {th[1]:.2g} | {T[0]:.3g} +- {T[1]:.2g} |")
+    print()
+    ratios = sorted({r["ratio"] for r in rows})
+    if len(ratios) == 2:
+        expected = (ratios[1] / ratios[0]) ** 2
+        for k in sorted({r["k"] for r in rows}):
+            a = [r for r in rows if r["k"] == k and r["ratio"] == ratios[0]]
+            b = [r for r in rows if r["k"] == k and r["ratio"] == ratios[1]]
+            if not a or not b:
+                continue
+            for name in ("t_half", "T"):
+                la = np.log([r[name] for r in a])
+                lb = np.log([r[name] for r in b])
+                diff = lb.mean() - la.mean()
+                se = math.sqrt(la.var(ddof=1) / len(la) + lb.var(ddof=1) / len(lb)) \
+                    if len(la) > 1 and len(lb) > 1 else math.nan
+                print(f"k = {k}: {name}({ratios[1]}) / {name}({ratios[0]}) = {math.exp(diff):.3g} "
+                      f"(ln {diff:+.3f} +- {se:.3f}); d^2 predicts {expected:.3g} "
+                      f"(ln {math.log(expected):+.3f}), a size-independent time 1")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1] if len(sys.argv) > 1 else "results/drainage-size-scaling")
