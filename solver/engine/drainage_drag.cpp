@@ -45,29 +45,18 @@ void System::build_drag_links(double h) {
     d.h = h;
     return;
   }
-  const SpeciesIndex fluid = drainage.fluid;
-  const double inv_f2 = 1.0 / (drainage.params.range_factor * drainage.params.range_factor);
-  for (std::size_t i = 0; i < sp.size(); ++i) {
-    const PairConstants* row = pair.data() + sp.species[i] * n_species;
-    for (std::uint32_t k = neighbors.offsets_[i]; k < neighbors.offsets_[i + 1]; ++k) {
-      const std::uint32_t j = neighbors.neighbors_[k];
-      if (!row[sp.species[j]].drainage) continue;
-      const double rsum = sp.radius[i] + sp.radius[j];
-      const double w =
-          contact::drainage_weight(norm2(sp.position[i] - sp.position[j]), inv_f2 / (rsum * rsum));
-      const std::size_t f = sp.species[i] == fluid ? i : j;
-      const std::size_t m = f == i ? j : i;
-      if (w <= 0.0 || c[f] <= 0.0) continue;
-      if (f >= n_free)
-        throw std::invalid_argument("drainage: the fluid spheres must be free spheres");
-      DragLinks::Pair p{static_cast<std::uint32_t>(f), static_cast<std::uint32_t>(m), c[f] * w, {}};
-      if (m >= n_free) {
-        const std::size_t b = (m - n_free) / 4;
-        p.partner = static_cast<std::uint32_t>(n_free + b);
-        p.arm = sp.position[m] - t.position[b];
-      }
-      d.pairs.push_back(p);
+  for (const PairLoopScratch::DrainagePair& q : pair_scratch_.drainage_pairs) {
+    const std::size_t f = q.fluid, m = q.other;
+    if (c[f] <= 0.0) continue;
+    if (f >= n_free)
+      throw std::invalid_argument("drainage: the fluid spheres must be free spheres");
+    DragLinks::Pair p{q.fluid, q.other, c[f] * q.weight, {}};
+    if (m >= n_free) {
+      const std::size_t body = (m - n_free) / 4;
+      p.partner = static_cast<std::uint32_t>(n_free + body);
+      p.arm = sp.position[m] - t.position[body];
     }
+    d.pairs.push_back(p);
   }
   // Masses, and the preconditioner: the inverse diagonal of M + h G (per component for the
   // rotations). Coupled nodes (those with a pair) carry the momentum correction.

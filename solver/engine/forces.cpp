@@ -366,7 +366,8 @@ void fill_fields(const System& s, PairLoopScratch::PairFields& t) {
 }
 
 // The coefficient c_f = (mu / k) V_f / W_f of every fluid sphere (laws.h), from the weight sum
-// W_f over its network partners within the drag range; 0 for all other spheres.
+// W_f over its network partners within the drag range; 0 for all other spheres. Also the list of
+// those pairs with their weights (the drag's solve and its step number read it).
 void drainage_coefficients(const System& s, PairLoopScratch& scratch) {
   const SphereArrays& sp = s.spheres;
   const NeighborList& nl = s.neighbors;
@@ -374,8 +375,10 @@ void drainage_coefficients(const System& s, PairLoopScratch& scratch) {
   const std::size_t ns = s.n_species;
   std::vector<double>& wsum = scratch.drainage_weight_sum;
   std::vector<double>& coef = scratch.drainage_coefficient;
+  std::vector<PairLoopScratch::DrainagePair>& pairs = scratch.drainage_pairs;
   wsum.assign(n, 0.0);
   coef.assign(n, 0.0);
+  pairs.clear();
   const SpeciesIndex fluid = s.drainage.fluid;
   const double f = s.drainage.params.range_factor;
   const double inv_f2 = 1.0 / (f * f);
@@ -387,7 +390,11 @@ void drainage_coefficients(const System& s, PairLoopScratch& scratch) {
       const double rsum = sp.radius[i] + sp.radius[j];
       const double w =
           contact::drainage_weight(norm2(sp.position[i] - sp.position[j]), inv_f2 / (rsum * rsum));
-      wsum[sp.species[i] == fluid ? i : j] += w;
+      if (w <= 0.0) continue;
+      const bool i_fluid = sp.species[i] == fluid;
+      wsum[i_fluid ? i : j] += w;
+      pairs.push_back({static_cast<std::uint32_t>(i_fluid ? i : j),
+                       static_cast<std::uint32_t>(i_fluid ? j : i), w});
     }
   }
   for (std::size_t i = 0; i < n; ++i) {

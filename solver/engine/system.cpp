@@ -196,18 +196,10 @@ double System::drag_step_number() const {
   const std::vector<double>& c = pair_scratch_.drainage_coefficient;
   if (c.size() != sp.size()) return 0.0;  // before the first force evaluation
   std::vector<double> total(sp.size(), 0.0);
-  const double inv_f2 = 1.0 / (drainage.params.range_factor * drainage.params.range_factor);
-  for (std::size_t i = 0; i < sp.size(); ++i) {
-    for (std::uint32_t k = neighbors.offsets_[i]; k < neighbors.offsets_[i + 1]; ++k) {
-      const std::uint32_t j = neighbors.neighbors_[k];
-      if (!pair[sp.species[i] * n_species + sp.species[j]].drainage) continue;
-      const double rsum = sp.radius[i] + sp.radius[j];
-      const double g =
-          (c[i] + c[j]) *
-          contact::drainage_weight(norm2(sp.position[i] - sp.position[j]), inv_f2 / (rsum * rsum));
-      total[i] += g;
-      total[j] += g;
-    }
+  for (const PairLoopScratch::DrainagePair& q : pair_scratch_.drainage_pairs) {
+    const double g = c[q.fluid] * q.weight;
+    total[q.fluid] += g;
+    total[q.other] += g;
   }
   double worst = 0.0;
   for (std::size_t i = 0; i < n_free; ++i) worst = std::max(worst, dt * total[i] / sp.mass[i]);

@@ -95,6 +95,12 @@ struct PairLoopScratch {
   std::vector<std::vector<Deferred>> deferred;  // per thread
   // Drainage: weight sum W and coefficient c of every fluid sphere (0 for other spheres).
   std::vector<double> drainage_weight_sum, drainage_coefficient;
+  // Drainage: the fluid-network pairs within the drag range (weight > 0), in list order.
+  struct DrainagePair {
+    std::uint32_t fluid, other;  // sphere rows
+    double weight;               // w of laws.h
+  };
+  std::vector<DrainagePair> drainage_pairs;
   // Pore pressure: volume fraction phi and p / phi^2 of every fluid sphere (0 for others).
   std::vector<double> pore_phi, pore_p_over_phi2;
 };
