@@ -19,9 +19,9 @@
 // drag the first iterate is the explicit drag) or warm from v* plus the previous solve's
 // correction, whichever leaves the smaller residual; it stops at kDragSolveTolerance of the cold
 // residual. The small momentum error of an inexact solve is removed by a uniform shift of the
-// coupled velocities (in G's null space). The
-// pair list (gamma_p, arms) is built once per force evaluation and serves the step's second half
-// kick and the next step's first (the positions are the same).
+// coupled velocities (in G's null space). The pair list (gamma_p = c_f w from the coefficient
+// pass's pairs, arms, preconditioner) is built once per force evaluation and serves the step's
+// second half kick and the next step's first (the positions are the same).
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>

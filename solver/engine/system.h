@@ -207,8 +207,8 @@ class System {
   void drainage_drag(double h);
   // The fluid-network pairs of the last force evaluation and the solve's preconditioner for h.
   void build_drag_links(double h);
-  // Relative reduction of the preconditioned residual norm that ends a drag solve, and the
-  // iteration cap beyond which the step fails.
+  // The preconditioned residual norm that ends a drag solve, relative to the cold start's (from
+  // the explicitly kicked velocities), and the iteration cap beyond which the step fails.
   static constexpr double kDragSolveTolerance = 1e-8;
   static constexpr int kDragSolveMaxIterations = 500;
   struct DragLinks {
