@@ -425,8 +425,8 @@ void DiagnoseCli::rate_stiffening_of_two_sizes() {
   // sizes, those run at every recorded rate and the recordings diagnosed against them. A tie is
   // verified one mechanism at a time (--mechanism), viscoelastic here: drainage's solver fit on
   // this coarse bead runs at drag step numbers 3-25 (k ~ 1e-13 m^2 at time scale 2), which the
-  // implicit drag handles but which costs more of the suite than it tests (it failed at the
-  // accuracy limit 2 before the drag became implicit).
+  // implicit drag handles; it would add a second fit and validation to the suite's longest test
+  // (it failed at the accuracy limit 2 before the drag became implicit).
   const bool drainage_named = named.find("drainage") != std::string::npos;
   const bool viscoelastic_named = named.find("viscoelastic") != std::string::npos;
   const std::string pick = viscoelastic_named ? "viscoelastic" : "drainage";
