@@ -269,7 +269,7 @@ int main(int argc, char** argv) {
     if (mode == "drainage") {
       out["permeability_m2"] = permeability;
       out["drag_step_number"] = sys.drag_step_number();
-      out["drag_solve_iterations_mean"] = sys.drag_solve_stats().mean_iterations;
+      out["drag_solve_iterations_mean"] = sys.drag_solve_stats().mean_iterations();
     }
     if (format == "json") {
       std::printf("%s\n", out.dump(2).c_str());

@@ -209,15 +209,13 @@ int run_verify(const VerifyArgs& args, const Context& context) {
                        "' was prepared (prepared: " + (names.empty() ? "none" : names) + ")");
     }
   }
-  Json skipped = Json::array();
-  for (const std::string& p : prepared)
-    if (!args.mechanisms.empty() &&
-        std::find(args.mechanisms.begin(), args.mechanisms.end(), p) == args.mechanisms.end())
-      skipped.push_back(p);
   const auto selected = [&](const std::string& mechanism) {
     return args.mechanisms.empty() || std::find(args.mechanisms.begin(), args.mechanisms.end(),
                                                 mechanism) != args.mechanisms.end();
   };
+  Json skipped = Json::array();
+  for (const std::string& p : prepared)
+    if (!selected(p)) skipped.push_back(p);
 
   // The solver fit: each calibration, then its best point's mechanisms.
   std::vector<Fit> fits;

@@ -139,10 +139,19 @@ void System::drainage_drag(double h) {
   damping(xl, xa, rl, ra);
   for (Vec3& r : rl) r *= -h;
   for (Vec3& r : ra) r *= -h;
-  auto precondition = [&]() {
-    for (std::size_t i = 0; i < nl; ++i) pl[i] = rl[i] * dl[i];
+  // z = P^-1 r, P the diagonal of M + h G.
+  auto precondition = [&](const std::vector<Vec3>& r_l, const std::vector<Vec3>& r_a,
+                          std::vector<Vec3>& z_l, std::vector<Vec3>& z_a) {
+    for (std::size_t i = 0; i < nl; ++i) z_l[i] = r_l[i] * dl[i];
     for (std::size_t b = 0; b < nb; ++b)
-      pa[b] = {ra[b].x * da[b].x, ra[b].y * da[b].y, ra[b].z * da[b].z};
+      z_a[b] = {r_a[b].x * da[b].x, r_a[b].y * da[b].y, r_a[b].z * da[b].z};
+  };
+  // y = (M + h G) x.
+  auto apply = [&](const std::vector<Vec3>& x_l, const std::vector<Vec3>& x_a,
+                   std::vector<Vec3>& y_l, std::vector<Vec3>& y_a) {
+    damping(x_l, x_a, y_l, y_a);
+    for (std::size_t i = 0; i < nl; ++i) y_l[i] = y_l[i] * h + x_l[i] * mass[i];
+    for (std::size_t b = 0; b < nb; ++b) y_a[b] = y_a[b] * h + x_a[b] * t.inertia;
   };
   auto dot_all = [&](const std::vector<Vec3>& al, const std::vector<Vec3>& aa,
                      const std::vector<Vec3>& bl, const std::vector<Vec3>& ba) {
@@ -153,12 +162,11 @@ void System::drainage_drag(double h) {
   };
   std::vector<Vec3>& zl = d.z_lin;
   std::vector<Vec3>& za = d.z_ang;
-  precondition();  // p = z = P^-1 r
-  zl = pl;
-  za = pa;
+  zl.resize(nl);
+  za.resize(nb);
+  precondition(rl, ra, zl, za);
   double rz = dot_all(rl, ra, zl, za);
-  const double rz0 = rz;
-  const double stop = kDragSolveTolerance * kDragSolveTolerance * rz0;
+  const double stop = kDragSolveTolerance * kDragSolveTolerance * rz;
   // Warm start: the previous solve's correction (half a step ago, nearly the same G and v*), kept
   // when its residual is the smaller; the stop stays relative to the cold residual.
   std::vector<Vec3>& vsl = d.v_star_lin;
@@ -166,25 +174,23 @@ void System::drainage_drag(double h) {
   vsl = xl;
   vsa = xa;
   if (rz > stop && d.delta_lin.size() == nl && d.delta_ang.size() == nb) {
-    damping(d.delta_lin, d.delta_ang, ql, qa);
-    for (std::size_t i = 0; i < nl; ++i) ql[i] = rl[i] - (ql[i] * h + d.delta_lin[i] * mass[i]);
-    for (std::size_t b = 0; b < nb; ++b) qa[b] = ra[b] - (qa[b] * h + d.delta_ang[b] * t.inertia);
-    double rz_warm = 0.0;
-    for (std::size_t i = 0; i < nl; ++i) rz_warm += dot(ql[i], ql[i]) * dl[i];
-    for (std::size_t b = 0; b < nb; ++b)
-      rz_warm +=
-          qa[b].x * qa[b].x * da[b].x + qa[b].y * qa[b].y * da[b].y + qa[b].z * qa[b].z * da[b].z;
+    apply(d.delta_lin, d.delta_ang, ql, qa);  // the warm residual r - A delta, into q
+    for (std::size_t i = 0; i < nl; ++i) ql[i] = rl[i] - ql[i];
+    for (std::size_t b = 0; b < nb; ++b) qa[b] = ra[b] - qa[b];
+    precondition(ql, qa, pl, pa);
+    const double rz_warm = dot_all(ql, qa, pl, pa);
     if (rz_warm < rz) {
       for (std::size_t i = 0; i < nl; ++i) xl[i] += d.delta_lin[i];
       for (std::size_t b = 0; b < nb; ++b) xa[b] += d.delta_ang[b];
       rl.swap(ql);
       ra.swap(qa);
-      precondition();
-      zl = pl;
-      za = pa;
+      zl.swap(pl);
+      za.swap(pa);
       rz = rz_warm;
     }
   }
+  pl = zl;  // p = z
+  pa = za;
   int iterations = 0;
   while (rz > stop && rz > 0.0) {
     if (++iterations > kDragSolveMaxIterations)
@@ -192,10 +198,7 @@ void System::drainage_drag(double h) {
           "the drainage drag's implicit solve did not converge in " +
           std::to_string(kDragSolveMaxIterations) + " iterations (drag step number " +
           std::to_string(drag_step_number()) + "): the drag is too strong for this time step");
-    // q = (M + h G) p
-    damping(pl, pa, ql, qa);
-    for (std::size_t i = 0; i < nl; ++i) ql[i] = ql[i] * h + pl[i] * mass[i];
-    for (std::size_t b = 0; b < nb; ++b) qa[b] = qa[b] * h + pa[b] * t.inertia;
+    apply(pl, pa, ql, qa);
     const double alpha = rz / dot_all(pl, pa, ql, qa);
     for (std::size_t i = 0; i < nl; ++i) {
       xl[i] += pl[i] * alpha;
@@ -205,18 +208,16 @@ void System::drainage_drag(double h) {
       xa[b] += pa[b] * alpha;
       ra[b] -= qa[b] * alpha;
     }
-    for (std::size_t i = 0; i < nl; ++i) zl[i] = rl[i] * dl[i];
-    for (std::size_t b = 0; b < nb; ++b)
-      za[b] = {ra[b].x * da[b].x, ra[b].y * da[b].y, ra[b].z * da[b].z};
+    precondition(rl, ra, zl, za);
     const double rz_new = dot_all(rl, ra, zl, za);
     const double beta = rz_new / rz;
     rz = rz_new;
     for (std::size_t i = 0; i < nl; ++i) pl[i] = zl[i] + pl[i] * beta;
     for (std::size_t b = 0; b < nb; ++b) pa[b] = za[b] + pa[b] * beta;
   }
-  ++d.solves;
-  d.iterations += static_cast<std::uint64_t>(iterations);
-  d.max_iterations = std::max(d.max_iterations, iterations);
+  ++d.stats.solves;
+  d.stats.iterations += static_cast<std::uint64_t>(iterations);
+  d.stats.max_iterations = std::max(d.stats.max_iterations, iterations);
   d.delta_lin.resize(nl);
   d.delta_ang.resize(nb);
   for (std::size_t i = 0; i < nl; ++i) d.delta_lin[i] = xl[i] - vsl[i];
@@ -237,16 +238,6 @@ void System::drainage_drag(double h) {
       t.velocity[b] = xl[n_free + b];
       t.angular_momentum[b] = xa[b] * t.inertia;
     }
-}
-
-DragSolveStats System::drag_solve_stats() const {
-  DragSolveStats s;
-  s.solves = drag_.solves;
-  s.max_iterations = drag_.max_iterations;
-  s.mean_iterations =
-      drag_.solves > 0 ? static_cast<double>(drag_.iterations) / static_cast<double>(drag_.solves)
-                       : 0.0;
-  return s;
 }
 
 }  // namespace tetragel

@@ -186,6 +186,7 @@ void System::enable_drainage(const DrainageSettings& d) {
   drag_.epoch = ~std::uint64_t{0};  // the drag's pairs are rebuilt at the next solve
   drag_.delta_lin.clear();          // no warm start from another setting
   drag_.delta_ang.clear();
+  drag_.stats = {};  // counted from here (a bead run: over its protocol)
   drainage = d;
   models.drainage = contact::DrainageKind::kDarcy;
 }

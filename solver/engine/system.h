@@ -117,11 +117,13 @@ struct SafetyLimits {
   double max_drag_step = std::numeric_limits<double>::infinity();
 };
 
-// The implicit drag's conjugate-gradient solves since the system was built.
+// The implicit drag's conjugate-gradient solves since drainage was switched on.
 struct DragSolveStats {
-  std::uint64_t solves = 0;
-  double mean_iterations = 0.0;
+  std::uint64_t solves = 0, iterations = 0;  // iterations summed over the solves
   int max_iterations = 0;
+  double mean_iterations() const {
+    return solves > 0 ? static_cast<double>(iterations) / static_cast<double>(solves) : 0.0;
+  }
 };
 
 class System {
@@ -174,7 +176,7 @@ class System {
   // drag relaxes a relative velocity within a step (the implicit update gives the Darcy limit);
   // check_health() compares it with limits.max_drag_step.
   double drag_step_number() const;
-  DragSolveStats drag_solve_stats() const;
+  DragSolveStats drag_solve_stats() const { return drag_.stats; }
   // Pore pressure (drainage with pore_pressure): the volume fraction phi of every sphere row (0
   // for non-fluid rows) in the current state, and the energy sum_i V_i e_i(phi_i) (laws.h).
   std::vector<double> pore_volume_fractions() const;
@@ -229,8 +231,7 @@ class System {
     std::vector<Vec3> x_lin, x_ang, r_lin, r_ang, p_lin, p_ang, q_lin, q_ang, z_lin, z_ang;
     std::vector<Vec3> v_star_lin, v_star_ang;  // the velocities after the explicit half kick
     std::vector<Vec3> delta_lin, delta_ang;    // the last solve's correction (the warm start)
-    std::uint64_t solves = 0, iterations = 0;
-    int max_iterations = 0;
+    DragSolveStats stats;
   };
   DragLinks drag_;
   double wall_work_ = 0.0;

@@ -510,7 +510,6 @@ ProtocolResult run_protocol(System& sys, const RunSpec& spec_in,
   spec.protocol.pre_compression_rate *= alpha;
   spec.protocol.hold_time /= alpha;
   enable_mechanisms(sys, spec);
-  const DragSolveStats drag_before = sys.drag_solve_stats();
   const ProtocolSpec& q = spec.protocol;
   ProtocolResult res;
   res.time_scale = alpha;
@@ -682,14 +681,7 @@ ProtocolResult run_protocol(System& sys, const RunSpec& spec_in,
     res.inertial_number = q.rate / res.initial_height * 2.0 * r * std::sqrt(rho / pressure);
   }
   res.drag_step_number = sys.drag_step_number();
-  const DragSolveStats drag = sys.drag_solve_stats();
-  res.drag_solve = {drag.solves - drag_before.solves,
-                    drag.solves > drag_before.solves
-                        ? (drag.mean_iterations * static_cast<double>(drag.solves) -
-                           drag_before.mean_iterations * static_cast<double>(drag_before.solves)) /
-                              static_cast<double>(drag.solves - drag_before.solves)
-                        : 0.0,
-                    drag.max_iterations};
+  res.drag_solve = sys.drag_solve_stats();  // counted since enable_mechanisms switched it on
   return res;
 }
 
@@ -809,7 +801,7 @@ void write_result(const std::string& path, const RunSpec& spec, std::uint64_t se
     derived["inertial_number"] = r.inertial_number;
     if (spec.mechanisms.drainage) {
       derived["drag_step_number"] = r.drag_step_number;
-      derived["drag_solve_iterations"] = {{"mean", r.drag_solve.mean_iterations},
+      derived["drag_solve_iterations"] = {{"mean", r.drag_solve.mean_iterations()},
                                           {"max", r.drag_solve.max_iterations}};
     }
     f.write_attribute("/", "derived", derived.dump());

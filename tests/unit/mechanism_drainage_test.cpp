@@ -233,14 +233,21 @@ TEST(MechanismDrainage, FluidSphereInAHeavyUniformNetworkDecaysAsTheImplicitUpda
 struct Drift {
   double from_positions = 0, velocity = 0;
 };
-Drift steady_drift(double dt, double force, int steps) {
+// A fluid sphere at -half_gap and a network sphere at +half_gap on x, at rest, pushed apart by
+// -F and +F at every force evaluation. Rows: the fluid test::free_row(sys, 0), the other 1.
+System pushed_apart(double half_gap, double dt, double force) {
   System sys = test::build_system(
-      drag_scene({{-1.0e-4, 0, 0}}, {{0, 0, 0}}, {{1.0e-4, 0, 0}}, {{0, 0, 0}}, dt));
+      drag_scene({{-half_gap, 0, 0}}, {{0, 0, 0}}, {{half_gap, 0, 0}}, {{0, 0, 0}}, dt));
   const std::size_t f = test::free_row(sys, 0), n = test::free_row(sys, 1);
-  sys.external_forces = [&](System& s) {
+  sys.external_forces = [f, n, force](System& s) {
     s.spheres.force[f].x -= force;
     s.spheres.force[n].x += force;
   };
+  return sys;
+}
+Drift steady_drift(double dt, double force, int steps) {
+  System sys = pushed_apart(1.0e-4, dt, force);
+  const std::size_t f = test::free_row(sys, 0), n = test::free_row(sys, 1);
   for (int k = 0; k < steps; ++k) sys.step();
   const double x0 = sys.spheres.position[n].x - sys.spheres.position[f].x;
   const int tail = 2000;
@@ -277,13 +284,8 @@ TEST(MechanismDrainage, TheDragFollowsThePositions) {
   // the range it is slowed. Pushed apart by +F/-F at the edge of the range, their separation
   // speed falls (drag) and then, past 3e-4 m, grows as F (1/m_f + 1/m_n) t (no drag).
   const double dt = 1e-7, force = 1e-5;  // Darcy's speed 2.4e-3 m/s: out in ~4e4 steps
-  System sys = test::build_system(
-      drag_scene({{-1.45e-4, 0, 0}}, {{0, 0, 0}}, {{1.45e-4, 0, 0}}, {{0, 0, 0}}, dt));
+  System sys = pushed_apart(1.45e-4, dt, force);
   const std::size_t f = test::free_row(sys, 0), n = test::free_row(sys, 1);
-  sys.external_forces = [&](System& s) {
-    s.spheres.force[f].x -= force;
-    s.spheres.force[n].x += force;
-  };
   const double rc = kFactor * (kRf + kRn);
   const double inv_mass_sum = 1.0 / (kRho * fluid_volume()) + 1.0 / (kRho * network_volume());
   int outside = 0;
