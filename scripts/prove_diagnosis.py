@@ -64,19 +64,29 @@ HOLD = ["--protocol", "relaxation", "--target-strain", "0.3", "--hold-time", "5.
         "--sample-rate", "5000", "--ringing", "0"]
 
 
-def two_sizes(truth, label, amplitude, monotonic_06=None):
-    """Monotonic and hold recordings of two bead sizes (diameter ratios 0.6 and 0.75), each size
-    diagnosed against the model of its size; monotonic_06 names a one-size truth of the same
-    mechanism whose beads stand for the 0.6 bead's monotonic part."""
-    out = {"label": label, "amplitude": amplitude, "parts": [],
-           "models": ["proof-model", "proof-model-0.75", "proof-model-hold-0.6",
-                      "proof-model-hold-0.75"]}
-    for size, beads, height in (("0.6", 4, "1.5"), ("0.75", 3, "2.0")):
-        base = dict(batch="d" + size, replicates=beads)
+# The drainage set's holds: 0.5 s (real), many times its hold relaxation (~10 ms real).
+HOLD_SHORT = HOLD[:HOLD.index("--hold-time") + 1] + ["0.5"] + HOLD[HOLD.index("--hold-time") + 2:]
+
+
+def two_sizes(truth, label, amplitude, monotonic_06=None, sizes=(("0.6", 4, "1.5"), ("0.75", 3, "2.0")),
+              hold="hold5", hold_protocol=HOLD, hold_beads=None):
+    """Monotonic and hold recordings of two bead sizes (each (diameter ratio, beads per rate,
+    start height); by default 0.6 and 0.75), each size diagnosed against the model of its size
+    (proof-model-R and proof-model-hold-R; the 0.6 bead's monotonic model is proof-model);
+    monotonic_06 names a one-size truth of the same mechanism whose beads stand for the 0.6
+    bead's monotonic part; hold_beads: the hold campaigns' beads per rate (default: the size's)."""
+    out = {"label": label, "amplitude": amplitude, "parts": [], "models": []}
+    for size, _, _ in sizes:
+        out["models"].append("proof-model" if size == "0.6" else "proof-model-" + size)
+    out["models"] += ["proof-model-hold-" + size for size, _, _ in sizes]
+    for size, beads, height in sizes:
+        base = dict(batch="d" + size)
         monotonic = monotonic_06 if size == "0.6" and monotonic_06 else "%s-%s" % (truth, size)
-        out["parts"].append(dict(truth=monotonic, extra=["--start-height", height], **base))
-        out["parts"].append(dict(truth="%s-%s-hold5" % (truth, size),
-                                 extra=["--start-height", height], protocol=HOLD, **base))
+        out["parts"].append(dict(truth=monotonic, extra=["--start-height", height],
+                                 replicates=beads, **base))
+        out["parts"].append(dict(truth="%s-%s-%s" % (truth, size, hold),
+                                 extra=["--start-height", height], protocol=hold_protocol,
+                                 replicates=hold_beads or beads, **base))
     return out
 
 
@@ -141,6 +151,14 @@ PLANS = {
             "viscoelastic-g": two_sizes("viscoelastic-g", "viscoelastic",
                                         "Maxwell ratio 3 on the network bonds, tau 0.3 s; "
                                         "two sizes, 5 s holds", "viscoelastic-b"),
+            # Drainage at two sizes with holds at 0.3 and 1 mm/s, where the drag's time, not
+            # the baseline's rearrangements, sets the hold (k = 1.2e-12 m^2 in the run at
+            # 1 mm/s: docs/mechanisms.md section 2). (The 0.55 bead, tried for a larger size
+            # ratio, ended early - a sphere through a wall or another - in 4 of 8 model runs at
+            # strain 0.30-0.45 and in 14 of 16 drainage runs at 0.25-0.48.)
+            "drainage-c": two_sizes("drainage-c", "drainage",
+                                    "k = 2.4e-14 m^2, K = 1e6 Pa; two sizes, 0.5 s holds",
+                                    hold="hold", hold_protocol=HOLD_SHORT, hold_beads=4),
             # (seed 1456 draws a bead of 0.41 mm, below half the mean: the next seed)
             "size_scatter-b": dict(plain("none-b", "size_scatter", "diameter sd 0.22 mm",
                                          ["--diameter", "1.33", "--diameter-sd", "0.22"], "2.3"),
@@ -265,8 +283,11 @@ def main():
     # --only runs the campaigns of those sets alone.
     chosen = [spec for name, spec in plan["sets"].items() if not args.only or name in args.only]
     truths = sorted({p["truth"] for spec in chosen for p in spec["parts"]})
-    models = sorted({m for spec in chosen for m in spec.get("models", [])} - {plan["model"]})
-    campaigns = [plan["model"]] + models + [plan["prefix"] + t for t in truths]
+    # Each set's models (the plan's model unless the set names its own), the plan's model first.
+    models = sorted({m for spec in chosen for m in spec.get("models", [plan["model"]])})
+    if plan["model"] in models:
+        models = [plan["model"]] + [m for m in models if m != plan["model"]]
+    campaigns = models + [plan["prefix"] + t for t in truths]
     for campaign in [] if args.no_run else campaigns:
         path = os.path.join(plan["dir"], campaign + ".json")
         print("== run %s" % path, flush=True)

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 
@@ -24,6 +25,14 @@ double value_of(const Evidence& e, const std::string& name) {
     if (p.name == name) return p.value;
   }
   throw std::out_of_range("no parameter " + name);
+}
+
+// The hold relaxation beyond the stiffening (name.h), when the set had holds to fit it.
+std::optional<double> hold_relaxation(const Evidence& e) {
+  for (const FittedParameter& p : e.parameters) {
+    if (p.name == "B") return p.value;
+  }
+  return std::nullopt;
 }
 
 std::string number(double x) {
@@ -84,7 +93,12 @@ ModelSetting rate_stiffening(const Evidence& e, const NameResult& r, const Model
   const bool baseline_is_fast_limit = amplitude < 0.0;
   if (e.mechanism == Mechanism::kViscoelastic) {
     const double tau = value_of(e, "tau");
-    const double ratio = baseline_is_fast_limit ? -amplitude / (1.0 + amplitude) : amplitude;
+    double ratio = baseline_is_fast_limit ? -amplitude / (1.0 + amplitude) : amplitude;
+    // A standard linear solid loaded fast relaxes the fraction ratio / (1 + ratio) on hold; a
+    // larger relaxation B than the stiffening implies asks for the ratio that relaxes as much.
+    const std::optional<double> beyond = hold_relaxation(e);
+    const bool from_hold = beyond && *beyond / (1.0 - *beyond) > ratio;
+    if (from_hold) ratio = *beyond / (1.0 - *beyond);
     const LoadPath path = load_path(in.sim_contact_shares);
     nlohmann::json maxwell = {{"stiffness_ratio", ratio}, {"relaxation_time_s", tau}};
     if (path.pairs != std::vector<std::string>{"tetrapod-tetrapod"}) maxwell["pairs"] = path.pairs;
@@ -95,6 +109,12 @@ ModelSetting rate_stiffening(const Evidence& e, const NameResult& r, const Model
                   {"pairs", path.pairs},
                   {"load_share_of_pairs", path.share}};
     s.notes.push_back(path.note);
+    if (beyond) s.settings["hold_relaxation_B"] = *beyond;
+    if (from_hold)
+      s.notes.push_back("the holds relax by more (B = " + number(*beyond) +
+                        ") than the loading's stiffening implies (A = " + number(amplitude) +
+                        "): the ratio is B / (1 - B), the element that relaxes a fast-loaded "
+                        "standard linear solid by B on hold");
     s.notes.push_back(
         "the surrogate's bead-level stiffening 1 + A is mapped one to one onto the pair-level "
         "ratio k_m / (2 h) of those pairs; the rest of the bead's stiffness has no element, so "
@@ -112,6 +132,12 @@ ModelSetting rate_stiffening(const Evidence& e, const NameResult& r, const Model
                   {"drainage_length_m", length_m},
                   {"viscosity_pa_s", in.viscosity_pa_s},
                   {"amplitude_A", amplitude}};
+    if (const std::optional<double> beyond = hold_relaxation(e)) {
+      s.settings["hold_relaxation_B"] = *beyond;
+      s.notes.push_back("the holds' relaxation beyond the stiffening (B = " + number(*beyond) +
+                        ") is the surrogate's; the solver's drag and pore pressure relax a hold "
+                        "by what they do (verify with a run)");
+    }
     if (!in.sim_diameter_mm)
       s.notes.push_back(
           "the simulated bead's diameter is not stored: L uses the recordings' "

@@ -57,6 +57,18 @@ const std::vector<Candidate>& candidates() {
   // softer by up to |A| at slow rates.
   static const ParameterSpec kAmplitude{
       "A", "-", -0.8, 3.0, false, {-0.3, 0.3}, "rate-stiffening amplitude (fast / slow - 1)"};
+  // Their relaxation on hold beyond what the loading's stiffening implies (name.h): on a bead
+  // whose load the mechanism does not carry, it lets the packing rearrange on hold while the
+  // loading hardly changes (the proof's paired runs: -5 ... +5 % on loading, 14-31 points off a
+  // 5 s hold). Fitted only where the set has holds.
+  static const ParameterSpec kHoldRelaxation{
+      "B",
+      "-",
+      0.0,
+      0.95,
+      false,
+      {0.0, 0.3},
+      "fraction of the hold force relaxing with the same time, beyond the loading's stiffening"};
   static const std::vector<Candidate> kRegistry{
       {Mechanism::kNone, "nothing is missing: the model as it is", "-", {}},
       {Mechanism::kDrainage,
@@ -70,12 +82,13 @@ const std::vector<Candidate>& candidates() {
          1e3,
          true,
          {0.1, 3.0},
-         "drainage time at the set's mean diameter d_ref (t_d = t_d_ref (d / d_ref)^2)"}}},
+         "drainage time at the set's mean diameter d_ref (t_d = t_d_ref (d / d_ref)^2)"},
+        kHoldRelaxation}},
       {Mechanism::kViscoelastic,
        "viscoelastic network bonds (a Maxwell element beside the cohesion)",
        "stiffening with rate that saturates once the loading time eps d / v falls below tau; "
        "tau independent of the bead size",
-       {kAmplitude, {"tau", "s", 1e-3, 1e3, true, {0.1, 3.0}, "relaxation time"}}},
+       {kAmplitude, {"tau", "s", 1e-3, 1e3, true, {0.1, 3.0}, "relaxation time"}, kHoldRelaxation}},
       {Mechanism::kCompliance,
        "the testing machine's compliance (frame deflection counted as bead strain)",
        "recordings softer at large force, the same at every rate: eps_meas = eps + F / (k_c d)",
@@ -227,8 +240,10 @@ double predict_hold_log_shift(Mechanism mechanism, const std::vector<double>& th
   const double amplitude = theta.at(0);
   const double loaded = rate_factor(amplitude, strain * d / c.rate_mm_s / t_relax);
   const double relaxed = amplitude >= 0.0 ? 1.0 : 1.0 + amplitude;
-  const double held = relaxed + (loaded - relaxed) * std::exp(-duration_s / t_relax);
-  return std::log(held / loaded);
+  const double decay = std::exp(-duration_s / t_relax);
+  const double held = relaxed + (loaded - relaxed) * decay;
+  const double beyond = theta.size() > 2 ? theta[2] : 0.0;
+  return std::log(held / loaded) + std::log1p(-beyond * (1.0 - decay));
 }
 
 std::vector<std::optional<double>> predict_log_force(
@@ -908,7 +923,11 @@ bool one_bead_size(const std::vector<Cell>& cells) {
 // then predict the same curves and holds up to the diameters' scatter about one size, so a gap
 // between their scores says nothing about which it is (with a model far off, a few per cent of
 // diameter scatter moves a chi2 of thousands by more than the tie): the other is tied with the
-// winner whenever it clears the margin too.
+// winner whenever it clears the margin too. Across sizes only the size law tells them apart, and
+// on a few beads of two sizes it is weak (the proof's drainage-c: a gap of 5.5 from a hold-time
+// slope of 0.1 +- 1.1 and the loading of sizes 1.27 apart, the wrong one ahead): one is named
+// alone only when it leads the other by the margin itself, the strong evidence asked of it
+// against none.
 void decide(NameResult& out, const NameOptions& o, bool one_size) {
   const double chi2_none = out.of(Mechanism::kNone).heldout_chi2;
   double top = 0.0;
@@ -938,7 +957,7 @@ void decide(NameResult& out, const NameOptions& o, bool one_size) {
   for (const Evidence& e : out.evidence) {
     if (!e.applicable || &e == best || e.mechanism == Mechanism::kNone) continue;
     const bool relaxation_pair =
-        one_size &&
+        (one_size || best->delta - e.delta < o.margin) &&
         (best->mechanism == Mechanism::kDrainage || best->mechanism == Mechanism::kViscoelastic) &&
         (e.mechanism == Mechanism::kDrainage || e.mechanism == Mechanism::kViscoelastic);
     if (e.delta >= o.margin && (best->delta - e.delta < o.tie || relaxation_pair)) {
@@ -1032,7 +1051,14 @@ NameResult name_mechanism(const std::vector<NameGroup>& groups, const NameOption
   }
   out.possible = true;
   std::map<Mechanism, std::vector<std::vector<double>>> fold_theta;
-  for (const Candidate& c : candidates()) {
+  // Without holds the hold relaxation B has nothing to fit: the candidate goes without it.
+  const bool holds = std::any_of(cells.begin(), cells.end(), [](const Cell& c) { return c.hold; });
+  for (Candidate c : candidates()) {
+    if (!holds) {
+      c.parameters.erase(std::remove_if(c.parameters.begin(), c.parameters.end(),
+                                        [](const ParameterSpec& p) { return p.name == "B"; }),
+                         c.parameters.end());
+    }
     out.evidence.push_back(
         evaluate(c, groups, cells, held, o, out.reference, fold_theta[c.mechanism]));
   }

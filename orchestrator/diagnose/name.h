@@ -38,7 +38,9 @@
 //   Delta_c = chi2_none - chi2_c - k_c ln(n);
 // weights w_c ~ exp(Delta_c / 2) over the applicable candidates (Schwarz weights). The best
 // candidate is named when Delta >= margin (6: "strong" on the Kass-Raftery scale); any other
-// candidate within `tie` (2) of it is reported as tied with it.
+// candidate within `tie` (2) of it is reported as tied with it. Drainage and viscoelastic bonds,
+// which differ only in how their time grows with the bead size, are tied on one bead size, and on
+// several unless one leads the other by the margin.
 #include <cstddef>
 #include <optional>
 #include <string>
@@ -131,7 +133,9 @@ struct SetReference {
 // The surrogate's change of a hold's ln F(t_c)/F(t0) against the baseline's, for a bead loaded
 // to `strain` at the context's rate and held for `duration_s`: the relaxation mechanisms
 // (drainage, viscoelastic: a standard-linear-solid reading of their rate factor, the excess over
-// the relaxed limit decaying as exp(-t / t_relax)); 0 for the others.
+// the relaxed limit decaying as exp(-t / t_relax), times 1 - B (1 - exp(-t / t_relax)) with B the
+// third parameter when given: a relaxation on hold with the same time that the loading's
+// stiffening does not imply); 0 for the others.
 double predict_hold_log_shift(Mechanism mechanism, const std::vector<double>& parameters,
                               double strain, double duration_s, const ReplicateContext& context,
                               const SetReference& reference);

@@ -327,49 +327,69 @@ TEST(DiagnoseName, OneBeadSizeTiesDrainageWithViscoelasticBonds) {
   }
 }
 
+// One group per rate and batch (as with one model campaign per bead size), each with the
+// recordings' hold times: t50 = 2 s (d / 2.2 mm)^2 (drainage) or 2 s at every size (any other
+// truth), 10 % scatter; n_sim = 0, so no hold-ratio test, only the hold-time size test.
+std::vector<NameGroup> with_hold_times(const std::vector<NameGroup>& pooled, Mechanism truth) {
+  std::vector<NameGroup> groups;
+  for (const NameGroup& g : pooled) {
+    std::map<std::string, NameGroup> by_batch;
+    for (const ReplicateCurve& r : g.replicates) {
+      auto [it, fresh] = by_batch.try_emplace(r.batch, g);
+      if (fresh) it->second.replicates.clear();
+      it->second.replicates.push_back(r);
+    }
+    for (auto& [batch, b] : by_batch) groups.push_back(std::move(b));
+  }
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> normal(0.0, 0.1);
+  for (NameGroup& g : groups) {
+    double log_d = 0.0;
+    for (const ReplicateCurve& r : g.replicates) log_d += std::log(r.diameter_mm);
+    const double d = std::exp(log_d / static_cast<double>(g.replicates.size()));
+    const double t50 =
+        2.0 * (truth == Mechanism::kDrainage ? (d / kDiameterRef) * (d / kDiameterRef) : 1.0);
+    HoldEvidence h;
+    h.n_rec_t50 = 3;
+    h.rec_log_t50_mean = std::log(t50) + normal(rng) / std::sqrt(3.0);
+    h.rec_log_t50_var = 0.01;
+    g.hold = h;
+  }
+  return groups;
+}
+
 TEST(DiagnoseName, HoldTimesGrowingAsTheSquareOfTheDiameterTellDrainageFromMaxwellBonds) {
   // A relaxation slower than every loading (1000 s at 2.2 mm): drainage and viscoelastic bonds
   // both give the same uniform stiffening 1 + A at every rate and size, so the loading curves
-  // tie them (by the scores: three batch sizes, no one-size rule). One group per rate and
-  // batch (as with one model campaign per bead size), each with the recordings' hold times:
-  // t50 ~ d^2 (drainage) or the same at every size (Maxwell), 10 % scatter.
+  // tie them (by the scores: three batch sizes, no one-size rule). With the hold times the
+  // right one is named alone.
   for (const Mechanism truth : {Mechanism::kDrainage, Mechanism::kViscoelastic}) {
-    const std::vector<NameGroup> pooled = make_set({truth, 0.3, 1000.0}, three_batches(), 99);
-    std::vector<NameGroup> groups;
-    for (const NameGroup& g : pooled) {
-      std::map<std::string, NameGroup> by_batch;
-      for (const ReplicateCurve& r : g.replicates) {
-        auto [it, fresh] = by_batch.try_emplace(r.batch, g);
-        if (fresh) it->second.replicates.clear();
-        it->second.replicates.push_back(r);
-      }
-      for (auto& [batch, b] : by_batch) groups.push_back(std::move(b));
-    }
-    const NameResult loading_only = name_mechanism(groups);
-    ASSERT_TRUE(loading_only.mechanism == Mechanism::kDrainage ||
-                loading_only.mechanism == Mechanism::kViscoelastic)
-        << evidence_table(loading_only);
-    EXPECT_EQ(loading_only.tied.size(), 1u) << evidence_table(loading_only);
-    std::mt19937_64 rng(5);
-    std::normal_distribution<double> normal(0.0, 0.1);
-    for (NameGroup& g : groups) {
-      double log_d = 0.0;
-      for (const ReplicateCurve& r : g.replicates) log_d += std::log(r.diameter_mm);
-      const double d = std::exp(log_d / static_cast<double>(g.replicates.size()));
-      const double t50 =
-          2.0 * (truth == Mechanism::kDrainage ? (d / kDiameterRef) * (d / kDiameterRef) : 1.0);
-      HoldEvidence h;
-      h.n_rec_t50 = 3;
-      h.rec_log_t50_mean = std::log(t50) + normal(rng) / std::sqrt(3.0);
-      h.rec_log_t50_var = 0.01;
-      g.hold = h;  // n_sim = 0: no hold-ratio test, only the hold times
-    }
+    const std::vector<NameGroup> groups =
+        with_hold_times(make_set({truth, 0.3, 1000.0}, three_batches(), 99), truth);
+    std::vector<NameGroup> loading_only = groups;
+    for (NameGroup& g : loading_only) g.hold.reset();
+    const NameResult tied = name_mechanism(loading_only);
+    ASSERT_TRUE(tied.mechanism == Mechanism::kDrainage ||
+                tied.mechanism == Mechanism::kViscoelastic)
+        << evidence_table(tied);
+    EXPECT_EQ(tied.tied.size(), 1u) << evidence_table(tied);
     const NameResult r = name_mechanism(groups);
     EXPECT_EQ(r.mechanism, truth) << to_string(truth) << "\n" << evidence_table(r);
     EXPECT_TRUE(r.tied.empty()) << to_string(truth) << "\n" << evidence_table(r);
     ASSERT_FALSE(r.notes.empty());
     EXPECT_NE(r.notes.back().find("hold-time size test"), std::string::npos) << r.notes.back();
   }
+}
+
+// Loading curves of three sizes (x 1.8) alone lead the right one of the two by less than the
+// margin: tied, the lead in the weights; the hold times name it alone (above).
+TEST(DiagnoseName, TheLoadingOfThreeSizesAloneTiesDrainageWithMaxwellBonds) {
+  const NameResult r =
+      name_mechanism(make_set(hidden(Mechanism::kDrainage, 0), three_batches(), 1000));
+  EXPECT_EQ(r.mechanism, Mechanism::kDrainage) << evidence_table(r);
+  EXPECT_EQ(r.tied, std::vector<Mechanism>{Mechanism::kViscoelastic}) << evidence_table(r);
+  EXPECT_GT(r.of(Mechanism::kDrainage).delta, r.of(Mechanism::kViscoelastic).delta + 2.0)
+      << evidence_table(r);
 }
 
 TEST(DiagnoseName, NamingNeedsSomethingToHoldOut) {
@@ -462,6 +482,31 @@ double sls_hold_shift(double a, double tau, double rate, double duration) {
   return std::log((1.0 + (loaded - 1.0) * std::exp(-duration / tau)) / loaded);
 }
 
+// The hold relaxation beyond the loading's stiffening, B, against its closed form: with A = 0 a
+// hold of t relaxes ln(1 - B (1 - exp(-t / tau))), the same time for viscoelastic bonds at any
+// size and t_d ~ d^2 for drainage; with A > 0 it adds to the standard linear solid's shift.
+TEST(DiagnoseName, TheHoldRelaxationBeyondTheStiffeningHasItsClosedForm) {
+  const SetReference ref{kDiameterRef, std::nullopt};
+  const ReplicateContext at_ref{0.3, kDiameterRef, std::nullopt};
+  const ReplicateContext larger{0.3, 2.0 * kDiameterRef, std::nullopt};
+  const auto shift = [&](Mechanism m, std::vector<double> theta, const ReplicateContext& c,
+                         double t) { return predict_hold_log_shift(m, theta, 0.3, t, c, ref); };
+  for (const double t : {0.1, 1.0, 10.0}) {
+    const double expected = std::log(1.0 - 0.4 * (1.0 - std::exp(-t)));
+    EXPECT_NEAR(shift(Mechanism::kViscoelastic, {0.0, 1.0, 0.4}, at_ref, t), expected, 1e-12);
+    EXPECT_NEAR(shift(Mechanism::kViscoelastic, {0.0, 1.0, 0.4}, larger, t), expected, 1e-12);
+    EXPECT_NEAR(shift(Mechanism::kDrainage, {0.0, 1.0, 0.4}, at_ref, t), expected, 1e-12);
+    EXPECT_NEAR(shift(Mechanism::kDrainage, {0.0, 1.0, 0.4}, larger, t),
+                std::log(1.0 - 0.4 * (1.0 - std::exp(-t / 4.0))), 1e-12);
+    EXPECT_NEAR(shift(Mechanism::kViscoelastic, {0.3, 1.0, 0.4}, at_ref, t),
+                sls_hold_shift(0.3, 1.0, 0.3, t) + expected, 1e-12);
+    // Without B (a set without holds) the shift is the standard linear solid's alone.
+    EXPECT_NEAR(shift(Mechanism::kViscoelastic, {0.3, 1.0}, at_ref, t),
+                sls_hold_shift(0.3, 1.0, 0.3, t), 1e-12);
+  }
+  EXPECT_EQ(shift(Mechanism::kAging, {0.01}, at_ref, 1.0), 0.0);
+}
+
 TEST(DiagnoseName, HoldsAreScoredAgainstEachCandidatesRelaxation) {
   const Design d = one_size();
   // No effect, holds like the model's: none, one more observation per relaxation group.
@@ -489,18 +534,33 @@ TEST(DiagnoseName, HoldsAreScoredAgainstEachCandidatesRelaxation) {
   EXPECT_GT(with.of(Mechanism::kViscoelastic).delta,
             loading_only.of(Mechanism::kViscoelastic).delta + 10.0)
       << evidence_table(loading_only) << evidence_table(with);
+  // Without holds the relaxation candidates have no hold relaxation B to fit.
+  EXPECT_EQ(loading_only.of(Mechanism::kViscoelastic).parameters.size(), 2u)
+      << evidence_table(loading_only);
+  ASSERT_EQ(with.of(Mechanism::kViscoelastic).parameters.size(), 3u) << evidence_table(with);
+  // Holds consistent with the loading's stiffening need no relaxation beyond it.
+  EXPECT_LT(with.of(Mechanism::kViscoelastic).parameters[2].value, 0.1) << evidence_table(with);
   // Holds that relax by 30 % more than the model's while the loading curves match it at every
-  // rate: no candidate explains both, and none's held-out chi2 carries the misfit.
+  // rate (the proof's beads with Maxwell elements off the load path, docs/diagnosis-proof.md).
   const NameResult relaxing =
       name_mechanism(with_holds(plain, 10.0, [](double) { return std::log(0.7); }));
   // Every hold is off by its cap (z = 8, z^2 = 64) under none.
   EXPECT_GT(relaxing.of(Mechanism::kNone).heldout_chi2 - none.of(Mechanism::kNone).heldout_chi2,
             6 * 50.0)
       << evidence_table(relaxing);
-  // No relaxation candidate can relax the holds without stiffening the loading curves, which
-  // match the model: none stays named (the misfit is the report's, Locate's "relaxation too
-  // small").
-  EXPECT_EQ(relaxing.mechanism, Mechanism::kNone) << evidence_table(relaxing);
+  // The relaxation on hold beyond the loading's stiffening (B) explains them with a loading that
+  // hardly stiffens: on one bead size the two relaxation candidates, tied, each with B near the
+  // 30 % and a small A.
+  EXPECT_TRUE(relaxing.mechanism == Mechanism::kViscoelastic ||
+              relaxing.mechanism == Mechanism::kDrainage)
+      << evidence_table(relaxing);
+  EXPECT_EQ(relaxing.tied.size(), 1u) << evidence_table(relaxing);
+  for (const Mechanism m : {Mechanism::kViscoelastic, Mechanism::kDrainage}) {
+    const Evidence& e = relaxing.of(m);
+    ASSERT_EQ(e.parameters.size(), 3u) << evidence_table(relaxing);
+    EXPECT_NEAR(e.parameters[2].value, 0.3, 0.05) << evidence_table(relaxing);
+    EXPECT_LT(std::abs(e.parameters[0].value), 0.15) << evidence_table(relaxing);
+  }
   EXPECT_LT(none.of(Mechanism::kNone).heldout_score, 2.5) << evidence_table(none);
   std::cout << "viscoelastic delta: loading only "
             << loading_only.of(Mechanism::kViscoelastic).delta << ", with holds "
@@ -567,7 +627,8 @@ std::vector<GroupInput> locate_inputs(const std::vector<NameGroup>& set) {
 TEST(DiagnoseModel, DrainageTimeBecomesAPermeability) {
   // k = L^2 mu / (t_d M): L = 1.1 mm, mu = 1e-3 Pa s, t_d = 1 s, M = 200 kPa -> 6.05e-15 m^2.
   EXPECT_NEAR(permeability_for_drainage_time(1.0, 1.1e-3, 2e5, 1e-3), 6.05e-15, 1e-20);
-  std::vector<NameGroup> set = make_set(hidden(Mechanism::kDrainage, 0), three_batches(), 1000);
+  std::vector<NameGroup> set = with_hold_times(
+      make_set(hidden(Mechanism::kDrainage, 0), three_batches(), 1000), Mechanism::kDrainage);
   for (NameGroup& g : set) {
     g.sim_diameter_mm = 2.2;
     g.sim_reduced_modulus_pa = 2e5;
@@ -622,6 +683,30 @@ TEST(DiagnoseModel, ViscoelasticBondsAndInstrumentEffectsGoWhereTheyBelong) {
     EXPECT_FALSE(bonds.contains("pairs")) << bonds.dump();
   }
   {
+    // Holds relaxing by B = 0.4 beyond a stiffening of A = 0.05: the element that relaxes a
+    // fast-loaded standard linear solid by 0.4, ratio 0.4 / 0.6; a B below the stiffening's own
+    // relaxation leaves the ratio A.
+    NameResult held = r;
+    for (Evidence& e : held.evidence) {
+      if (e.mechanism != Mechanism::kViscoelastic) continue;
+      e.parameters[0].value = 0.05;
+      e.parameters.push_back({"B", "-", 0.4, 0.0, 0.95, false});
+    }
+    const ModelSetting s = model_settings(held, {})[0];
+    EXPECT_NEAR(s.run_fragment.at("mechanisms").at("maxwell").at("stiffness_ratio").get<double>(),
+                0.4 / 0.6, 1e-12);
+    EXPECT_DOUBLE_EQ(s.settings.at("hold_relaxation_B").get<double>(), 0.4);
+    for (Evidence& e : held.evidence) {
+      if (e.mechanism == Mechanism::kViscoelastic) e.parameters[2].value = 0.01;
+    }
+    EXPECT_DOUBLE_EQ(model_settings(held, {})[0]
+                         .run_fragment.at("mechanisms")
+                         .at("maxwell")
+                         .at("stiffness_ratio")
+                         .get<double>(),
+                     0.05);
+  }
+  {
     // model_inputs averages the groups' shares; a group without them does not count.
     std::vector<NameGroup> groups(3);
     groups[0].sim_contact_shares = ContactShares{0.1, 0.2, 0.7};
@@ -641,8 +726,8 @@ TEST(DiagnoseModel, ViscoelasticBondsAndInstrumentEffectsGoWhereTheyBelong) {
 }
 
 TEST(DiagnoseReport, LocateThenNameFillsTheIssueFields) {
-  const std::vector<NameGroup> set =
-      make_set(hidden(Mechanism::kDrainage, 0), three_batches(), 1000);
+  const std::vector<NameGroup> set = with_hold_times(
+      make_set(hidden(Mechanism::kDrainage, 0), three_batches(), 1000), Mechanism::kDrainage);
   const LocateResult located = locate(locate_inputs(set));
   ASSERT_TRUE(located.significant());
   Diagnosis d;
