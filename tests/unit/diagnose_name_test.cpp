@@ -549,8 +549,9 @@ TEST(DiagnoseName, HoldsAreScoredAgainstEachCandidatesRelaxation) {
             6 * 50.0)
       << evidence_table(relaxing);
   // The relaxation on hold beyond the loading's stiffening (B) explains them with a loading that
-  // hardly stiffens: on one bead size the two relaxation candidates, tied, each with B near the
-  // 30 % and a small A.
+  // hardly stiffens: on one bead size the two relaxation candidates, tied, each with a small A
+  // and a hold that relaxes by the 30 % at every rate. (B and the time trade off once the time
+  // is not well below the 10 s hold: what the holds fix is B (1 - exp(-t_c / t_relax)), not B.)
   EXPECT_TRUE(relaxing.mechanism == Mechanism::kViscoelastic ||
               relaxing.mechanism == Mechanism::kDrainage)
       << evidence_table(relaxing);
@@ -558,8 +559,17 @@ TEST(DiagnoseName, HoldsAreScoredAgainstEachCandidatesRelaxation) {
   for (const Mechanism m : {Mechanism::kViscoelastic, Mechanism::kDrainage}) {
     const Evidence& e = relaxing.of(m);
     ASSERT_EQ(e.parameters.size(), 3u) << evidence_table(relaxing);
-    EXPECT_NEAR(e.parameters[2].value, 0.3, 0.05) << evidence_table(relaxing);
+    EXPECT_GT(e.parameters[2].value, 0.25) << evidence_table(relaxing);
     EXPECT_LT(std::abs(e.parameters[0].value), 0.15) << evidence_table(relaxing);
+    std::vector<double> theta;
+    for (const FittedParameter& p : e.parameters) theta.push_back(p.value);
+    for (const double rate : kRates) {
+      const ReplicateContext c{rate, relaxing.reference.diameter_mm, std::nullopt};
+      EXPECT_NEAR(predict_hold_log_shift(m, theta, 0.3, 10.0, c, relaxing.reference), std::log(0.7),
+                  0.05)
+          << to_string(m) << " at " << rate << " mm/s\n"
+          << evidence_table(relaxing);
+    }
   }
   EXPECT_LT(none.of(Mechanism::kNone).heldout_score, 2.5) << evidence_table(none);
   std::cout << "viscoelastic delta: loading only "
