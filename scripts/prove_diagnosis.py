@@ -68,8 +68,9 @@ HOLD = ["--protocol", "relaxation", "--target-strain", "0.3", "--hold-time", "5.
 HOLD_SHORT = HOLD[:HOLD.index("--hold-time") + 1] + ["0.5"] + HOLD[HOLD.index("--hold-time") + 2:]
 
 
-def two_sizes(truth, label, amplitude, monotonic_06=None, sizes=(("0.6", 4, "1.5"), ("0.75", 3, "2.0")),
-              hold="hold5", hold_protocol=HOLD, hold_beads=None):
+def two_sizes(truth, label, amplitude, monotonic_06=None,
+              sizes=(("0.6", 4, "1.5"), ("0.75", 3, "2.0")), hold="hold5", hold_protocol=HOLD,
+              hold_beads=None):
     """Monotonic and hold recordings of two bead sizes (each (diameter ratio, beads per rate,
     start height); by default 0.6 and 0.75), each size diagnosed against the model of its size
     (proof-model-R and proof-model-hold-R; the 0.6 bead's monotonic model is proof-model);
