@@ -60,12 +60,14 @@ def aging(beta, young, old):
 # A hold test: loaded to 30 % strain, held 5 s (real; five times the hidden tau, so that the
 # relaxation's time is measured, not only its amount); every sample kept (the instrument's
 # decimation is by travel) and no ringing (its 20 Hz would be a drift on the hold).
-HOLD = ["--protocol", "relaxation", "--target-strain", "0.3", "--hold-time", "5.0",
-        "--sample-rate", "5000", "--ringing", "0"]
+def hold(seconds):
+    return ["--protocol", "relaxation", "--target-strain", "0.3", "--hold-time", str(seconds),
+            "--sample-rate", "5000", "--ringing", "0"]
 
 
+HOLD = hold(5.0)
 # The drainage set's holds: 0.5 s (real), many times its hold relaxation (~10 ms real).
-HOLD_SHORT = HOLD[:HOLD.index("--hold-time") + 1] + ["0.5"] + HOLD[HOLD.index("--hold-time") + 2:]
+HOLD_SHORT = hold(0.5)
 
 
 def two_sizes(truth, label, amplitude, monotonic_06=None,

@@ -20,19 +20,21 @@ constexpr double kCheapDragPermeabilityLambda2 = 1e-12;  // m^2
 // The solver's drainage default drag range (docs/mechanisms.md §2).
 constexpr double kDrainageRangeFactor = 2.0;
 
-double value_of(const Evidence& e, const std::string& name) {
+std::optional<double> find_value(const Evidence& e, const std::string& name) {
   for (const FittedParameter& p : e.parameters) {
     if (p.name == name) return p.value;
   }
+  return std::nullopt;
+}
+
+double value_of(const Evidence& e, const std::string& name) {
+  if (const std::optional<double> v = find_value(e, name)) return *v;
   throw std::out_of_range("no parameter " + name);
 }
 
 // The hold relaxation beyond the stiffening (name.h), when the set had holds to fit it.
 std::optional<double> hold_relaxation(const Evidence& e) {
-  for (const FittedParameter& p : e.parameters) {
-    if (p.name == "B") return p.value;
-  }
-  return std::nullopt;
+  return find_value(e, kHoldRelaxationParameter);
 }
 
 std::string number(double x) {

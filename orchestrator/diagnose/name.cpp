@@ -62,7 +62,7 @@ const std::vector<Candidate>& candidates() {
   // loading hardly changes (the proof's paired runs: -5 ... +5 % on loading, 14-31 points off a
   // 5 s hold). Fitted only where the set has holds.
   static const ParameterSpec kHoldRelaxation{
-      "B",
+      kHoldRelaxationParameter,
       "-",
       0.0,
       0.95,
@@ -1055,9 +1055,10 @@ NameResult name_mechanism(const std::vector<NameGroup>& groups, const NameOption
   const bool holds = std::any_of(cells.begin(), cells.end(), [](const Cell& c) { return c.hold; });
   for (Candidate c : candidates()) {
     if (!holds) {
-      c.parameters.erase(std::remove_if(c.parameters.begin(), c.parameters.end(),
-                                        [](const ParameterSpec& p) { return p.name == "B"; }),
-                         c.parameters.end());
+      c.parameters.erase(
+          std::remove_if(c.parameters.begin(), c.parameters.end(),
+                         [](const ParameterSpec& p) { return p.name == kHoldRelaxationParameter; }),
+          c.parameters.end());
     }
     out.evidence.push_back(
         evaluate(c, groups, cells, held, o, out.reference, fold_theta[c.mechanism]));

@@ -136,6 +136,10 @@ struct SetReference {
 // the relaxed limit decaying as exp(-t / t_relax), times 1 - B (1 - exp(-t / t_relax)) with B the
 // third parameter when given: a relaxation on hold with the same time that the loading's
 // stiffening does not imply); 0 for the others.
+// The name of drainage's and viscoelastic bonds' third parameter, B, fitted only on sets with
+// holds (absent otherwise).
+inline constexpr const char* kHoldRelaxationParameter = "B";
+
 double predict_hold_log_shift(Mechanism mechanism, const std::vector<double>& parameters,
                               double strain, double duration_s, const ReplicateContext& context,
                               const SetReference& reference);
