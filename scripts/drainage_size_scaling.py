@@ -51,11 +51,20 @@ def main(out):
                      "t_half": half, "F0": force[0], "kept": force[-1] / force[0],
                      "x": derived.get("drag_step_number", 0.0),
                      "iterations": derived.get("drag_solve_iterations", {}).get("mean", 0.0)})
-    print("| ratio | k [m^2] | seed | F(t0) [N] | F(end)/F(t0) | T [ms] | t_half [ms] | drag x | CG its |")
-    print("|---|---|---|---|---|---|---|---|---|")
+        # The solver's time-scale check (docs/mechanisms.md section 3), when the file has it:
+        # the bead's wave time and the drainage's Biot half-time estimate.
+        check = derived.get("time_scale_check", {})
+        rows[-1]["wave"] = check.get("wave_time_s", math.nan)
+        rows[-1]["estimate"] = check.get("half_times", {}).get("drainage", {}).get(
+            "half_time_simulated_s", math.nan)
+    print("| ratio | k [m^2] | seed | F(t0) [N] | F(end)/F(t0) | T [ms] | t_half [ms] | Biot t_half "
+          "estimate [ms] | wave time [ms] | t_half / wave time | drag x | CG its |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         print(f"| {r['ratio']} | {r['k']} | {r['seed']} | {r['F0']:.4g} | {r['kept']:.3f} | "
-              f"{1e3 * r['T']:.3g} | {1e3 * r['t_half']:.3g} | {r['x']:.3g} | {r['iterations']:.3g} |")
+              f"{1e3 * r['T']:.3g} | {1e3 * r['t_half']:.3g} | {1e3 * r['estimate']:.3g} | "
+              f"{1e3 * r['wave']:.3g} | {r['t_half'] / r['wave']:.3g} | {r['x']:.3g} | "
+              f"{r['iterations']:.3g} |")
     print()
     print("| k [m^2] | ratio | runs | F(end)/F(t0) | t_half [ms] mean +- se | T [ms] mean +- se |")
     print("|---|---|---|---|---|---|")
@@ -90,6 +99,20 @@ def main(out):
                 print(f"k = {k}: {name}({ratios[1]}) / {name}({ratios[0]}) = {math.exp(diff):.3g} "
                       f"(ln {diff:+.3f} +- {se:.3f}); d^2 predicts {expected:.3g} "
                       f"(ln {math.log(expected):+.3f}), a size-independent time 1")
+    # Darcy: the time as 1 / k, per size, between each pair of permeabilities.
+    perms = sorted({r["k"] for r in rows if r["k"] != "none"}, key=float)
+    for ratio in ratios:
+        for lo, hi in zip(perms, perms[1:]):
+            a = [r["t_half"] for r in rows if r["k"] == lo and r["ratio"] == ratio]
+            b = [r["t_half"] for r in rows if r["k"] == hi and r["ratio"] == ratio]
+            if not a or not b:
+                continue
+            la, lb = np.log(a), np.log(b)
+            diff = la.mean() - lb.mean()
+            se = math.sqrt(la.var(ddof=1) / len(la) + lb.var(ddof=1) / len(lb)) \
+                if len(la) > 1 and len(lb) > 1 else math.nan
+            print(f"ratio {ratio}: t_half(k = {lo}) / t_half(k = {hi}) = {math.exp(diff):.3g} "
+                  f"(ln {diff:+.3f} +- {se:.3f}); 1 / k predicts {float(hi) / float(lo):.3g}")
 
 
 if __name__ == "__main__":

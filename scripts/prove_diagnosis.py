@@ -20,6 +20,7 @@ import json
 import math
 import os
 import shutil
+import sqlite3
 import subprocess
 import sys
 
@@ -255,6 +256,19 @@ def summarise(report):
     }
 
 
+def time_scale_check(db, campaigns):
+    """The solver's time-scale check (docs/mechanisms.md section 3) over the campaigns'
+    realisations: how many carry it, how many it did not resolve, the smallest margin."""
+    con = sqlite3.connect("file:%s?mode=ro" % db, uri=True)
+    marks = ",".join("?" * len(campaigns))
+    checked, unresolved, least = con.execute(
+        "SELECT count(*), coalesce(sum(s.value < 10), 0), min(s.value) FROM result_scalars s "
+        "JOIN campaign_jobs cj ON cj.job_id = s.job_id JOIN campaigns c ON c.id = cj.campaign_id "
+        "WHERE s.name = 'time_scale_wave_times' AND c.name IN (%s)" % marks, campaigns).fetchone()
+    con.close()
+    return {"checked": checked, "unresolved": unresolved, "min_wave_times": least}
+
+
 def correct(label, named):
     return named == label
 
@@ -312,7 +326,9 @@ def main():
                                  "--format", "json", "--report", report_dir, "--db", args.db]))
         s = summarise(report)
         s.update({"set": name, "truth": spec["label"], "amplitude": spec["amplitude"],
-                  "solver_after_relative": None})
+                  "solver_after_relative": None,
+                  "time_scale": time_scale_check(
+                      args.db, sorted({args.prefix + p["truth"] for p in spec["parts"]}))})
         if name in args.verify and report.get("verification"):
             run([args.bin + "/tetragel", "verify", report_dir, "--db", args.db,
                  "--workers", args.workers, "--format", "json"])
@@ -356,17 +372,22 @@ def main():
         lines.append("| %s | " % t + " | ".join(str(matrix[t][c] or "") for c in columns) + " |")
     lines += ["", "| set | amplitude | located (entries) | named | confidence | concealed at every "
               "rate (max z / z_crit) | held-out RMSLE before -> after (relative; log1p) | "
-              "solver: monotonic before -> after (relative; --verify; held out from the solver fit) |",
-              "|---|---|---|---|---|---|---|---|"]
+              "solver: monotonic before -> after (relative; --verify; held out from the solver fit) "
+              "| truth runs not resolved at their time scale (of those checked; least wave times) |",
+              "|---|---|---|---|---|---|---|---|---|"]
     for r in results.values():
         solver = r.get("solver_after_relative")
+        ts = r["time_scale"]
+        checked = "-" if not ts["checked"] else "%d / %d (%.2g)" % (
+            ts["unresolved"], ts["checked"], ts["min_wave_times"])
         lines.append("| %s | %s | %d | %s | %.2f | %s (%.1f / %.1f) | %.3f -> %.3f; %.4f -> %.4f "
-                     "| %s |" % (
+                     "| %s | %s |" % (
             r["set"], r["amplitude"], r["located"], cell(r["named"]), r["confidence"] or 0.0,
             "yes" if r["concealed"] else "no", r["max_abs_z_single_rate"],
             r["z_crit_single_rate"] or 0.0, r["before_relative"] or 0.0,
             r["after_relative"] or 0.0, r["before_log1p"] or 0.0, r["after_log1p"] or 0.0,
-            "-" if solver is None else "%.3f -> %.3f" % (r["solver_before_relative"], solver)))
+            "-" if solver is None else "%.3f -> %.3f" % (r["solver_before_relative"], solver),
+            checked))
     lines.append("")
     lines.append("%d / %d named correctly; %d false mechanism(s) on the none sets; held-out RMSLE "
                  "halved on %d of the %d correctly named effect sets." % (

@@ -195,6 +195,7 @@ int run_run(const RunArgs& args, const Context& context) {
                                 {"failed_attempts", s.failed_attempts},
                                 {"stopped", s.stopped},
                                 {"reaped", s.reaped},
+                                {"time_scale_unresolved", s.time_scale_unresolved},
                                 {"requeued_at_start", s.requeued_at_start},
                                 {"signal", s.signal},
                                 {"aborted", s.aborted},
@@ -215,6 +216,12 @@ int run_run(const RunArgs& args, const Context& context) {
         std::cout << ", " << s.reaped + s.requeued_at_start << " re-queued";
       }
       std::printf(" (%.1f s)\n", s.wall_seconds);
+    }
+    if (s.time_scale_unresolved > 0) {
+      std::cout << s.time_scale_unresolved
+                << " realisation(s) of this run: a mechanism's half-time below ten wave times of "
+                   "the bead, not resolved at its time scale (lower simulated_rate_mm_s; the "
+                   "log names them; docs/mechanisms.md §3)\n";
     }
     if (s.aborted) std::cout << "aborted (failure policy 'abort'): " << s.abort_reason << '\n';
     if (s.after.failed > 0) {

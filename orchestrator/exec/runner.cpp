@@ -2,6 +2,7 @@
 
 #include <poll.h>
 #include <signal.h>
+#include <spdlog/fmt/fmt.h>
 #include <sys/resource.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -12,7 +13,9 @@
 #include <cstring>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "orchestrator/stats/aggregate.h"
@@ -105,6 +108,28 @@ struct Checked {
 };
 
 // The result of an attempt that exited 0, or why it is not one.
+// The solver's time-scale check (solver/protocol/bead_run.h, docs/mechanisms.md §3) when it
+// failed: a mechanism's half-time below ten of the bead's wave times, in words.
+std::optional<std::string> unresolved_time_scale(const nlohmann::json& derived) {
+  if (!derived.is_object()) return std::nullopt;
+  const auto c = derived.find("time_scale_check");
+  if (c == derived.end() || !c->is_object() || c->value("resolved", true)) return std::nullopt;
+  const double threshold = c->value("resolved_at_wave_times", 10.0);
+  std::string items;
+  const auto times = c->find("half_times");
+  if (times != c->end() && times->is_object()) {
+    for (auto t = times->begin(); t != times->end(); ++t) {
+      const double ratio = t->is_object() ? t->value("wave_times", 0.0) : 0.0;
+      if (ratio < threshold)
+        items += fmt::format("{}{} {:.2g}", items.empty() ? "" : ", ", t.key(), ratio);
+    }
+  }
+  return fmt::format(
+      "time scale {:.4g}: half-times in wave times of the bead ({}) below {:g}: the bead's inertia "
+      "is part of that relaxation; lower simulated_rate_mm_s (docs/mechanisms.md §3)",
+      derived.value("time_scale", 1.0), items, threshold);
+}
+
 Checked check_result(const store::Claim& claim, const fs::path& path) {
   Checked out;
   struct stat st {};
@@ -391,6 +416,10 @@ RunSummary run_campaign(store::Database& db, const std::string& campaign_name, E
           log.info("job {} done (attempt {}, {:.2f} s{}, sha256 {})", claim.job_id, claim.attempt,
                    r.wall_seconds, r.where.empty() ? "" : ", " + r.where,
                    checked.record->sha256.substr(0, 16));
+          if (const auto why = unresolved_time_scale(checked.record->derived)) {
+            ++summary.time_scale_unresolved;
+            log.warn("job {}: {}", claim.job_id, *why);
+          }
         } else {
           ++summary.lost_claims;
           log.warn("job {}: finished, but its claim was taken back meanwhile; not recorded",

@@ -72,6 +72,8 @@ struct RunSummary {
   std::size_t requeued_at_start = 0;  // done jobs whose files did not check out
   std::size_t reaped = 0;
   std::size_t retried_failed = 0;
+  // Done by this run with a mechanism time the solver's time-scale check did not resolve.
+  std::size_t time_scale_unresolved = 0;
   int signal = 0;        // the signal that interrupted the run, 0 if none
   bool aborted = false;  // the failure policy `abort` fired
   std::string abort_reason;

@@ -155,6 +155,10 @@ std::vector<std::pair<std::string, double>> table4_scalars(const ResultFile& r) 
     if (const auto it = r.derived.find("ended_early"); it != r.derived.end() && it->is_string()) {
       out.emplace_back("ended_early", it->get<std::string>().empty() ? 0.0 : 1.0);
     }
+    if (const auto it = r.derived.find("time_scale_check");
+        it != r.derived.end() && it->is_object()) {
+      add_number(out, *it, "min_wave_times", "time_scale_wave_times");
+    }
     if (const auto it = r.derived.find("contact_force_shares");
         it != r.derived.end() && it->is_array()) {
       for (const auto& share : *it) {

@@ -1,5 +1,6 @@
 #include "solver/protocol/bead_run.h"
 
+#include <spdlog/fmt/fmt.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -682,7 +683,84 @@ ProtocolResult run_protocol(System& sys, const RunSpec& spec_in,
   }
   res.drag_step_number = sys.drag_step_number();
   res.drag_solve = sys.drag_solve_stats();  // counted since enable_mechanisms switched it on
+  if (spec.mechanisms.maxwell || spec.mechanisms.drainage) {
+    std::size_t peak = 0;
+    for (std::size_t k = 0; k < res.force.size(); ++k)
+      if (res.force[k] > res.force[peak]) peak = k;
+    double mass = 0.0;
+    for (double m : sp.mass) mass += m;
+    std::vector<double> hold_t, hold_f;
+    for (std::size_t k = 0; k < res.time.size(); ++k)
+      if (res.phase[k] == 3) {
+        hold_t.push_back(res.time[k]);
+        hold_f.push_back(res.force[k]);
+      }
+    if (!res.force.empty())
+      res.time_check = time_scale_check(spec.mechanisms, res.initial_height, res.initial_width,
+                                        res.force[peak], res.strain[peak], mass, hold_t, hold_f);
+    const TimeScaleCheck& c = res.time_check;
+    if (c.applies && !c.resolved) {
+      std::string items;
+      for (const MechanismTime& t : c.times)
+        if (t.ratio < kResolvedWaveTimes)
+          items += fmt::format("{}{} {:.3g} s ({:.2g} wave times)", items.empty() ? "" : ", ",
+                               t.source, t.half_time, t.ratio);
+      const double alpha = spec.mechanisms.time_scale;
+      spdlog::warn(
+          "time scale: half-times below {} wave times of the bead (t_w = {:.3g} s simulated): "
+          "{}; the bead's inertia is part of that relaxation{}",
+          kResolvedWaveTimes, c.wave_time, items,
+          alpha != 1.0 ? fmt::format(", and its real-time reading (x time_scale {:.4g}) is too "
+                                     "long: lower the time scale",
+                                     alpha)
+                       : std::string(": the run is not quasi-static in its mechanism's time"));
+    }
+  }
   return res;
+}
+
+TimeScaleCheck time_scale_check(const MechanismSpec& m, double initial_height, double initial_width,
+                                double peak_force, double peak_strain, double mass,
+                                const std::vector<double>& hold_time,
+                                const std::vector<double>& hold_force) {
+  TimeScaleCheck c;
+  if (!(m.maxwell || m.drainage) || !(initial_height > 0.0) || !(initial_width > 0.0) ||
+      !(peak_force > 0.0) || !(peak_strain > 0.0) || !(mass > 0.0))
+    return c;
+  const double alpha = m.time_scale;
+  const double area = 0.25 * M_PI * initial_width * initial_width;
+  c.applies = true;
+  c.density = mass / (area * initial_height * 2.0 / 3.0);  // the spheroid H0 x W0 x W0
+  c.apparent_modulus = peak_force / area / peak_strain;
+  c.wave_time = initial_height * std::sqrt(c.density / c.apparent_modulus);
+  if (m.maxwell)
+    c.times.push_back({"maxwell", m.maxwell_relaxation_time * std::log(2.0) / alpha, 0.0});
+  if (m.drainage && m.permeability > 0.0) {
+    const double compliance =
+        1.0 / c.apparent_modulus + (m.pore_pressure ? 1.0 / m.pore_bulk_modulus : 0.0);
+    const double a = 0.5 * initial_height;
+    c.times.push_back(
+        {"drainage",
+         kSphereConsolidationHalfTime * a * a * m.viscosity * compliance / (alpha * m.permeability),
+         0.0});
+  }
+  if (hold_time.size() >= 2 && hold_force.front() > 0.0) {
+    const double drop = hold_force.front() - hold_force.back();
+    if (drop >= kHoldRelaxedMin * hold_force.front()) {
+      const double target = hold_force.front() - 0.5 * drop;
+      std::size_t k = 1;
+      while (k + 1 < hold_force.size() && hold_force[k] > target) ++k;
+      c.times.push_back({"hold", hold_time[k] - hold_time.front(), 0.0});
+    }
+  }
+  if (c.times.empty()) return TimeScaleCheck{};
+  c.min_ratio = std::numeric_limits<double>::infinity();
+  for (MechanismTime& t : c.times) {
+    t.ratio = t.half_time / c.wave_time;
+    c.min_ratio = std::min(c.min_ratio, t.ratio);
+  }
+  c.resolved = c.min_ratio >= kResolvedWaveTimes;
+  return c;
 }
 
 namespace {
@@ -799,6 +877,21 @@ void write_result(const std::string& path, const RunSpec& spec, std::uint64_t se
     derived["time_scale"] = r.time_scale;
     derived["wall_speed_simulated_m_s"] = r.wall_speed;
     derived["inertial_number"] = r.inertial_number;
+    if (r.time_check.applies) {
+      const TimeScaleCheck& c = r.time_check;
+      Json times = Json::object();
+      for (const MechanismTime& t : c.times)
+        times[t.source] = {{"half_time_simulated_s", t.half_time},
+                           {"half_time_real_s", t.half_time * r.time_scale},
+                           {"wave_times", t.ratio}};
+      derived["time_scale_check"] = {{"wave_time_s", c.wave_time},
+                                     {"density_kg_m3", c.density},
+                                     {"apparent_modulus_pa", c.apparent_modulus},
+                                     {"half_times", times},
+                                     {"min_wave_times", c.min_ratio},
+                                     {"resolved", c.resolved},
+                                     {"resolved_at_wave_times", kResolvedWaveTimes}};
+    }
     if (spec.mechanisms.drainage) {
       derived["drag_step_number"] = r.drag_step_number;
       derived["drag_solve_iterations"] = {{"mean", r.drag_solve.mean_iterations()},

@@ -124,6 +124,43 @@ struct Snapshot {
   ForceShares shares;
 };
 
+// Rate-time similarity's resolution check (docs/mechanisms.md §3). The quasi-static check (the
+// inertial number) covers the loading; this one covers the mechanisms' times, which are divided
+// by alpha while the bead's own inertial time is not. The bead's wave time is
+// t_w = H0 sqrt(rho / M), rho its mean density (mass / (pi/6 H0 W0^2)) and M = P / eps its
+// secant modulus at the peak force (P = F_max / (pi W0^2 / 4)). Each mechanism's half-time in
+// simulated time is estimated from its parameters: a Maxwell element's tau ln 2 / alpha; the
+// drainage's Biot half-time over the half-height, 0.0305 (H0 / 2)^2 mu (1/M + 1/K) / (alpha k)
+// (a sphere's 50 % consolidation, K the pore pressure's modulus, 1/K = 0 without it); and, for a
+// hold that relaxes by 5 % or more, the hold's measured half-time (to half of its drop). A time
+// below kResolvedWaveTimes wave times is not resolved: the bead's inertial response is part of
+// it, and its real-time reading (alpha x) is too long.
+inline constexpr double kResolvedWaveTimes = 10.0;
+inline constexpr double kSphereConsolidationHalfTime = 0.0305;  // c t / a^2 at 50 % (Crank)
+inline constexpr double kHoldRelaxedMin = 0.05;  // a hold relaxed by less: its t50 is noise
+
+struct MechanismTime {
+  std::string source;      // "maxwell", "drainage" (estimates), "hold" (measured)
+  double half_time = 0.0;  // [s of simulated time]
+  double ratio = 0.0;      // half_time / wave_time
+};
+
+struct TimeScaleCheck {
+  bool applies = false;           // a mechanism was on and the bead was loaded
+  double density = 0.0;           // [kg/m^3]
+  double apparent_modulus = 0.0;  // [Pa]
+  double wave_time = 0.0;         // [s]
+  std::vector<MechanismTime> times;
+  double min_ratio = 0.0;
+  bool resolved = true;
+};
+
+// The check of one run: hold_time and hold_force are the hold's samples (empty: no hold).
+TimeScaleCheck time_scale_check(const MechanismSpec& m, double initial_height, double initial_width,
+                                double peak_force, double peak_strain, double mass,
+                                const std::vector<double>& hold_time,
+                                const std::vector<double>& hold_force);
+
 struct ProtocolResult {
   std::vector<double> time, top_z, bottom_z, force, bottom_force, strain, lateral_width;
   std::vector<std::int64_t> phase;              // 0 approach, 1 loading, 2 unloading, 3 hold
@@ -145,6 +182,7 @@ struct ProtocolResult {
   double inertial_number = 0.0;
   double drag_step_number = 0.0;  // System::drag_step_number() at the end (0 without drainage)
   DragSolveStats drag_solve;      // the implicit drag's solves over the protocol
+  TimeScaleCheck time_check;      // the mechanisms' times against the bead's wave time
 };
 
 ProtocolResult run_protocol(System& system, const RunSpec& spec,

@@ -289,6 +289,12 @@ TEST_F(CalibrationCampaign, CalibratesAMechanismParameterOnTheSolver) {
                      "json_extract(p.parameters_json, '$.\"maxwell.stiffness_ratio\"') AND "
                      "json_extract(j.config_json, '$.mechanisms.maxwell.relaxation_time_s') = 1"),
             5);
+  // The solver's time-scale check reached the store for every point: tau ln 2 = 0.69 s against
+  // a wave time of ~0.1 ms, resolved by far (docs/mechanisms.md §3).
+  EXPECT_EQ(count_in(m_db,
+                     "SELECT count(*) FROM result_scalars WHERE name = 'time_scale_wave_times' "
+                     "AND value > 1000"),
+            5);
   std::set<double> objectives;
   for (const Json& p : q.at("points")) {
     ASSERT_EQ(p.at("status"), "evaluated") << p.dump();

@@ -71,6 +71,18 @@ TEST(DiagnosisProof, SmallPlanNamesWhatItCanAndNothingFalse) {
         << s.dump();
   }
   {
+    // The solver's time-scale check (docs/mechanisms.md §3) reaches the harness from the store.
+    // The drainage truth runs at 3.3-333 x its real rates: alpha k = 1.7e-12 m^2 and more, a
+    // Biot half-time of ~0.1 ms or less against a wave time of ~0.1 ms, so no realisation is
+    // resolved; the none truth has no mechanism and no check.
+    SCOPED_TRACE("the time-scale check of the truths");
+    const Json& ts = set("drainage").at("time_scale");
+    EXPECT_EQ(ts.at("checked"), 9) << ts.dump();
+    EXPECT_EQ(ts.at("unresolved"), 9) << ts.dump();
+    EXPECT_LT(ts.at("min_wave_times").get<double>(), 1.0) << ts.dump();
+    EXPECT_EQ(set("none").at("time_scale").at("checked"), 0);
+  }
+  {
     SCOPED_TRACE("the report folders");
     const fs::path reports = dir / "reports";
     for (const std::string name : {"none", "drainage", "compliance"}) {

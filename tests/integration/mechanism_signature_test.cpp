@@ -3,7 +3,8 @@
 //  - Maxwell bonds: a load-unload cycle encloses a larger hysteresis area, loading is stiffer.
 //  - Maxwell bonds: on hold the force relaxes with a time between tau and 3 tau (two sizes; and
 //    with the element on the water-water contacts instead of the network's bonds).
-//  - Rate-time similarity: the scaled protocol (speed x alpha, hold and tau / alpha).
+//  - Rate-time similarity: the scaled protocol (speed x alpha, hold and tau / alpha), and its
+//    resolution check (the mechanisms' half-times against the bead's wave time).
 //  - Drainage with pore pressure: on hold the force relaxes, far more than with the drag alone
 //    or on the flat baseline.
 //  - Off by default: no mechanism and alpha = 1 is the plain run, bit for bit.
@@ -204,6 +205,15 @@ TEST(MechanismSignature, MaxwellElementsOnTheWaterContactsRelaxOnHold) {
   EXPECT_LT(x.time, 3.0 * tau);
 }
 
+// The run's time-scale check (bead_run.h) in one line.
+void print_check(const char* what, const TimeScaleCheck& c) {
+  std::printf("%s: wave time %.3g s (rho %.0f kg/m^3, M %.3g Pa)", what, c.wave_time, c.density,
+              c.apparent_modulus);
+  for (const MechanismTime& t : c.times)
+    std::printf("; %s half-time %.3g s = %.2f wave times", t.source.c_str(), t.half_time, t.ratio);
+  std::printf(" -> %s\n", c.resolved ? "resolved" : "NOT resolved");
+}
+
 TEST(MechanismSignature, TimeScaleRunsTheScaledProtocol) {
   // Rate-time similarity: 15 mm/s with tau = 2 ms, and alpha = 2 (the walls at 30 mm/s, tau / 2,
   // hold / 2). Checked: the simulated speed and hold, the inertial number (< 1e-3, quasi-static),
@@ -238,6 +248,16 @@ TEST(MechanismSignature, TimeScaleRunsTheScaledProtocol) {
   std::printf(
       "real: t_r %.4g s, fraction %.3f, I %.3g; alpha 2: t_r %.4g s real, fraction %.3f, I %.3g\n",
       ra.time, ra.fraction, a.inertial_number, 2.0 * rb.time, rb.fraction, b.inertial_number);
+  print_check("real", a.time_check);
+  print_check("alpha 2", b.time_check);
+  // The check sees tau / alpha (measured: 21.6 and 13.6 wave times, both resolved) and the
+  // scaled run's hold, which relaxes (0.39); the real one's hold relaxes by less than 5 %.
+  ASSERT_TRUE(a.time_check.applies && b.time_check.applies);
+  EXPECT_EQ(a.time_check.times.size(), 1u);
+  ASSERT_EQ(b.time_check.times.size(), 2u);
+  EXPECT_DOUBLE_EQ(a.time_check.times[0].half_time, tau * std::log(2.0));
+  EXPECT_DOUBLE_EQ(b.time_check.times[0].half_time, 0.5 * tau * std::log(2.0));
+  EXPECT_EQ(b.time_check.times[1].source, "hold");
   for (const double t_real : {ra.time, 2.0 * rb.time}) {
     EXPECT_GT(t_real, tau);
     EXPECT_LT(t_real, 3.0 * tau);
@@ -290,6 +310,19 @@ TEST(MechanismSignature, DrainageWithPorePressureRelaxesOnHold) {
       "(T %.3g s, t1/2 %.3g s); F(0.3) %.4g / %.4g N; drag number %.3g\n",
       ratio, rb.fraction, rb.time, rp.fraction, rp.time, half_time(pore), base.grid_force.back(),
       pore.grid_force.back(), pore.drag_step_number);
+  // The drainage's Biot half-time estimate against the hold's measured half-time (measured:
+  // 0.168 ms against 0.244 ms). Within a factor 3: the estimate is a sphere's radial drainage,
+  // the bead is a compressed spheroid that drains through its free surface, and the hold's time
+  // includes the bead's inertial onset (the baseline's own T, ~0.4 wave times). At 1.5 and 2.2
+  // wave times the check says not resolved: at this k the drainage is as fast as the inertia.
+  print_check("drainage", pore.time_check);
+  ASSERT_EQ(pore.time_check.times.size(), 2u);
+  const double estimate = pore.time_check.times[0].half_time;
+  EXPECT_GT(estimate, half_time(pore) / 3.0);
+  EXPECT_LT(estimate, half_time(pore) * 3.0);
+  EXPECT_DOUBLE_EQ(pore.time_check.times[1].half_time, half_time(pore));
+  EXPECT_FALSE(pore.time_check.resolved);
+  EXPECT_FALSE(base.time_check.applies);
   EXPECT_LT(std::fabs(rb.fraction), 0.02);
   EXPECT_GT(rp.fraction, 0.2);
   EXPECT_GT(rp.fraction, 10.0 * std::fabs(rb.fraction));
