@@ -262,9 +262,11 @@ def time_scale_check(db, campaigns):
     con = sqlite3.connect("file:%s?mode=ro" % db, uri=True)
     marks = ",".join("?" * len(campaigns))
     checked, unresolved, least = con.execute(
-        "SELECT count(*), coalesce(sum(s.value < 10), 0), min(s.value) FROM result_scalars s "
-        "JOIN campaign_jobs cj ON cj.job_id = s.job_id JOIN campaigns c ON c.id = cj.campaign_id "
-        "WHERE s.name = 'time_scale_wave_times' AND c.name IN (%s)" % marks, campaigns).fetchone()
+        "SELECT count(u.value), coalesce(sum(u.value), 0), min(w.value) FROM campaigns c "
+        "JOIN campaign_jobs cj ON cj.campaign_id = c.id "
+        "JOIN result_scalars u ON u.job_id = cj.job_id AND u.name = 'time_scale_unresolved' "
+        "LEFT JOIN result_scalars w ON w.job_id = cj.job_id AND w.name = 'time_scale_wave_times' "
+        "WHERE c.name IN (%s)" % marks, campaigns).fetchone()
     con.close()
     return {"checked": checked, "unresolved": unresolved, "min_wave_times": least}
 

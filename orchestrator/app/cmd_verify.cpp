@@ -474,6 +474,38 @@ int run_verify(const VerifyArgs& args, const Context& context) {
       rows.push_back(std::move(row));
     }
     const Json mean = columns_json(all), mean_held = columns_json(held);
+    // The solver's time-scale check over the runs compared (docs/mechanisms.md §3).
+    store::TimeScaleSummary ts;
+    {
+      store::Database db = open_existing_database(context);
+      store::JobStore store(db);
+      for (const std::string& name : names) {
+        const store::TimeScaleSummary c =
+            store.time_scale_summary(resolve_campaign(store, name).id);
+        ts.checked += c.checked;
+        ts.unresolved += c.unresolved;
+        if (c.least && (!ts.least || *c.least < *ts.least)) ts.least = c.least;
+      }
+    }
+    const Json time_scale = {{"checked", ts.checked},
+                             {"unresolved", ts.unresolved},
+                             {"min_wave_times", ts.least ? Json(*ts.least) : Json()}};
+    std::ostringstream time_scale_words;
+    if (ts.unresolved > 0) {
+      time_scale_words << "**Time scale**: " << ts.unresolved << " of " << ts.checked
+                       << " realisations with " << mechanism
+                       << " on were not resolved at their time scale (least "
+                       << three(time_scale["min_wave_times"])
+                       << " wave times of the bead, docs/mechanisms.md §3): for them the "
+                          "solver's after is not that of the real protocol.\n\n";
+      std::cerr << "verify: " << ts.unresolved << " of " << ts.checked << " realisations with "
+                << mechanism << " on were not resolved at their time scale (docs/mechanisms.md "
+                << "§3)\n";
+    } else if (ts.checked > 0) {
+      time_scale_words << "Time scale: every one of the " << ts.checked << " realisations with "
+                       << mechanism << " on was resolved (least "
+                       << three(time_scale["min_wave_times"]) << " wave times of the bead).\n\n";
+    }
     // The re-diagnosis names a mechanism, "none", or nothing (null) when naming was not possible.
     const std::string left = verified.at("mechanism").is_string()
                                  ? verified.at("mechanism").get<std::string>()
@@ -486,7 +518,8 @@ int run_verify(const VerifyArgs& args, const Context& context) {
                                {"located_left", verified.at("located").size()},
                                {"rows", rows},
                                {"mean", mean},
-                               {"mean_held_out", mean_held}});
+                               {"mean_held_out", mean_held},
+                               {"time_scale", time_scale}});
     md << "Against `" << verified.value("campaign", std::string()) << "`: what the diagnosis still "
        << "finds with " << mechanism << " on: `" << left << "`, " << verified.at("located").size()
        << " located entries.\n\n"
@@ -513,7 +546,8 @@ int run_verify(const VerifyArgs& args, const Context& context) {
                             "in-sample check of them."
                           : " (fit): the solver fit's training data (its rate and bead size), in "
                             "sample; every other cell is held out from it.")
-       << "\n\n";
+       << "\n\n"
+       << time_scale_words.str();
   }
   diagnose::write_report_file(dir, "verification.json", out.dump(1) + "\n");
   diagnose::write_report_file(dir, "verification.md", md.str());
@@ -538,7 +572,8 @@ int run_verify(const VerifyArgs& args, const Context& context) {
                                                             {"mechanism_left", v["mechanism_left"]},
                                                             {"located_left", v["located_left"]},
                                                             {"mean", v["mean"]},
-                                                            {"mean_held_out", v["mean_held_out"]}});
+                                                            {"mean_held_out", v["mean_held_out"]},
+                                                            {"time_scale", v["time_scale"]}});
   }
   if (report.contains("model") && report["model"].is_object() && !parameter_sets.empty()) {
     report["model"]["stored_in_database"] = true;

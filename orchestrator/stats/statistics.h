@@ -63,9 +63,10 @@ std::optional<double> hertz_reduced_modulus(std::span<const double> strain,
 //   bead_diameter_m                                   (preparation)
 //   contact_share_{tt,tw,ww}_at_S                     (derived contact_force_shares at the
 //                                                      snapshot strain S requested in the config)
-//   time_scale_wave_times                             (derived time_scale_check.min_wave_times:
-//                                                      a mechanism's shortest half-time in the
-//                                                      bead's wave times; resolved at >= 10)
+//   time_scale_wave_times, time_scale_unresolved      (derived time_scale_check: a mechanism's
+//                                                      shortest half-time in the bead's wave
+//                                                      times, and 1 when the solver found it
+//                                                      not resolved)
 // Values the file does not have (null: a strain not reached) are left out.
 std::vector<std::pair<std::string, double>> table4_scalars(const ResultFile& result);
 

@@ -359,6 +359,22 @@ StateCounts JobStore::counts(std::int64_t campaign_id) {
   return c;
 }
 
+TimeScaleSummary JobStore::time_scale_summary(std::int64_t campaign_id) {
+  Statement q = db_.prepare(
+      "SELECT count(u.value), coalesce(sum(u.value), 0), min(w.value) FROM campaign_jobs cj "
+      "JOIN result_scalars u ON u.job_id = cj.job_id AND u.name = 'time_scale_unresolved' "
+      "LEFT JOIN result_scalars w ON w.job_id = cj.job_id AND w.name = 'time_scale_wave_times' "
+      "WHERE cj.campaign_id = ?1");
+  q.bind(1, campaign_id);
+  TimeScaleSummary out;
+  if (q.step()) {
+    out.checked = q.column_int64(0);
+    out.unresolved = q.column_int64(1);
+    if (!q.column_is_null(2)) out.least = q.column_double(2);
+  }
+  return out;
+}
+
 std::vector<JobRow> JobStore::jobs(std::int64_t campaign_id, std::optional<JobState> state) {
   Statement q = db_.prepare(
       "SELECT j.job_id, j.kind, j.seed, j.rate_mm_s, coalesce(j.protocol, ''), j.state, "

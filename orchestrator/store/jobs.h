@@ -196,6 +196,14 @@ enum class VerifyMode {
   kFull,     // the SHA-256 of every file (repair)
 };
 
+// The solver's time-scale check (docs/mechanisms.md §3) over a campaign's done realisations, from
+// the result scalars time_scale_unresolved and time_scale_wave_times: how many carry it, how many
+// it did not resolve, and the least margin.
+struct TimeScaleSummary {
+  std::int64_t checked = 0, unresolved = 0;
+  std::optional<double> least;
+};
+
 class JobStore {
  public:
   // `db` must be migrated (open_results_database) and outlive the store.
@@ -212,6 +220,7 @@ class JobStore {
   std::vector<JobRow> jobs(std::int64_t campaign_id, std::optional<JobState> state = {});
   // Bead jobs only, by rate.
   std::vector<GroupCounts> group_counts(std::int64_t campaign_id);
+  TimeScaleSummary time_scale_summary(std::int64_t campaign_id);
 
   // Claims up to `max` queued jobs of the campaign for `owner` in one transaction: each becomes
   // running with a new attempt. Jobs come in campaign order (a job this store re-queues comes

@@ -295,6 +295,10 @@ TEST_F(CalibrationCampaign, CalibratesAMechanismParameterOnTheSolver) {
                      "SELECT count(*) FROM result_scalars WHERE name = 'time_scale_wave_times' "
                      "AND value > 1000"),
             5);
+  EXPECT_EQ(count_in(m_db,
+                     "SELECT count(*) FROM result_scalars WHERE name = 'time_scale_unresolved' "
+                     "AND value = 0"),
+            5);
   std::set<double> objectives;
   for (const Json& p : q.at("points")) {
     ASSERT_EQ(p.at("status"), "evaluated") << p.dump();

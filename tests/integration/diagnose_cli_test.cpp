@@ -464,6 +464,11 @@ void DiagnoseCli::rate_stiffening_of_two_sizes() {
     // Three rates of two sizes: one cell the fit's own (50 mm/s, the larger bead), five held out,
     // each with the model's before and the solver's after.
     ASSERT_EQ(verified.at("rows").size(), 6u) << verified.dump();
+    // The solver's time-scale check over the runs with the mechanism on (every one carries it).
+    const Json& ts = verified.at("time_scale");
+    EXPECT_GT(ts.at("checked").get<int>(), 0) << ts.dump();
+    EXPECT_LE(ts.at("unresolved").get<int>(), ts.at("checked").get<int>()) << ts.dump();
+    EXPECT_TRUE(ts.at("min_wave_times").is_number()) << ts.dump();
     std::size_t training = 0;
     std::set<std::pair<double, double>> cells;  // (rate, bead size): the sizes are not mixed
     for (const Json& r : verified.at("rows")) {

@@ -63,6 +63,7 @@ TEST(TimeScaleCheckRun, AnUnresolvedMechanismTimeIsCountedLoggedAndStored) {
   const double margin = scalar(db, "time_scale_wave_times");
   EXPECT_GT(margin, 0.0);
   EXPECT_LT(margin, 1.0);  // 7 us against ~0.1 ms
+  EXPECT_EQ(scalar(db, "time_scale_unresolved"), 1.0);
   if (!::testing::Test::HasFailure()) fs::remove_all(dir);
 }
 
