@@ -107,7 +107,6 @@ struct Checked {
   bool retriable = true;
 };
 
-// The result of an attempt that exited 0, or why it is not one.
 // The solver's time-scale check (solver/protocol/bead_run.h, docs/mechanisms.md §3) when it
 // failed: a mechanism's half-time below ten of the bead's wave times, in words.
 std::optional<std::string> unresolved_time_scale(const nlohmann::json& derived) {
@@ -130,6 +129,7 @@ std::optional<std::string> unresolved_time_scale(const nlohmann::json& derived) 
       derived.value("time_scale", 1.0), items, threshold);
 }
 
+// The result of an attempt that exited 0, or why it is not one.
 Checked check_result(const store::Claim& claim, const fs::path& path) {
   Checked out;
   struct stat st {};

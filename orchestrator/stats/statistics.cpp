@@ -158,8 +158,9 @@ std::vector<std::pair<std::string, double>> table4_scalars(const ResultFile& r) 
     if (const auto it = r.derived.find("time_scale_check");
         it != r.derived.end() && it->is_object()) {
       add_number(out, *it, "min_wave_times", "time_scale_wave_times");
-      if (const auto r = it->find("resolved"); r != it->end() && r->is_boolean())
-        out.emplace_back("time_scale_unresolved", r->get<bool>() ? 0.0 : 1.0);
+      if (const auto resolved = it->find("resolved");
+          resolved != it->end() && resolved->is_boolean())
+        out.emplace_back("time_scale_unresolved", resolved->get<bool>() ? 0.0 : 1.0);
     }
     if (const auto it = r.derived.find("contact_force_shares");
         it != r.derived.end() && it->is_array()) {
