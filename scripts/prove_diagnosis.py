@@ -23,6 +23,7 @@ import shutil
 import sqlite3
 import subprocess
 import sys
+import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -284,7 +285,9 @@ def main():
     parser.add_argument("--bin", default=os.path.join(ROOT, "build/bin"))
     parser.add_argument("--workers", default="2")
     parser.add_argument("--only", nargs="*",
-                        help="run the campaigns of and diagnose only these sets")
+                        help="run the campaigns of and diagnose only these sets; their entries "
+                             "replace those in the output folder's proof.json of the same plan, "
+                             "the other sets' entries are kept")
     parser.add_argument("--no-run", action="store_true",
                         help="do not run the campaigns (they must be done already)")
     parser.add_argument("--verify", nargs="*", default=[],
@@ -348,6 +351,19 @@ def main():
             s["before_relative"] or float("nan"), s["after_relative"] or float("nan")),
             flush=True)
 
+    # --only updates those sets in the folder's proof.json of the same plan and keeps the others,
+    # so that the matrix stays the whole one (each set's entry says when it was diagnosed).
+    for r in results.values():
+        r["diagnosed"] = time.strftime("%Y-%m-%d")
+    summary_file = os.path.join(args.out, "proof.json")
+    if args.only and os.path.exists(summary_file):
+        with open(summary_file) as f:
+            earlier = json.load(f)
+        if earlier.get("plan") == args.plan:
+            kept = {n: r for n, r in earlier.get("sets", {}).items()
+                    if n not in results and n in plan["sets"]}
+            merged = dict(kept, **results)
+            results = {n: merged[n] for n in plan["sets"] if n in merged}
     labels = [m for m in MECHANISMS if any(r["truth"] == m for r in results.values())]
     named = sorted({r["named"] for r in results.values()} - set(MECHANISMS))
     columns = MECHANISMS + named
@@ -363,7 +379,7 @@ def main():
     summary = {"plan": args.plan, "sets": results, "matrix": matrix, "columns": columns,
                "correct": right, "total": len(results), "false_on_none": false_on_none,
                "halved": halved}
-    with open(os.path.join(args.out, "proof.json"), "w") as f:
+    with open(summary_file, "w") as f:
         json.dump(summary, f, indent=1)
 
     # A tie's name ("viscoelastic|drainage") inside a Markdown cell: its bar escaped.
@@ -379,7 +395,7 @@ def main():
               "|---|---|---|---|---|---|---|---|---|"]
     for r in results.values():
         solver = r.get("solver_after_relative")
-        ts = r["time_scale"]
+        ts = r.get("time_scale") or {"checked": 0}
         checked = "-" if not ts["checked"] else "%d / %d (%.2g)" % (
             ts["unresolved"], ts["checked"], ts["min_wave_times"])
         lines.append("| %s | %s | %d | %s | %.2f | %s (%.1f / %.1f) | %.3f -> %.3f; %.4f -> %.4f "
