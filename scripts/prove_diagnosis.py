@@ -20,7 +20,6 @@ import json
 import math
 import os
 import shutil
-import sqlite3
 import subprocess
 import sys
 import time
@@ -257,19 +256,21 @@ def summarise(report):
     }
 
 
-def time_scale_check(db, campaigns):
+def time_scale_check(args, campaigns):
     """The solver's time-scale check (docs/mechanisms.md section 3) over the campaigns'
-    realisations: how many carry it, how many it did not resolve, the smallest margin."""
-    con = sqlite3.connect("file:%s?mode=ro" % db, uri=True)
-    marks = ",".join("?" * len(campaigns))
-    checked, unresolved, least = con.execute(
-        "SELECT count(u.value), coalesce(sum(u.value), 0), min(w.value) FROM campaigns c "
-        "JOIN campaign_jobs cj ON cj.campaign_id = c.id "
-        "JOIN result_scalars u ON u.job_id = cj.job_id AND u.name = 'time_scale_unresolved' "
-        "LEFT JOIN result_scalars w ON w.job_id = cj.job_id AND w.name = 'time_scale_wave_times' "
-        "WHERE c.name IN (%s)" % marks, campaigns).fetchone()
-    con.close()
-    return {"checked": checked, "unresolved": unresolved, "min_wave_times": least}
+    realisations, as `tetragel status` reports it: how many carry it, how many it did not
+    resolve, the smallest margin."""
+    total = {"checked": 0, "unresolved": 0, "min_wave_times": None}
+    for campaign in campaigns:
+        ts = json.loads(run([args.bin + "/tetragel", "status", "--campaign", campaign,
+                             "--format", "json", "--db", args.db]))["time_scale"]
+        total["checked"] += ts["checked"]
+        total["unresolved"] += ts["unresolved"]
+        if ts["min_wave_times"] is not None:
+            least = total["min_wave_times"]
+            total["min_wave_times"] = ts["min_wave_times"] if least is None else min(
+                least, ts["min_wave_times"])
+    return total
 
 
 def correct(label, named):
@@ -333,7 +334,7 @@ def main():
         s.update({"set": name, "truth": spec["label"], "amplitude": spec["amplitude"],
                   "solver_after_relative": None,
                   "time_scale": time_scale_check(
-                      args.db, sorted({args.prefix + p["truth"] for p in spec["parts"]}))})
+                      args, sorted({args.prefix + p["truth"] for p in spec["parts"]}))})
         if name in args.verify and report.get("verification"):
             run([args.bin + "/tetragel", "verify", report_dir, "--db", args.db,
                  "--workers", args.workers, "--format", "json"])

@@ -72,6 +72,7 @@ int run_campaign_status(store::JobStore& store, const StatusArgs& args, Format f
                 {"failed"}},
                {}};
   const std::vector<store::GroupCounts> group_counts = store.group_counts(c.id);
+  const store::TimeScaleSummary time_scale = store.time_scale_summary(c.id);
   for (const store::GroupCounts& g : group_counts) {
     groups.rows.push_back(row_of(number(g.rate_mm_s, format), g.protocol, short_id(g.param_set_id),
                                  count(g.counts.total()), count(g.counts.queued),
@@ -141,6 +142,7 @@ int run_campaign_status(store::JobStore& store, const StatusArgs& args, Format f
                              {"aggregates", aggregates},
                              {"retries", c.record.retries},
                              {"on_failure", c.record.on_failure},
+                             {"time_scale", time_scale.json()},
                              {"groups", std::move(group_list)},
                              {"job_list", std::move(job_list)}};
     std::cout << doc.dump(2) << '\n';
@@ -163,6 +165,12 @@ int run_campaign_status(store::JobStore& store, const StatusArgs& args, Format f
             << n.queued << " queued; aggregates " << aggregates
             << "; failure policy: " << c.record.retries << " retries, " << c.record.on_failure
             << "\n";
+  if (time_scale.checked > 0) {
+    std::cout << "time-scale check (docs/mechanisms.md §3): " << time_scale.unresolved << " of "
+              << time_scale.checked << " realisations with a mechanism not resolved";
+    if (time_scale.least) std::cout << ", least " << *time_scale.least << " wave times of the bead";
+    std::cout << '\n';
+  }
   if (!groups.rows.empty()) {
     std::cout << '\n';
     print(std::cout, groups, format);

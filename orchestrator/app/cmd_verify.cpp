@@ -479,17 +479,10 @@ int run_verify(const VerifyArgs& args, const Context& context) {
     {
       store::Database db = open_existing_database(context);
       store::JobStore store(db);
-      for (const std::string& name : names) {
-        const store::TimeScaleSummary c =
-            store.time_scale_summary(resolve_campaign(store, name).id);
-        ts.checked += c.checked;
-        ts.unresolved += c.unresolved;
-        if (c.least && (!ts.least || *c.least < *ts.least)) ts.least = c.least;
-      }
+      for (const std::string& name : names)
+        ts.add(store.time_scale_summary(resolve_campaign(store, name).id));
     }
-    const Json time_scale = {{"checked", ts.checked},
-                             {"unresolved", ts.unresolved},
-                             {"min_wave_times", ts.least ? Json(*ts.least) : Json()}};
+    const Json time_scale = ts.json();
     std::ostringstream time_scale_words;
     if (ts.unresolved > 0) {
       time_scale_words << "**Time scale**: " << ts.unresolved << " of " << ts.checked

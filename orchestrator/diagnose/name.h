@@ -130,16 +130,16 @@ struct SetReference {
   std::optional<double> age_days;  // mean age, when ages are given
 };
 
+// The name of drainage's and viscoelastic bonds' third parameter, B, fitted only on sets with
+// holds (absent otherwise).
+inline constexpr const char* kHoldRelaxationParameter = "B";
+
 // The surrogate's change of a hold's ln F(t_c)/F(t0) against the baseline's, for a bead loaded
 // to `strain` at the context's rate and held for `duration_s`: the relaxation mechanisms
 // (drainage, viscoelastic: a standard-linear-solid reading of their rate factor, the excess over
 // the relaxed limit decaying as exp(-t / t_relax), times 1 - B (1 - exp(-t / t_relax)) with B the
 // third parameter when given: a relaxation on hold with the same time that the loading's
 // stiffening does not imply); 0 for the others.
-// The name of drainage's and viscoelastic bonds' third parameter, B, fitted only on sets with
-// holds (absent otherwise).
-inline constexpr const char* kHoldRelaxationParameter = "B";
-
 double predict_hold_log_shift(Mechanism mechanism, const std::vector<double>& parameters,
                               double strain, double duration_s, const ReplicateContext& context,
                               const SetReference& reference);

@@ -359,6 +359,18 @@ StateCounts JobStore::counts(std::int64_t campaign_id) {
   return c;
 }
 
+void TimeScaleSummary::add(const TimeScaleSummary& other) {
+  checked += other.checked;
+  unresolved += other.unresolved;
+  if (other.least && (!least || *other.least < *least)) least = other.least;
+}
+
+nlohmann::json TimeScaleSummary::json() const {
+  return {{"checked", checked},
+          {"unresolved", unresolved},
+          {"min_wave_times", least ? nlohmann::json(*least) : nlohmann::json()}};
+}
+
 TimeScaleSummary JobStore::time_scale_summary(std::int64_t campaign_id) {
   Statement q = db_.prepare(
       "SELECT count(u.value), coalesce(sum(u.value), 0), min(w.value) FROM campaign_jobs cj "

@@ -202,6 +202,9 @@ enum class VerifyMode {
 struct TimeScaleSummary {
   std::int64_t checked = 0, unresolved = 0;
   std::optional<double> least;
+  void add(const TimeScaleSummary& other);  // several campaigns' realisations together
+  // {"checked", "unresolved", "min_wave_times" (null when none was checked)}
+  nlohmann::json json() const;
 };
 
 class JobStore {

@@ -7,21 +7,23 @@
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
-#include <sqlite3.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <thread>
 #include <utility>
 
 #include "tests/support/process.h"
+#include "tests/support/sqlite_query.h"
 #include "tests/support/truth_curve.h"
 
 namespace tetragel {
@@ -38,23 +40,10 @@ using test::read_text;
 using test::spawn;
 using test::wait_for;
 
-// A count from a database another process is writing (read-only, WAL readers do not block it).
+// A count from a database another process is writing; -1 when it cannot be read.
 std::int64_t count_in(const fs::path& db, const std::string& sql) {
-  sqlite3* handle = nullptr;
-  if (sqlite3_open_v2(db.c_str(), &handle, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) {
-    sqlite3_close(handle);
-    return -1;
-  }
-  sqlite3_busy_timeout(handle, 2000);
-  sqlite3_stmt* q = nullptr;
-  std::int64_t n = -1;
-  if (sqlite3_prepare_v2(handle, sql.c_str(), -1, &q, nullptr) == SQLITE_OK &&
-      sqlite3_step(q) == SQLITE_ROW) {
-    n = sqlite3_column_int64(q, 0);
-  }
-  sqlite3_finalize(q);
-  sqlite3_close(handle);
-  return n;
+  const std::optional<double> n = test::query_number(db, sql);
+  return n ? static_cast<std::int64_t>(*n) : -1;
 }
 
 constexpr double kTrueH11 = 233.0, kTrueSmax = 2.10;

@@ -2,9 +2,9 @@
 // campaign: a rate sweep whose one job runs 100 x faster than its real rate (simulated_rate_mm_s)
 // with a Maxwell element of tau = 1 ms, whose half-time at that scale (tau ln 2 / 100 = 7 us) is a
 // fraction of the small bead's wave time (~0.1 ms). The run must finish, count the job in its
-// summary, name it in the campaign log, and store the check's margin as a result scalar.
+// summary, name it in the campaign log, store the check's margin as a result scalar, and
+// `tetragel status` must count it.
 #include <gtest/gtest.h>
-#include <sqlite3.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -13,6 +13,7 @@
 #include <string>
 
 #include "tests/support/process.h"
+#include "tests/support/sqlite_query.h"
 
 namespace tetragel {
 namespace {
@@ -21,19 +22,8 @@ namespace fs = std::filesystem;
 using Json = nlohmann::json;
 
 double scalar(const fs::path& db, const std::string& name) {
-  sqlite3* handle = nullptr;
-  double value = -1.0;
-  if (sqlite3_open_v2(db.c_str(), &handle, SQLITE_OPEN_READONLY, nullptr) == SQLITE_OK) {
-    sqlite3_stmt* q = nullptr;
-    const std::string sql = "SELECT value FROM result_scalars WHERE name = ?";
-    if (sqlite3_prepare_v2(handle, sql.c_str(), -1, &q, nullptr) == SQLITE_OK) {
-      sqlite3_bind_text(q, 1, name.c_str(), -1, SQLITE_TRANSIENT);
-      if (sqlite3_step(q) == SQLITE_ROW) value = sqlite3_column_double(q, 0);
-    }
-    sqlite3_finalize(q);
-  }
-  sqlite3_close(handle);
-  return value;
+  return test::query_number(db, "SELECT value FROM result_scalars WHERE name = ?1", name)
+      .value_or(-1.0);
 }
 
 TEST(TimeScaleCheckRun, AnUnresolvedMechanismTimeIsCountedLoggedAndStored) {
@@ -64,6 +54,14 @@ TEST(TimeScaleCheckRun, AnUnresolvedMechanismTimeIsCountedLoggedAndStored) {
   EXPECT_GT(margin, 0.0);
   EXPECT_LT(margin, 1.0);  // 7 us against ~0.1 ms
   EXPECT_EQ(scalar(db, "time_scale_unresolved"), 1.0);
+  // tetragel status carries the campaign's count.
+  const test::Exit status = test::run_in(
+      dir, {bin, "status", "--campaign", "fast-maxwell", "--format", "json", "--db", db.string()});
+  ASSERT_EQ(status.code, 0) << status.err;
+  const Json ts = Json::parse(status.out).at("time_scale");
+  EXPECT_EQ(ts.at("checked"), 1) << ts.dump();
+  EXPECT_EQ(ts.at("unresolved"), 1) << ts.dump();
+  EXPECT_DOUBLE_EQ(ts.at("min_wave_times").get<double>(), margin);
   if (!::testing::Test::HasFailure()) fs::remove_all(dir);
 }
 

@@ -1,0 +1,33 @@
+#pragma once
+// One number from a results database that another process may be writing: opened read-only
+// (WAL readers do not block the writer), with a busy timeout; for integration tests' checks of
+// what the real binaries stored.
+#include <sqlite3.h>
+
+#include <filesystem>
+#include <optional>
+#include <string>
+
+namespace tetragel::test {
+
+// The first column of the first row of `sql` (its ?1 bound to `text` when given); nullopt when
+// the file cannot be opened, the statement fails or gives no row, or the value is NULL.
+inline std::optional<double> query_number(const std::filesystem::path& db, const std::string& sql,
+                                          const std::optional<std::string>& text = {}) {
+  sqlite3* handle = nullptr;
+  std::optional<double> value;
+  if (sqlite3_open_v2(db.c_str(), &handle, SQLITE_OPEN_READONLY, nullptr) == SQLITE_OK) {
+    sqlite3_busy_timeout(handle, 2000);
+    sqlite3_stmt* q = nullptr;
+    if (sqlite3_prepare_v2(handle, sql.c_str(), -1, &q, nullptr) == SQLITE_OK) {
+      if (text) sqlite3_bind_text(q, 1, text->c_str(), -1, SQLITE_TRANSIENT);
+      if (sqlite3_step(q) == SQLITE_ROW && sqlite3_column_type(q, 0) != SQLITE_NULL)
+        value = sqlite3_column_double(q, 0);
+    }
+    sqlite3_finalize(q);
+  }
+  sqlite3_close(handle);
+  return value;
+}
+
+}  // namespace tetragel::test
