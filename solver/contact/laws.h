@@ -281,4 +281,51 @@ inline Vec3 pore_pressure_force(double vi, double vj, double pi_over_phi2, doubl
   return d * (-vi * vj * (pi_over_phi2 + pj_over_phi2) * pore_kernel_gradient_over_r(r, support));
 }
 
+// ---- drainage, Biot pore fluid: a pore pressure that diffuses through the whole assembly --------
+// The water as a continuum filling the pores of the particle assembly (docs/mechanisms.md §2,
+// "The Biot pore fluid"). Every sphere row i (water and network) is an SPH particle of volume V_i
+// with the kernel volume fraction phi_i = sum_j V_j W(r_ij, h_ij) above (h_ij = f_p (r_i + r_j)),
+// its reference phi0_i (the prepared bead) and a fluid content zeta_i (volume of fluid gained per
+// volume of mixture, 0 in the prepared bead). Biot's linear law with incompressible constituents,
+// the compaction phi / phi0 - 1 standing for the volumetric strain -eps_v:
+//   p_i = M (phi_i / phi0_i - 1 + zeta_i),
+// M the Biot modulus (a penalty for the water's incompressibility). Darcy's law, q = -(k/mu) grad
+// p, and the fluid's mass balance, d zeta / dt = -div q, give in SPH form (Brookshaw's Laplacian)
+//   d zeta_i / dt = (k/mu) sum_j Omega_j 2 (p_i - p_j) r_ij^2 / (r_ij^2 + eta_ij^2) W'(r_ij) /
+//   r_ij,
+// Omega_j = V_j / phi_j the mixture volume of j, eta_ij = 0.1 h_ij; pairwise Omega_i dzeta_i =
+// -Omega_j dzeta_j, so the fluid is conserved except where it leaves the bead: a row at the free
+// surface is drained, p_i = 0 (zeta_i set to match). The pressure acts on the mixture as the body
+// force -grad p (Terzaghi's effective stress: the assembly carries the rest), in the symmetric SPH
+// form of the pore pressure above with p on every row:
+//   F_ij (on i) = -V_i V_j (p_i / phi_i^2 + p_j / phi_j^2) W'(r_ij) (x_i - x_j) / r_ij,
+// central and equal and opposite; at fixed zeta it derives from U = sum_i V_i e_i(phi_i),
+//   e_i(phi) = M [ln(phi / phi0) / phi0 + (1 - zeta) (1 / phi - 1 / phi0)]   (de/dphi = p / phi^2).
+// With the assembly's drained modulus M_d the consolidation coefficient is
+// c = k / (mu (1 / M + 1 / M_d)): t_d ~ L^2 / c, with the square of the drainage length and 1 / k.
+struct BiotParams {
+  double permeability;  // k [m^2]
+  double viscosity;     // mu [Pa s]
+  double modulus;       // M [Pa]
+  double range_factor;  // f_p: kernel support h = f_p (r_i + r_j) [-]
+};
+
+inline constexpr double kBiotLaplacianSoftening = 0.01;  // eta^2 / h^2 of the Laplacian
+
+inline double biot_pressure(const BiotParams& p, double phi, double phi0, double zeta) {
+  return p.modulus * (phi / phi0 - 1.0 + zeta);
+}
+
+// e(phi) [Pa] at fixed zeta: the energy of row i is V_i e(phi_i); de/dphi = p / phi^2.
+inline double biot_energy_density(const BiotParams& p, double phi, double phi0, double zeta) {
+  return p.modulus * (std::log(phi / phi0) / phi0 + (1.0 - zeta) * (1.0 / phi - 1.0 / phi0));
+}
+
+// The pair's Laplacian factor 2 r^2 / (r^2 + eta^2) W'(r) / r [1/m^5], <= 0.
+inline double biot_laplacian_factor(double r, double support) {
+  const double r2 = r * r;
+  return 2.0 * r2 / (r2 + kBiotLaplacianSoftening * support * support) *
+         pore_kernel_gradient_over_r(r, support);
+}
+
 }  // namespace tetragel::contact

@@ -603,6 +603,16 @@ std::vector<double> System::pore_volume_fractions() const {
 }
 
 double System::pore_energy() const {
+  if (pore_fluid) {  // the Biot pore fluid's, at the fluid content of the last evaluation
+    const std::vector<double>& phi = pore_fluid_.phi;
+    if (pore_fluid_reference.size() != phi.size()) return 0.0;
+    double u = 0.0;
+    for (std::size_t i = 0; i < phi.size(); ++i)
+      u += sphere_volume(spheres.radius[i]) *
+           contact::biot_energy_density(pore_fluid->params, phi[i], pore_fluid_reference[i],
+                                        pore_fluid_content[i]);
+    return u;
+  }
   if (models.drainage != DrainageKind::kDarcy || !drainage.pore_pressure) return 0.0;
   const std::vector<double> phi = pore_volume_fractions();
   if (pore_reference.size() != phi.size()) return 0.0;  // not recorded yet: the reference state
@@ -644,6 +654,7 @@ void System::compute_forces() {
     drainage_coefficients(*this, pair_scratch_);
     if (drainage.pore_pressure) pore_pressure_forces(*this, pair_scratch_);
   }
+  if (pore_fluid) pore_fluid_forces();
 }
 
 }  // namespace tetragel

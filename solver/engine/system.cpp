@@ -19,6 +19,7 @@ std::vector<double> reach_factors(const System& s) {
     if (drainage && s.pair[k].drainage) f[k] = std::max(f[k], s.drainage.params.range_factor);
     if (drainage && s.pair[k].pore && s.drainage.pore_pressure)
       f[k] = std::max(f[k], s.drainage.pore_pressure->range_factor);
+    if (s.pore_fluid) f[k] = std::max(f[k], s.pore_fluid->params.range_factor);
   }
   return f;
 }
@@ -340,6 +341,7 @@ void System::step() {
   for (const Wall& w : walls)
     rebuild = rebuild || norm2(w.point - w.point_at_build) > 0.25 * skin * skin;
   if (rebuild) rebuild_neighbors();
+  advance_pore_fluid();  // the fluid content over the step, at the rate of its start
   compute_forces();
   if (external_forces) external_forces(*this);
   reduce_members();
@@ -460,6 +462,12 @@ void System::check_health() const {
              std::to_string(dn / sp.radius[i]) + " of its radius");
     }
   }
+  if (pore_fluid && pore_fluid_.stats.diffusion_number > kPoreFluidMaxDiffusionNumber)
+    fail("the Biot pore fluid's diffusion number dt (k/mu) M sum Omega |L| = " +
+         std::to_string(pore_fluid_.stats.diffusion_number) + " exceeds " +
+         std::to_string(kPoreFluidMaxDiffusionNumber) +
+         " (its explicit update would oscillate): lower the permeability (x time_scale) or the "
+         "Biot modulus (docs/mechanisms.md §2)");
   const double drag = drag_step_number();
   if (drag > limits.max_drag_step)
     fail("the drainage drag's step number dt x drag coefficient / mass = " + std::to_string(drag) +

@@ -42,6 +42,27 @@ struct DrainageSettings {
   std::optional<contact::PorePressureParams> pore_pressure;
 };
 
+// The Biot pore fluid (laws.h, docs/mechanisms.md §2): the water as a continuum in the pores of the
+// whole assembly, with a pore pressure on every sphere row that diffuses by Darcy's law and drains
+// at the bead's free surface. The surface is found as for a star-shaped body: the directions from
+// the rows' centroid are binned (2 m^2 bins equal in area, m ~ (N^(2/3) / 2)^(1/2), a few surface
+// rows each), and a row within surface_depth_factor x the largest radius of its bin's outermost
+// row is at the surface, unless its kernel reaches a wall (the walls are impermeable platens).
+struct PoreFluidSettings {
+  contact::BiotParams params{1.0, 1.0, 1.0, 1.5};
+  double surface_depth_factor = 2.0;
+};
+
+// The Biot pore fluid's state summary at the last force evaluation.
+struct PoreFluidStats {
+  std::size_t drained_rows = 0;    // rows at the free surface (p = 0)
+  double diffusion_number = 0.0;   // max over rows of dt (k/mu) M sum_j Omega_j |L_ij|: < 0.5
+  double mean_pressure = 0.0;      // mixture-volume mean of p over the rows [Pa]
+  double mean_abs_pressure = 0.0;  // ... of |p| [Pa]
+  double max_pressure = 0.0;       // [Pa]
+  double drained_volume = 0.0;     // fluid that has left through the surface since enabled [m^3]
+};
+
 // What a neighbour-list entry's contact needs that depends only on its two spheres, computed
 // at each list build so the pair loop does no division for it.
 struct EntryConstants {
@@ -140,7 +161,8 @@ class System {
   contact::ModelSelection models;
   BodyForces body_forces;
   SafetyLimits limits;
-  DrainageSettings drainage;  // used when models.drainage is kDarcy
+  DrainageSettings drainage;                    // used when models.drainage is kDarcy
+  std::optional<PoreFluidSettings> pore_fluid;  // the Biot pore fluid, on when set
 
   // Forces a protocol adds on top of the contact laws (e.g. the precompaction shell), applied
   // after every force evaluation to spheres' force arrays. Empty by default.
@@ -170,6 +192,15 @@ class System {
   void enable_maxwell(SpeciesIndex a, SpeciesIndex b, const contact::MaxwellParams& p);
   // Darcy drag between the fluid species' spheres and the network species' spheres.
   void enable_drainage(const DrainageSettings& d);
+  // The Biot pore fluid on every sphere row (its kernel widens the list for every species pair).
+  void enable_pore_fluid(const PoreFluidSettings& p);
+  // Its state per row: fluid content zeta (0 in the reference state) and reference phi0, recorded
+  // at the first force evaluation after enable_pore_fluid(); the pressure p of the last evaluation.
+  std::vector<double> pore_fluid_content, pore_fluid_reference;
+  const std::vector<double>& pore_fluid_pressure() const { return pore_fluid_.pressure; }
+  PoreFluidStats pore_fluid_stats() const { return pore_fluid_.stats; }
+  // check_health() refuses a larger diffusion number (the explicit update would oscillate).
+  static constexpr double kPoreFluidMaxDiffusionNumber = 0.5;
   // Rebuilds the neighbour list now (histories carried), e.g. after a mechanism widened a range.
   void refresh_neighbors() { rebuild_neighbors(); }
   // Largest dt * (drag coefficient sum) / mass over the bodies (0 without drainage): above ~1 the
@@ -234,6 +265,24 @@ class System {
     DragSolveStats stats;
   };
   DragLinks drag_;
+  // The Biot pore fluid's pass (solver/engine/pore_fluid.cpp): pressures and forces at each force
+  // evaluation, and the fluid content's rate, integrated by advance_pore_fluid() once per step.
+  struct PoreFluidScratch {
+    struct Pair {
+      std::uint32_t i, j;
+      Vec3 d;            // x_i - x_j
+      double gradient;   // W'(r) / r
+      double laplacian;  // the Laplacian factor (laws.h)
+    };
+    std::vector<Pair> pairs;  // the list's pairs within the kernel support
+    std::vector<double> volume, phi, pressure, rate, big_p, diagonal;
+    std::vector<char> drained;
+    std::vector<double> bin_reach;  // the outermost centroid distance of each direction bin
+    PoreFluidStats stats;
+  };
+  PoreFluidScratch pore_fluid_;
+  void pore_fluid_forces();
+  void advance_pore_fluid();
   double wall_work_ = 0.0;
   std::uint64_t epoch_ = 0;
   PairLoopScratch pair_scratch_;

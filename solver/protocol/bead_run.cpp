@@ -202,10 +202,21 @@ RunSpec parse_run(const Json& in, const std::string& source) {
     m.permeability = d.at("permeability_m2");
     m.viscosity = d.value("viscosity_pa_s", m.viscosity);
     m.drag_range_factor = d.value("range_factor", m.drag_range_factor);
+    m.drainage_model = d.value("model", m.drainage_model);
+    if (m.drainage_model == "biot" && !d.contains("bulk_modulus_pa"))
+      reject(source, "/mechanisms/drainage/bulk_modulus_pa", "required",
+             "the Biot pore fluid (model \"biot\") needs its Biot modulus bulk_modulus_pa");
+    if (m.drainage_model == "biot" && d.contains("range_factor"))
+      reject(source, "/mechanisms/drainage/range_factor", "not-applicable",
+             "range_factor is the interphase drag's range; the Biot pore fluid uses "
+             "pressure_range_factor");
     if (d.contains("bulk_modulus_pa")) {
       m.pore_pressure = true;
       m.pore_bulk_modulus = d.at("bulk_modulus_pa");
-      m.pore_range_factor = d.value("pressure_range_factor", m.pore_range_factor);
+      // The Biot pore fluid's Laplacian needs a kernel of several spacings (docs/mechanisms.md).
+      const double default_range =
+          m.drainage_model == "biot" ? kBiotPressureRangeFactor : m.pore_range_factor;
+      m.pore_range_factor = d.value("pressure_range_factor", default_range);
     }
   }
   if (mech.contains("maxwell")) {
@@ -264,7 +275,11 @@ RunSpec parse_run(const Json& in, const std::string& source) {
     s.resolved["protocol"]["pre_compression_mm_s"] = q.pre_compression_rate * 1e3;
   if (!s.packing_file.empty()) s.resolved["packing_file"] = s.packing_file;
   // Only when given: a run without mechanisms keeps the identity (hash) it had before them.
-  if (m.drainage)
+  if (m.drainage && m.drainage_model == "biot")
+    s.resolved["mechanisms"]["drainage"] = {{"model", m.drainage_model},
+                                            {"permeability_m2", m.permeability},
+                                            {"viscosity_pa_s", m.viscosity}};
+  else if (m.drainage)  // the interphase drag keeps the identity it had before "model"
     s.resolved["mechanisms"]["drainage"] = {{"permeability_m2", m.permeability},
                                             {"viscosity_pa_s", m.viscosity},
                                             {"range_factor", m.drag_range_factor}};
@@ -489,7 +504,12 @@ void enable_mechanisms(System& sys, const RunSpec& spec) {
       sys.enable_maxwell(a, b, {k, m.maxwell_relaxation_time / alpha});
     }
   }
-  if (m.drainage) {
+  if (m.drainage && m.drainage_model == "biot") {
+    // The same time scaling: t_d ~ L^2 mu (1/M + 1/M_d) / k.
+    PoreFluidSettings p;
+    p.params = {m.permeability * alpha, m.viscosity, m.pore_bulk_modulus, m.pore_range_factor};
+    sys.enable_pore_fluid(p);
+  } else if (m.drainage) {
     // The drainage time ~ L^2 (mu / k) / M: dividing it by alpha multiplies k by alpha.
     DrainageSettings d;
     d.fluid = kWater;
@@ -583,6 +603,8 @@ ProtocolResult run_protocol(System& sys, const RunSpec& spec_in,
       throw std::runtime_error(std::string(e.what()) + " (protocol phase " + std::to_string(phase) +
                                ", strain " + std::to_string(eps) + ")");
     }
+    res.pore_fluid_diffusion_max =
+        std::max(res.pore_fluid_diffusion_max, sys.pore_fluid_stats().diffusion_number);
     const double f = top.force.z;  // particles push the upper wall up
     const double width = lateral_width(sys);
     if (!contact && f > 0.0) {
@@ -602,6 +624,12 @@ ProtocolResult run_protocol(System& sys, const RunSpec& spec_in,
     res.bottom_force.push_back(-bottom.force.z);
     res.strain.push_back(eps);
     res.lateral_width.push_back(width);
+    if (sys.pore_fluid) {
+      const PoreFluidStats pf = sys.pore_fluid_stats();
+      res.pore_pressure_mean.push_back(pf.mean_pressure);
+      res.pore_pressure_abs_mean.push_back(pf.mean_abs_pressure);
+      res.pore_fluid_drained.push_back(pf.drained_volume);
+    }
     res.phase.push_back(phase);
     if (phase == 1) {
       while (next_snapshot < snaps.size() && eps >= snaps[next_snapshot]) {
@@ -681,6 +709,7 @@ ProtocolResult run_protocol(System& sys, const RunSpec& spec_in,
     const double pressure = f_max / (0.25 * M_PI * res.initial_width * res.initial_width);
     res.inertial_number = q.rate / res.initial_height * 2.0 * r * std::sqrt(rho / pressure);
   }
+  res.pore_fluid = sys.pore_fluid_stats();
   res.drag_step_number = sys.drag_step_number();
   res.drag_solve = sys.drag_solve_stats();  // counted since enable_mechanisms switched it on
   if (spec.mechanisms.maxwell || spec.mechanisms.drainage) {
@@ -850,6 +879,11 @@ void write_result(const std::string& path, const RunSpec& spec, std::uint64_t se
     f.write("/series/strain", r.strain, {t});
     f.write("/series/lateral_width", r.lateral_width, {t});
     f.write("/series/phase", r.phase, {t});
+    if (!r.pore_pressure_mean.empty()) {  // the Biot pore fluid (drainage model "biot")
+      f.write("/series/pore_pressure_mean", r.pore_pressure_mean, {t});
+      f.write("/series/pore_pressure_abs_mean", r.pore_pressure_abs_mean, {t});
+      f.write("/series/pore_fluid_drained_volume", r.pore_fluid_drained, {t});
+    }
     f.create_group("/curve");
     f.write("/curve/strain", r.grid_strain, {r.grid_strain.size()});
     f.write("/curve/force", r.grid_force, {r.grid_force.size()});
@@ -892,7 +926,13 @@ void write_result(const std::string& path, const RunSpec& spec, std::uint64_t se
                                      {"resolved", c.resolved},
                                      {"resolved_at_wave_times", kResolvedWaveTimes}};
     }
-    if (spec.mechanisms.drainage) {
+    if (spec.mechanisms.drainage && spec.mechanisms.drainage_model == "biot") {
+      derived["pore_fluid"] = {{"drained_rows", r.pore_fluid.drained_rows},
+                               {"drained_volume_m3", r.pore_fluid.drained_volume},
+                               {"mean_pressure_pa", r.pore_fluid.mean_pressure},
+                               {"max_pressure_pa", r.pore_fluid.max_pressure},
+                               {"diffusion_number_max", r.pore_fluid_diffusion_max}};
+    } else if (spec.mechanisms.drainage) {
       derived["drag_step_number"] = r.drag_step_number;
       derived["drag_solve_iterations"] = {{"mean", r.drag_solve.mean_iterations()},
                                           {"max", r.drag_solve.max_iterations}};

@@ -46,11 +46,20 @@ struct ProtocolSpec {
 
 // Mechanisms of docs/mechanisms.md (off by default), switched on for the protocol only: the
 // packing is prepared without them, so the same seed gives the same prepared bead either way.
+// The Biot pore fluid's default kernel support / (r_i + r_j): its SPH Laplacian of a quadratic
+// field is 0.36 of the exact one at 1.5 (the pore pressure's default), 0.84 at 2, 0.94 at 2.5.
+inline constexpr double kBiotPressureRangeFactor = 2.5;
+
 struct MechanismSpec {
   bool drainage = false;
   double permeability = 0.0;       // k [m^2]
   double viscosity = 1.0e-3;       // mu [Pa s] (water at 20 C)
   double drag_range_factor = 2.0;  // drag range / (r_water + r_tetrapod)
+  // "interphase": the Darcy drag between the water spheres and the network, with the optional
+  // pore pressure below; "biot": the water as a continuum pore fluid of the whole assembly, its
+  // pressure diffusing by Darcy's law and drained at the free surface (pore_bulk_modulus is then
+  // the Biot modulus, required; the drag's range is not used).
+  std::string drainage_model = "interphase";
   bool pore_pressure = false;      // the water's equation of state (needs drainage)
   double pore_bulk_modulus = 0.0;  // K [Pa]
   double pore_range_factor = 1.5;  // kernel support / (r_i + r_j)
@@ -163,7 +172,10 @@ TimeScaleCheck time_scale_check(const MechanismSpec& m, double initial_height, d
 
 struct ProtocolResult {
   std::vector<double> time, top_z, bottom_z, force, bottom_force, strain, lateral_width;
-  std::vector<std::int64_t> phase;              // 0 approach, 1 loading, 2 unloading, 3 hold
+  std::vector<std::int64_t> phase;  // 0 approach, 1 loading, 2 unloading, 3 hold
+  // The Biot pore fluid's mixture-volume means of p and |p| [Pa], and the fluid drained through
+  // the free surface since the protocol started [m^3] (empty without it).
+  std::vector<double> pore_pressure_mean, pore_pressure_abs_mean, pore_fluid_drained;
   double contact_time = 0;                      // strain origin
   double initial_height = 0;                    // bead height at the strain origin [m]
   double initial_width = 0;                     // lateral width at the strain origin [m]
@@ -182,7 +194,9 @@ struct ProtocolResult {
   double inertial_number = 0.0;
   double drag_step_number = 0.0;  // System::drag_step_number() at the end (0 without drainage)
   DragSolveStats drag_solve;      // the implicit drag's solves over the protocol
-  TimeScaleCheck time_check;      // the mechanisms' times against the bead's wave time
+  PoreFluidStats pore_fluid;      // the Biot pore fluid at the end (drainage model "biot")
+  double pore_fluid_diffusion_max = 0.0;  // its largest diffusion number over the protocol
+  TimeScaleCheck time_check;              // the mechanisms' times against the bead's wave time
 };
 
 ProtocolResult run_protocol(System& system, const RunSpec& spec,
