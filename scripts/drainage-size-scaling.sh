@@ -5,7 +5,7 @@
 # permeabilities and without the mechanism; then scripts/drainage_size_scaling.py fits each hold.
 # Usage: scripts/drainage-size-scaling.sh [OUT_DIR]   (default results/drainage-size-scaling)
 # Environment: SEEDS (default "1 2 3"), RATIOS ("0.55 0.7"), PERMEABILITIES ("1.2e-12 1.2e-13"),
-# HOLD_S (0.02), JOBS (2), SOLVER (build/bin/tetragel-solver), MODEL and MODULUS (below).
+# HOLD_S (0.02), RATE_MM_S (60), JOBS (2), SOLVER (build/bin/tetragel-solver), MODEL and MODULUS (below).
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
 out="${1:-$here/results/drainage-size-scaling}"
@@ -14,6 +14,7 @@ seeds="${SEEDS:-1 2 3}"
 ratios="${RATIOS:-0.55 0.7}"
 perms="${PERMEABILITIES:-1.2e-12 1.2e-13}"
 hold="${HOLD_S:-0.02}"
+rate="${RATE_MM_S:-60}"
 jobs="${JOBS:-2}"
 # MODEL=biot: the Biot pore fluid (docs/mechanisms.md §2) instead of the interphase drag;
 # MODULUS: the pore pressure's K, or the Biot modulus M (default 1e6 Pa).
@@ -28,8 +29,8 @@ for ratio in $ratios; do
     cfg="$out/run-$ratio-$k.json"
     mech=""
     [ "$k" != none ] && mech=",\"mechanisms\":{\"drainage\":{$model\"permeability_m2\":$k,\"bulk_modulus_pa\":$modulus}}"
-    printf '{"preset":"small","lambda":2.0,"diameter_ratio":%s,"protocol":{"kind":"relaxation","rate_mm_s":60.0,"target_strain":0.3,"hold_time_s":%s,"sample_strain":0.002}%s,"output":{"snapshot_strains":[]}}\n' \
-      "$ratio" "$hold" "$mech" > "$cfg"
+    printf '{"preset":"small","lambda":2.0,"diameter_ratio":%s,"protocol":{"kind":"relaxation","rate_mm_s":%s,"target_strain":0.3,"hold_time_s":%s,"sample_strain":0.002}%s,"output":{"snapshot_strains":[]}}\n' \
+      "$ratio" "$rate" "$hold" "$mech" > "$cfg"
     for seed in $seeds; do
       h5="$out/$ratio-$k-$seed.h5"
       [ -f "$h5" ] || echo "$cfg $seed $h5" >> "$list"

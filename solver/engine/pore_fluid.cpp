@@ -28,9 +28,49 @@ void System::enable_pore_fluid(const PoreFluidSettings& p) {
   if (!(p.surface_depth_factor > 0.0) || !std::isfinite(p.surface_depth_factor))
     throw std::invalid_argument("Biot pore fluid: surface depth factor > 0 required");
   pore_fluid = p;
-  pore_fluid_content.clear();  // the reference and the content are recorded at the next evaluation
+  pore_fluid_content.clear();  // the reference, content and surface: at the next evaluation
   pore_fluid_reference.clear();
+  pore_fluid_.surface.clear();
   pore_fluid_.stats = {};
+}
+
+// The rows of the bead's outer layer, found as for a star-shaped body: the directions from the
+// rows' centroid binned (2 m^2 bins equal in area, m ~ (N^(2/3) / 2)^(1/2), a few surface rows
+// each), a row within surface_depth_factor x the largest radius of its bin's outermost row.
+void System::mark_surface(const PoreFluidSettings& set) {
+  const SphereArrays& sp = spheres;
+  const std::size_t n = sp.size();
+  PoreFluidScratch& s = pore_fluid_;
+  Vec3 centre{};
+  double r_max = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    centre += sp.position[i];
+    r_max = std::max(r_max, sp.radius[i]);
+  }
+  centre = centre * (n > 0 ? 1.0 / static_cast<double>(n) : 0.0);
+  const auto m = static_cast<std::size_t>(
+      std::max(2.0, std::round(std::sqrt(0.5 * std::cbrt(static_cast<double>(n) * n)))));
+  auto bin_of = [&](const Vec3& d, double r) {
+    const double c = r > 0.0 ? std::clamp(d.z / r, -1.0, 1.0) : 0.0;  // equal area in cos(theta)
+    const auto bc = std::min(m - 1, static_cast<std::size_t>(0.5 * (c + 1.0) * m));
+    const double az = std::atan2(d.y, d.x) / (2.0 * M_PI) + 0.5;
+    const auto ba = std::min(2 * m - 1, static_cast<std::size_t>(az * 2.0 * m));
+    return bc * 2 * m + ba;
+  };
+  std::vector<double> bin_reach(2 * m * m, 0.0);  // the outermost distance of each bin
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec3 d = sp.position[i] - centre;
+    const double r = norm(d);
+    double& reach = bin_reach[bin_of(d, r)];
+    reach = std::max(reach, r);
+  }
+  const double depth = set.surface_depth_factor * r_max;
+  s.surface.assign(n, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec3 d = sp.position[i] - centre;
+    const double r = norm(d);
+    s.surface[i] = r >= bin_reach[bin_of(d, r)] - depth;
+  }
 }
 
 void System::pore_fluid_forces() {
@@ -70,46 +110,21 @@ void System::pore_fluid_forces() {
     pore_fluid_content.assign(n, 0.0);
   }
 
-  // The free surface (drained, p = 0): the outer layer of the star-shaped bead, away from the
-  // walls.
-  Vec3 centre{};
-  double r_max = 0.0;
-  for (std::size_t i = 0; i < n; ++i) {
-    centre += sp.position[i];
-    r_max = std::max(r_max, sp.radius[i]);
-  }
-  centre = centre * (n > 0 ? 1.0 / static_cast<double>(n) : 0.0);
-  const auto m = static_cast<std::size_t>(
-      std::max(2.0, std::round(std::sqrt(0.5 * std::cbrt(static_cast<double>(n) * n)))));
-  auto bin_of = [&](const Vec3& d, double r) {
-    const double c = r > 0.0 ? std::clamp(d.z / r, -1.0, 1.0) : 0.0;  // equal area in cos(theta)
-    const auto bc = std::min(m - 1, static_cast<std::size_t>(0.5 * (c + 1.0) * m));
-    const double az = std::atan2(d.y, d.x) / (2.0 * M_PI) + 0.5;
-    const auto ba = std::min(2 * m - 1, static_cast<std::size_t>(az * 2.0 * m));
-    return bc * 2 * m + ba;
-  };
-  s.bin_reach.assign(2 * m * m, 0.0);
-  for (std::size_t i = 0; i < n; ++i) {
-    const Vec3 d = sp.position[i] - centre;
-    const double r = norm(d);
-    double& reach = s.bin_reach[bin_of(d, r)];
-    reach = std::max(reach, r);
-  }
-  const double depth = set.surface_depth_factor * r_max;
+  // The free surface (drained, p = 0): the outer layer of the star-shaped bead in the reference
+  // state, a material surface that moves with its rows, wherever it does not touch a wall.
+  if (s.surface.size() != n) mark_surface(set);
   s.drained.assign(n, 0);
   s.pressure.assign(n, 0.0);
   s.stats.drained_rows = 0;
   double mixture_volume = 0.0, pressure_volume = 0.0, abs_volume = 0.0, max_p = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
-    const Vec3 d = sp.position[i] - centre;
-    const double r = norm(d);
-    const double kernel_reach = 2.0 * fp * sp.radius[i];
+    // A row in contact with a platen, or nearly (within its diameter), is sealed by it.
+    const double seal = 2.0 * sp.radius[i];
     bool at_wall = false;
-    for (const Wall& w : walls)
-      at_wall = at_wall || dot(sp.position[i] - w.point, w.normal) < kernel_reach;
+    for (const Wall& w : walls) at_wall = at_wall || dot(sp.position[i] - w.point, w.normal) < seal;
     const double compaction = s.phi[i] / pore_fluid_reference[i] - 1.0;
     const double omega = s.volume[i] / s.phi[i];
-    if (r >= s.bin_reach[bin_of(d, r)] - depth && !at_wall) {
+    if (s.surface[i] && !at_wall) {
       s.drained[i] = 1;
       ++s.stats.drained_rows;
       s.stats.drained_volume += omega * (pore_fluid_content[i] + compaction);  // what leaves

@@ -44,10 +44,9 @@ struct DrainageSettings {
 
 // The Biot pore fluid (laws.h, docs/mechanisms.md §2): the water as a continuum in the pores of the
 // whole assembly, with a pore pressure on every sphere row that diffuses by Darcy's law and drains
-// at the bead's free surface. The surface is found as for a star-shaped body: the directions from
-// the rows' centroid are binned (2 m^2 bins equal in area, m ~ (N^(2/3) / 2)^(1/2), a few surface
-// rows each), and a row within surface_depth_factor x the largest radius of its bin's outermost
-// row is at the surface, unless its kernel reaches a wall (the walls are impermeable platens).
+// at the bead's free surface: the rows of the reference state's outer layer (a material surface,
+// moving with them; found as for a star-shaped body, System::mark_surface), except where a row is
+// within its diameter of a wall (the walls are impermeable platens).
 struct PoreFluidSettings {
   contact::BiotParams params{1.0, 1.0, 1.0, 1.5};
   double surface_depth_factor = 2.0;
@@ -277,11 +276,12 @@ class System {
     std::vector<Pair> pairs;  // the list's pairs within the kernel support
     std::vector<double> volume, phi, pressure, rate, big_p, diagonal;
     std::vector<char> drained;
-    std::vector<double> bin_reach;  // the outermost centroid distance of each direction bin
+    std::vector<char> surface;  // the reference state's outer layer (mark_surface)
     PoreFluidStats stats;
   };
   PoreFluidScratch pore_fluid_;
   void pore_fluid_forces();
+  void mark_surface(const PoreFluidSettings& set);
   void advance_pore_fluid();
   double wall_work_ = 0.0;
   std::uint64_t epoch_ = 0;

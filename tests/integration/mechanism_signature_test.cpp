@@ -6,7 +6,8 @@
 //  - Rate-time similarity: the scaled protocol (speed x alpha, hold and tau / alpha), and its
 //    resolution check (the mechanisms' half-times against the bead's wave time).
 //  - Drainage with pore pressure: on hold the force relaxes, far more than with the drag alone
-//    or on the flat baseline.
+//    or on the flat baseline. The Biot pore fluid: on hold the force and the pore pressure
+//    relax where the baseline is flat, resolved against the bead's wave time.
 //  - Off by default: no mechanism and alpha = 1 is the plain run, bit for bit.
 #include <gtest/gtest.h>
 
@@ -329,6 +330,67 @@ TEST(MechanismSignature, DrainageWithPorePressureRelaxesOnHold) {
   EXPECT_LT(half_time(pore), 0.5 * kDrainHold);  // resolved within the hold
   EXPECT_GT(pore.drag_step_number, 0.0);
   EXPECT_LT(pore.drag_step_number, 2.0);  // the regime this test was measured in (split drag)
+}
+
+// The Biot pore fluid (drainage model "biot", docs/mechanisms.md §2): the water as a continuum in
+// the pores of the whole assembly, its pressure diffusing by Darcy's law and drained at the
+// bead's free surface. k = 1.5e-15 m^2 and M = 1e7 Pa on the d = 0.6 x bead, loaded at 60 mm/s
+// to 0.30 and held 4 ms, against the same protocol without it.
+TEST(MechanismSignature, BiotPoreFluidRelaxesOnHoldAndDrains) {
+  // Measured (seed 7): see the printout; docs/mechanisms.md §2 has the multi-seed runs. NOT
+  // asserted: the hold's time against 1 / k and d^2, which the small beads do not show (the same
+  // section): the unit tests check the diffusion itself against Crank's sphere.
+  const double ratio = 0.6, hold = 0.004;
+  Json config = run_json(ratio, "relaxation", kDrainRate, hold);
+  const ProtocolResult base = run(ratio, config);
+  config["mechanisms"]["drainage"] = {
+      {"model", "biot"}, {"permeability_m2", 1.5e-15}, {"bulk_modulus_pa", 1e7}};
+  const ProtocolResult biot = run(ratio, config);
+  ASSERT_TRUE(base.ended_early.empty()) << base.ended_early;
+  ASSERT_TRUE(biot.ended_early.empty()) << biot.ended_early;
+  auto kept = [](const ProtocolResult& r) {
+    double f0 = 0.0, f1 = 0.0;
+    bool first = true;
+    for (std::size_t k = 0; k < r.phase.size(); ++k)
+      if (r.phase[k] == 3) {
+        if (first) f0 = r.force[k];
+        first = false;
+        f1 = r.force[k];
+      }
+    return f0 > 0.0 ? f1 / f0 : 0.0;
+  };
+  ASSERT_EQ(biot.pore_pressure_mean.size(), biot.time.size());
+  ASSERT_EQ(biot.pore_pressure_abs_mean.size(), biot.time.size());
+  EXPECT_TRUE(base.pore_pressure_mean.empty());
+  double abs_start = 0.0, abs_end = 0.0;
+  for (std::size_t k = 0; k < biot.phase.size(); ++k)
+    if (biot.phase[k] == 3) {
+      if (abs_start == 0.0) abs_start = biot.pore_pressure_abs_mean[k];
+      abs_end = biot.pore_pressure_abs_mean[k];
+    }
+  std::printf(
+      "Biot pore fluid, d = %.2f, hold %.0f ms: kept %.3f of F(t0) (baseline %.3f), hold t1/2 "
+      "%.3g ms; mean |p| %.4g -> %.4g Pa; drained rows %zu, fluid drained %.3g m^3; diffusion "
+      "number %.3g; F(0.3) %.4g / %.4g N\n",
+      ratio, 1e3 * hold, kept(biot), kept(base), 1e3 * half_time(biot), abs_start, abs_end,
+      biot.pore_fluid.drained_rows, biot.pore_fluid.drained_volume, biot.pore_fluid_diffusion_max,
+      base.grid_force.back(), biot.grid_force.back());
+  print_check("Biot pore fluid", biot.time_check);
+  EXPECT_GT(kept(base), 0.95);  // the baseline is flat on hold (0.972 measured)
+  EXPECT_LT(kept(biot), 0.9);   // the pore fluid's relaxes
+  EXPECT_GT(abs_start, 1e3);    // an undrained pressure at the hold's start, relaxing
+  EXPECT_LT(abs_end, 0.8 * abs_start);
+  EXPECT_GT(biot.pore_fluid.drained_rows, 0u);
+  EXPECT_GT(biot.pore_fluid_diffusion_max, 0.0);
+  EXPECT_LT(biot.pore_fluid_diffusion_max, System::kPoreFluidMaxDiffusionNumber);
+  // The check: the Biot estimate (43 ms) is ~670 wave times; the hold's measured half-time,
+  // 0.67 ms, 10.5 (the undrained spots at the platens drain first, over short lengths).
+  ASSERT_TRUE(biot.time_check.applies);
+  ASSERT_EQ(biot.time_check.times.size(), 2u);
+  EXPECT_EQ(biot.time_check.times[0].source, "drainage");
+  EXPECT_GT(biot.time_check.times[0].ratio, 100.0);
+  EXPECT_EQ(biot.time_check.times[1].source, "hold");
+  EXPECT_GT(biot.time_check.times[1].ratio, 5.0);
 }
 
 TEST(MechanismSignature, DrainageParametersAreValidated) {
