@@ -13,12 +13,11 @@ namespace {
 
 using Json = nlohmann::json;
 
-// Below this permeability (times the time scale) the drag step number of the lambda = 2 bead's
-// tetrapods exceeds ~2 (docs/mechanisms.md §2, measured): the implicit drag stays accurate, its
-// solve takes more iterations per step.
-constexpr double kCheapDragPermeabilityLambda2 = 1e-12;  // m^2
-// The solver's drainage default drag range (docs/mechanisms.md §2).
-constexpr double kDrainageRangeFactor = 2.0;
+// The drainage model the diagnosis switches on: the solver's Biot pore fluid (RUN.json
+// mechanisms.drainage.model "biot", docs/mechanisms.md §2), whose pressure drains with the square
+// of the bead size and with 1 / k. Its Biot modulus M_b, a penalty for the water's
+// incompressibility well above the bead's drained modulus (~2e5 Pa), as in the runs there.
+constexpr double kBiotModulusPa = 1e7;
 
 std::optional<double> find_value(const Evidence& e, const std::string& name) {
   for (const FittedParameter& p : e.parameters) {
@@ -145,27 +144,24 @@ ModelSetting rate_stiffening(const Evidence& e, const NameResult& r, const Model
           "the simulated bead's diameter is not stored: L uses the recordings' "
           "mean diameter");
     if (in.sim_reduced_modulus_pa && *in.sim_reduced_modulus_pa > 0.0) {
-      const double k = permeability_for_drainage_time(t_d, length_m, *in.sim_reduced_modulus_pa,
-                                                      in.viscosity_pa_s);
-      s.settings["modulus_m_pa"] = *in.sim_reduced_modulus_pa;
+      // Consolidation's storage: the skeleton's compliance 1 / M and the fluid's 1 / M_b.
+      const double m_d = *in.sim_reduced_modulus_pa;
+      const double m_eff = 1.0 / (1.0 / m_d + 1.0 / kBiotModulusPa);
+      const double k = permeability_for_drainage_time(t_d, length_m, m_eff, in.viscosity_pa_s);
+      s.settings["modulus_m_pa"] = m_d;
+      s.settings["biot_modulus_pa"] = kBiotModulusPa;
       s.settings["permeability_m2"] = k;
       s.run_fragment = {{"mechanisms",
                          {{"drainage",
-                           {{"permeability_m2", k},
+                           {{"model", "biot"},
+                            {"permeability_m2", k},
                             {"viscosity_pa_s", in.viscosity_pa_s},
-                            {"range_factor", kDrainageRangeFactor}}}}}};
+                            {"bulk_modulus_pa", kBiotModulusPa}}}}}};
       s.notes.push_back("M is taken as the baseline's apparent reduced modulus Y*_app (" +
-                        number(*in.sim_reduced_modulus_pa) +
-                        " Pa; for nu ~ 0.1 the drained constrained modulus differs by ~3 %)");
-      if (k < kCheapDragPermeabilityLambda2) {
-        s.notes.push_back("k = " + number(k) +
-                          " m^2: at lambda = 2 the drag step number exceeds ~2 below ~1e-12 m^2; "
-                          "the implicit drag is accurate there, but each step's solve takes "
-                          "more iterations: a \"time_scale\" >= " +
-                          number(kCheapDragPermeabilityLambda2 / k) +
-                          " where the baseline is quasi-static keeps it cheap "
-                          "(docs/mechanisms.md §2-3)");
-      }
+                        number(m_d) +
+                        " Pa; for nu ~ 0.1 the drained constrained modulus differs by ~3 %), "
+                        "with the Biot modulus M_b = " +
+                        number(kBiotModulusPa) + " Pa: k = L^2 mu (1/M + 1/M_b) / t_d");
     } else {
       s.run_fragment = nullptr;
       s.notes.push_back(
@@ -173,10 +169,10 @@ ModelSetting rate_stiffening(const Evidence& e, const NameResult& r, const Model
           "cannot be derived from t_d (k = L^2 mu / (t_d M))");
     }
     s.notes.push_back(
-        "the solver's drainage (Darcy drag, optional pore pressure bulk_modulus_pa) "
-        "relaxes on hold but its poroelastic signature (time ~ size^2, rate "
-        "stiffening) is not established (docs/mechanisms.md §2): this setting is "
-        "where the fit belongs, not yet a model shown to reproduce it");
+        "the solver's Biot pore fluid drains its pressure with the square of the bead size and "
+        "with 1 / k when the loading time over the drainage time is kept (docs/mechanisms.md "
+        "§2); the wall force's hold time follows less cleanly on the small test beads, and "
+        "at one loading rate a hold mixes short and long drainage lengths: verify with a run");
   }
   if (baseline_is_fast_limit) {
     s.settings["cohesion_scale"] = 1.0 + amplitude;

@@ -650,8 +650,13 @@ TEST(DiagnoseModel, DrainageTimeBecomesAPermeability) {
   EXPECT_EQ(m[0].where, "solver");
   const double t_ref = parameter(r, Mechanism::kDrainage, "t_d_ref").value;
   const double t_d = t_ref * std::pow(2.2 / r.reference.diameter_mm, 2.0);
-  const double k = m[0].run_fragment.at("mechanisms").at("drainage").at("permeability_m2");
-  EXPECT_NEAR(k / (1.1e-3 * 1.1e-3 * 1e-3 / (t_d * 2e5)), 1.0, 1e-12);
+  const nlohmann::json& drainage = m[0].run_fragment.at("mechanisms").at("drainage");
+  EXPECT_EQ(drainage.at("model"), "biot");  // the solver's Biot pore fluid
+  const double m_b = drainage.at("bulk_modulus_pa");
+  EXPECT_DOUBLE_EQ(m_b, 1e7);
+  // Consolidation's storage 1/M + 1/M_b: k = L^2 mu (1/M + 1/M_b) / t_d.
+  const double k = drainage.at("permeability_m2");
+  EXPECT_NEAR(k / (1.1e-3 * 1.1e-3 * 1e-3 * (1.0 / 2e5 + 1.0 / m_b) / t_d), 1.0, 1e-12);
   EXPECT_DOUBLE_EQ(m[0].run_fragment.at("mechanisms").at("drainage").at("viscosity_pa_s"), 1e-3);
   // A < 0: the baseline is the fast limit; the network must be softened by 1 + A.
   EXPECT_NEAR(m[0].settings.at("cohesion_scale").get<double>(),
