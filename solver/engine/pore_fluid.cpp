@@ -113,7 +113,6 @@ void System::pore_fluid_forces() {
   // The free surface (drained, p = 0): the outer layer of the star-shaped bead in the reference
   // state, a material surface that moves with its rows, wherever it does not touch a wall.
   if (s.surface.size() != n) mark_surface(set);
-  s.drained.assign(n, 0);
   s.pressure.assign(n, 0.0);
   s.stats.drained_rows = 0;
   double mixture_volume = 0.0, pressure_volume = 0.0, abs_volume = 0.0, max_p = 0.0;
@@ -125,7 +124,6 @@ void System::pore_fluid_forces() {
     const double compaction = s.phi[i] / pore_fluid_reference[i] - 1.0;
     const double omega = s.volume[i] / s.phi[i];
     if (s.surface[i] && !at_wall) {
-      s.drained[i] = 1;
       ++s.stats.drained_rows;
       s.stats.drained_volume += omega * (pore_fluid_content[i] + compaction);  // what leaves
       pore_fluid_content[i] = -compaction;
@@ -141,7 +139,8 @@ void System::pore_fluid_forces() {
   s.stats.mean_abs_pressure = mixture_volume > 0.0 ? abs_volume / mixture_volume : 0.0;
   s.stats.max_pressure = max_p;
 
-  // Forces, and the fluid content's rate with its diagonal (the diffusion number).
+  // Forces, and the fluid content's rate with its diagonal (the diffusion number). A drained row
+  // takes its inflow too: the next evaluation counts it as drained when it resets the row.
   const double kappa = b.permeability / b.viscosity;
   s.rate.assign(n, 0.0);
   s.big_p.resize(n);
@@ -162,7 +161,6 @@ void System::pore_fluid_forces() {
     diagonal[j] -= omega_i * q.laplacian;
   }
   double number = 0.0;
-  // A drained row's inflow is counted as drained at the next evaluation, which resets it.
   for (std::size_t i = 0; i < n; ++i)
     number = std::max(number, dt * kappa * b.modulus * diagonal[i]);
   s.stats.diffusion_number = number;

@@ -275,7 +275,6 @@ class System {
     };
     std::vector<Pair> pairs;  // the list's pairs within the kernel support
     std::vector<double> volume, phi, pressure, rate, big_p, diagonal;
-    std::vector<char> drained;
     std::vector<char> surface;  // the reference state's outer layer (mark_surface)
     PoreFluidStats stats;
   };
