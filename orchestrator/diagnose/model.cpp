@@ -18,6 +18,10 @@ using Json = nlohmann::json;
 // of the bead size and with 1 / k. Its Biot modulus M_b, a penalty for the water's
 // incompressibility well above the bead's drained modulus (~2e5 Pa), as in the runs there.
 constexpr double kBiotModulusPa = 1e7;
+// Above about this permeability (times the time scale) the Biot fluid's explicit update on the
+// lambda = 2 bead passes the diffusion number 1/2 and the solver refuses the run (measured 0.002
+// at 4.5e-15 m^2 with M_b = 1e7 Pa, proportional to k M_b).
+constexpr double kBiotStablePermeabilityLambda2 = 1e-12;  // m^2
 
 std::optional<double> find_value(const Evidence& e, const std::string& name) {
   for (const FittedParameter& p : e.parameters) {
@@ -162,6 +166,11 @@ ModelSetting rate_stiffening(const Evidence& e, const NameResult& r, const Model
                         " Pa; for nu ~ 0.1 the drained constrained modulus differs by ~3 %), "
                         "with the Biot modulus M_b = " +
                         number(kBiotModulusPa) + " Pa: k = L^2 mu (1/M + 1/M_b) / t_d");
+      if (k > kBiotStablePermeabilityLambda2)
+        s.notes.push_back("k = " + number(k) +
+                          " m^2: above ~1e-12 m^2 (times the time scale) the Biot fluid's "
+                          "explicit update passes its diffusion limit at lambda = 2 and the "
+                          "solver refuses the run (docs/mechanisms.md §2)");
     } else {
       s.run_fragment = nullptr;
       s.notes.push_back(

@@ -44,12 +44,12 @@ struct ProtocolSpec {
   double sample_strain = 0.001;
 };
 
-// Mechanisms of docs/mechanisms.md (off by default), switched on for the protocol only: the
-// packing is prepared without them, so the same seed gives the same prepared bead either way.
 // The Biot pore fluid's default kernel support / (r_i + r_j): its SPH Laplacian of a quadratic
 // field is 0.36 of the exact one at 1.5 (the pore pressure's default), 0.84 at 2, 0.94 at 2.5.
 inline constexpr double kBiotPressureRangeFactor = 2.5;
 
+// Mechanisms of docs/mechanisms.md (off by default), switched on for the protocol only: the
+// packing is prepared without them, so the same seed gives the same prepared bead either way.
 struct MechanismSpec {
   bool drainage = false;
   double permeability = 0.0;       // k [m^2]
