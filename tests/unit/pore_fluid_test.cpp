@@ -64,23 +64,28 @@ System lattice_ball(int cells, double density, double dt) {
   return build_system(s);
 }
 
+// The ball with the Biot pore fluid on, its reference recorded (one force evaluation).
+System fluid_ball(int cells, double density, double dt, double permeability, double fp) {
+  System sys = lattice_ball(cells, density, dt);
+  PoreFluidSettings set;
+  set.params = {permeability, kMu, kM, fp};
+  sys.enable_pore_fluid(set);
+  sys.refresh_neighbors();
+  sys.compute_forces();
+  return sys;
+}
+
 struct Drain {
-  double half_time = 0.0;  // time to half the initial mean excess pressure [s]
-  double radius = 0.0;     // the drained layer's mean distance from the centre [m]
-  double interior_radius = 0.0;
-  double fluid_error = 0.0;  // |interior fluid + drained - initial| / initial
+  double half_time = 0.0;        // time to half the initial mean excess pressure [s]
+  double interior_radius = 0.0;  // the outermost undrained row's distance from the centre [m]
+  double fluid_error = 0.0;      // |interior fluid + drained - initial| / initial
   std::size_t rows = 0, drained = 0;
 };
 
 // Fills every row with the fluid content zeta0 and lets it drain: the excess pressure's
 // mixture-volume mean over the undrained rows, to its half.
 Drain drain_ball(int cells, double permeability, double dt, double fp = 2.5) {
-  System sys = lattice_ball(cells, 1e15, dt);
-  PoreFluidSettings set;
-  set.params = {permeability, kMu, kM, fp};
-  sys.enable_pore_fluid(set);
-  sys.refresh_neighbors();
-  sys.compute_forces();  // records the reference
+  System sys = fluid_ball(cells, 1e15, dt, permeability, fp);
   const std::size_t n = sys.spheres.size();
   const double zeta0 = 1e-3;
   sys.pore_fluid_content.assign(n, zeta0);
@@ -111,11 +116,7 @@ Drain drain_ball(int cells, double permeability, double dt, double fp = 2.5) {
     Vec3 c{};
     for (const Vec3& x : sys.spheres.position) c += x;
     c = c * (1.0 / static_cast<double>(n));
-    double r_sum = 0.0;
     const std::vector<double>& p = sys.pore_fluid_pressure();
-    for (std::size_t i = 0; i < n; ++i)
-      if (p[i] == 0.0) r_sum += norm(sys.spheres.position[i] - c);
-    d.radius = r_sum / static_cast<double>(d.drained);
     for (std::size_t i = 0; i < n; ++i)
       if (p[i] != 0.0)
         d.interior_radius = std::max(d.interior_radius, norm(sys.spheres.position[i] - c));
@@ -186,12 +187,7 @@ TEST(PoreFluid, ABallDrainsAsASphereDiffuses) {
 }
 
 TEST(PoreFluid, ForcesAreCentralAndPressureFollowsCompaction) {
-  System sys = lattice_ball(4, 1000.0, 1e-8);
-  PoreFluidSettings set;
-  set.params = {1e-14, kMu, kM, 1.5};
-  sys.enable_pore_fluid(set);
-  sys.refresh_neighbors();
-  sys.compute_forces();
+  System sys = fluid_ball(4, 1000.0, 1e-8, 1e-14, 1.5);
   const std::size_t n = sys.spheres.size();
   // A non-uniform fluid content: the pressure forces still sum to zero, with zero torque.
   for (std::size_t i = 0; i < n; ++i)
@@ -227,12 +223,7 @@ TEST(PoreFluid, ForcesAreCentralAndPressureFollowsCompaction) {
 TEST(PoreFluid, RefusesAnUnstableDiffusionNumber) {
   // k M / mu large against h^2 / dt: the explicit update would oscillate; the health check says
   // which parameters to lower.
-  System sys = lattice_ball(3, 1000.0, 1e-6);
-  PoreFluidSettings set;
-  set.params = {1e-9, kMu, kM, 1.5};
-  sys.enable_pore_fluid(set);
-  sys.refresh_neighbors();
-  sys.compute_forces();
+  System sys = fluid_ball(3, 1000.0, 1e-6, 1e-9, 1.5);
   EXPECT_GT(sys.pore_fluid_stats().diffusion_number, System::kPoreFluidMaxDiffusionNumber);
   try {
     sys.check_health();
@@ -279,12 +270,7 @@ TEST(PoreFluid, BeadRunRefusesAnIncompleteConfiguration) {
 // from one step's change of the content on the ball's inner rows (their kernels are whole).
 TEST(PoreFluid, LaplacianOfAQuadraticField) {
   for (double fp : {1.5, 2.0, 2.5, 3.0}) {
-    System sys = lattice_ball(8, 1e15, 1e-9);
-    PoreFluidSettings set;
-    set.params = {1e-12, kMu, kM, fp};
-    sys.enable_pore_fluid(set);
-    sys.refresh_neighbors();
-    sys.compute_forces();
+    System sys = fluid_ball(8, 1e15, 1e-9, 1e-12, fp);
     const std::size_t n = sys.spheres.size();
     const double s = 1e-3 / (kSpacing * kSpacing);  // zeta = s |x|^2: laplacian 6 s
     for (std::size_t i = 0; i < n; ++i)
