@@ -13,6 +13,7 @@
 #include "solver/bead/geodesic.h"
 #include "solver/bead/random.h"
 #include "solver/bead/sphere_grid.h"
+#include "solver/state/particles.h"
 
 namespace tetragel::bead {
 
@@ -38,8 +39,6 @@ constexpr double kFrequencyRoundingSlack = 1e-9;
 // The core used for the bulk volume fraction, as a fraction of the domain radius: deep enough
 // that the surface shell and the lattice edge are outside it.
 constexpr double kCoreRadiusFraction = 0.75;
-
-double sphere_volume(double r) { return (4.0 / 3.0) * M_PI * r * r * r; }
 
 double base_circumradius(double xi) { return xi * std::sqrt(8.0) / 3.0; }
 

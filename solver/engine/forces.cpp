@@ -400,12 +400,9 @@ void drainage_coefficients(const System& s, PairLoopScratch& scratch) {
   for (std::size_t i = 0; i < n; ++i) {
     if (sp.species[i] != fluid) continue;
     const double r = sp.radius[i];
-    coef[i] =
-        contact::drainage_coefficient(s.drainage.params, 4.0 / 3.0 * M_PI * r * r * r, wsum[i]);
+    coef[i] = contact::drainage_coefficient(s.drainage.params, sphere_volume(r), wsum[i]);
   }
 }
-
-double sphere_volume(double r) { return 4.0 / 3.0 * M_PI * r * r * r; }
 
 // The volume fraction phi_i = sum_j V_j W(r_ij, f_p (r_i + r_j)) of every fluid sphere (laws.h),
 // itself included; 0 for the other rows.

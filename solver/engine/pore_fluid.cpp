@@ -14,10 +14,6 @@
 
 namespace tetragel {
 
-namespace {
-double sphere_volume(double r) { return 4.0 / 3.0 * M_PI * r * r * r; }
-}  // namespace
-
 void System::enable_pore_fluid(const PoreFluidSettings& p) {
   const contact::BiotParams& b = p.params;
   if (!(b.permeability > 0.0) || !(b.viscosity > 0.0) || !(b.modulus > 0.0) ||
@@ -84,8 +80,10 @@ void System::pore_fluid_forces() {
 
   // Kernel volume fractions, each row's own volume included; the pairs within the support are
   // kept with their kernel gradient and Laplacian factor for the second pass.
-  s.volume.resize(n);
-  for (std::size_t i = 0; i < n; ++i) s.volume[i] = sphere_volume(sp.radius[i]);
+  if (s.volume.size() != n) {  // rows and radii are fixed after initialise()
+    s.volume.resize(n);
+    for (std::size_t i = 0; i < n; ++i) s.volume[i] = sphere_volume(sp.radius[i]);
+  }
   s.phi.assign(n, 0.0);
   for (std::size_t i = 0; i < n; ++i)
     s.phi[i] = s.volume[i] * contact::pore_kernel(0.0, 2.0 * fp * sp.radius[i]);
@@ -114,6 +112,7 @@ void System::pore_fluid_forces() {
   // state, a material surface that moves with its rows, wherever it does not touch a wall.
   if (s.surface.size() != n) mark_surface(set);
   s.pressure.assign(n, 0.0);
+  s.omega.resize(n);
   s.stats.drained_rows = 0;
   double mixture_volume = 0.0, pressure_volume = 0.0, abs_volume = 0.0, max_p = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
@@ -122,7 +121,7 @@ void System::pore_fluid_forces() {
     bool at_wall = false;
     for (const Wall& w : walls) at_wall = at_wall || dot(sp.position[i] - w.point, w.normal) < seal;
     const double compaction = s.phi[i] / pore_fluid_reference[i] - 1.0;
-    const double omega = s.volume[i] / s.phi[i];
+    const double omega = s.omega[i] = s.volume[i] / s.phi[i];  // the row's mixture volume
     if (s.surface[i] && !at_wall) {
       ++s.stats.drained_rows;
       s.stats.drained_volume += omega * (pore_fluid_content[i] + compaction);  // what leaves
@@ -154,11 +153,10 @@ void System::pore_fluid_forces() {
     sp.force[i] += f;
     sp.force[j] -= f;
     const double dp = s.pressure[i] - s.pressure[j];
-    const double omega_i = s.volume[i] / s.phi[i], omega_j = s.volume[j] / s.phi[j];
-    s.rate[i] += kappa * omega_j * dp * q.laplacian;
-    s.rate[j] -= kappa * omega_i * dp * q.laplacian;
-    diagonal[i] -= omega_j * q.laplacian;
-    diagonal[j] -= omega_i * q.laplacian;
+    s.rate[i] += kappa * s.omega[j] * dp * q.laplacian;
+    s.rate[j] -= kappa * s.omega[i] * dp * q.laplacian;
+    diagonal[i] -= s.omega[j] * q.laplacian;
+    diagonal[j] -= s.omega[i] * q.laplacian;
   }
   double number = 0.0;
   for (std::size_t i = 0; i < n; ++i)

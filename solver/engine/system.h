@@ -274,7 +274,7 @@ class System {
       double laplacian;  // the Laplacian factor (laws.h)
     };
     std::vector<Pair> pairs;  // the list's pairs within the kernel support
-    std::vector<double> volume, phi, pressure, rate, big_p, diagonal;
+    std::vector<double> volume, phi, omega, pressure, rate, big_p, diagonal;  // per row
     std::vector<char> surface;  // the reference state's outer layer (mark_surface)
     PoreFluidStats stats;
   };

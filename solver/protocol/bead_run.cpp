@@ -34,7 +34,7 @@ Json vec(const Vec3& v) { return Json::array({v.x, v.y, v.z}); }
 
 double solid_volume(const System& s) {
   double v = 0.0;
-  for (double r : s.spheres.radius) v += 4.0 / 3.0 * M_PI * r * r * r;
+  for (double r : s.spheres.radius) v += sphere_volume(r);
   return v;
 }
 
@@ -705,7 +705,7 @@ ProtocolResult run_protocol(System& sys, const RunSpec& spec_in,
   for (double f : res.force) f_max = std::max(f_max, f);
   if (sys.n_free > 0 && f_max > 0.0 && res.initial_height > 0.0 && res.initial_width > 0.0) {
     const double r = sp.radius[0];
-    const double rho = sp.mass[0] / (4.0 / 3.0 * M_PI * r * r * r);
+    const double rho = sp.mass[0] / sphere_volume(r);
     const double pressure = f_max / (0.25 * M_PI * res.initial_width * res.initial_width);
     res.inertial_number = q.rate / res.initial_height * 2.0 * r * std::sqrt(rho / pressure);
   }

@@ -4,6 +4,7 @@
 // then the four member spheres of each tetrapod, body b owning rows first_member + 4b ... + 3.
 // Only free spheres and tetrapod bodies are integrated; member rows are derived from their body.
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -13,6 +14,8 @@
 namespace tetragel {
 
 using SpeciesIndex = std::uint8_t;
+
+inline double sphere_volume(double r) { return 4.0 / 3.0 * M_PI * r * r * r; }
 
 struct SphereArrays {
   std::vector<Vec3> position;
@@ -37,16 +40,16 @@ struct SphereArrays {
 struct TetrapodArrays {
   std::vector<Vec3> position;  // centre of mass
   std::vector<Vec3> velocity;
-  std::vector<Quat> orientation;        // body -> space
-  std::vector<Vec3> angular_momentum;   // space frame
+  std::vector<Quat> orientation;       // body -> space
+  std::vector<Vec3> angular_momentum;  // space frame
   std::vector<Vec3> force;
   std::vector<Vec3> torque;
 
   SpeciesIndex species = 0;
   double sphere_radius = 0.0;
   double circumradius = 0.0;
-  double mass = 0.0;     // whole tetrapod
-  double inertia = 0.0;  // isotropic moment of inertia about the centre of mass
+  double mass = 0.0;              // whole tetrapod
+  double inertia = 0.0;           // isotropic moment of inertia about the centre of mass
   std::array<Vec3, 4> offsets{};  // body-frame sphere centres
 
   std::size_t size() const { return position.size(); }

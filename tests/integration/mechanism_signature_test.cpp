@@ -11,6 +11,7 @@
 //  - Off by default: no mechanism and alpha = 1 is the plain run, bit for bit.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -348,26 +349,24 @@ TEST(MechanismSignature, BiotPoreFluidRelaxesOnHoldAndDrains) {
   const ProtocolResult biot = run(ratio, config);
   ASSERT_TRUE(base.ended_early.empty()) << base.ended_early;
   ASSERT_TRUE(biot.ended_early.empty()) << biot.ended_early;
-  auto kept = [](const ProtocolResult& r) {
-    double f0 = 0.0, f1 = 0.0;
-    bool first = true;
-    for (std::size_t k = 0; k < r.phase.size(); ++k)
-      if (r.phase[k] == 3) {
-        if (first) f0 = r.force[k];
-        first = false;
-        f1 = r.force[k];
-      }
-    return f0 > 0.0 ? f1 / f0 : 0.0;
+  // The hold's first and last samples.
+  auto hold_ends = [](const ProtocolResult& r) {
+    const auto first = std::find(r.phase.begin(), r.phase.end(), 3);
+    const auto last = std::find(r.phase.rbegin(), r.phase.rend(), 3);
+    EXPECT_TRUE(first != r.phase.end()) << "no hold";
+    return std::pair{static_cast<std::size_t>(first - r.phase.begin()),
+                     static_cast<std::size_t>(r.phase.rend() - last - 1)};
+  };
+  auto kept = [&](const ProtocolResult& r) {
+    const auto [k0, k1] = hold_ends(r);
+    return r.force[k1] / r.force[k0];
   };
   ASSERT_EQ(biot.pore_pressure_mean.size(), biot.time.size());
   ASSERT_EQ(biot.pore_pressure_abs_mean.size(), biot.time.size());
   EXPECT_TRUE(base.pore_pressure_mean.empty());
-  double abs_start = 0.0, abs_end = 0.0;
-  for (std::size_t k = 0; k < biot.phase.size(); ++k)
-    if (biot.phase[k] == 3) {
-      if (abs_start == 0.0) abs_start = biot.pore_pressure_abs_mean[k];
-      abs_end = biot.pore_pressure_abs_mean[k];
-    }
+  const auto [h0, h1] = hold_ends(biot);
+  const double abs_start = biot.pore_pressure_abs_mean[h0],
+               abs_end = biot.pore_pressure_abs_mean[h1];
   std::printf(
       "Biot pore fluid, d = %.2f, hold %.0f ms: kept %.3f of F(t0) (baseline %.3f), hold t1/2 "
       "%.3g ms; mean |p| %.4g -> %.4g Pa; drained rows %zu, fluid drained %.3g m^3; diffusion "
@@ -377,9 +376,9 @@ TEST(MechanismSignature, BiotPoreFluidRelaxesOnHoldAndDrains) {
       base.grid_force.back(), biot.grid_force.back());
   print_check("Biot pore fluid", biot.time_check);
   EXPECT_GT(kept(base), 0.95);  // the baseline is flat on hold (0.972 measured)
-  EXPECT_LT(kept(biot), 0.9);   // the pore fluid's relaxes
-  EXPECT_GT(abs_start, 1e3);    // an undrained pressure at the hold's start, relaxing
-  EXPECT_LT(abs_end, 0.8 * abs_start);
+  EXPECT_LT(kept(biot), 0.9);   // the pore fluid's relaxes (0.489 measured)
+  EXPECT_GT(abs_start, 1e3);    // an undrained pressure at the hold's start (1.64e4 Pa), relaxing
+  EXPECT_LT(abs_end, 0.8 * abs_start);  // (to 3684 Pa)
   EXPECT_GT(biot.pore_fluid.drained_rows, 0u);
   EXPECT_GT(biot.pore_fluid_diffusion_max, 0.0);
   EXPECT_LT(biot.pore_fluid_diffusion_max, System::kPoreFluidMaxDiffusionNumber);

@@ -204,8 +204,11 @@ TEST(PoreFluid, ForcesAreCentralAndPressureFollowsCompaction) {
   EXPECT_LT(norm(f), 1e-12 * scale);
   EXPECT_LT(norm(t), 1e-12 * scale * kSpacing * 4);
 
-  // Compaction (the lattice scaled by 0.97 about its centre) raises the interior's pressure;
-  // dilation (1.03) gives suction: the mixture-volume mean of the undrained rows.
+  // Compaction (the lattice scaled by 0.97 about its centre) raises the pressure; dilation (1.03)
+  // gives suction: the mixture-volume mean over all rows (the drained ones at 0). Measured 0.0141
+  // and -0.0115 of M, below the volumetric strains 0.097 and -0.085: at this range factor (1.5)
+  // each row's own kernel term, which the spacing does not change, is about three quarters of its
+  // phi, and the surface layer is drained.
   std::vector<Vec3> x0 = sys.spheres.position;
   for (double scale_factor : {0.97, 1.03}) {
     std::fill(sys.pore_fluid_content.begin(), sys.pore_fluid_content.end(), 0.0);
@@ -213,10 +216,14 @@ TEST(PoreFluid, ForcesAreCentralAndPressureFollowsCompaction) {
     sys.refresh_neighbors();
     sys.compute_forces();
     const PoreFluidStats st = sys.pore_fluid_stats();
-    if (scale_factor < 1.0)
-      EXPECT_GT(st.mean_pressure, 0.005 * kM);
-    else
-      EXPECT_LT(st.mean_pressure, -0.005 * kM);
+    std::printf("scaled by %.2f: mean p / M %.5f\n", scale_factor, st.mean_pressure / kM);
+    if (scale_factor < 1.0) {
+      EXPECT_GT(st.mean_pressure, 0.01 * kM);
+      EXPECT_LT(st.mean_pressure, 0.097 * kM);
+    } else {
+      EXPECT_LT(st.mean_pressure, -0.008 * kM);
+      EXPECT_GT(st.mean_pressure, -0.085 * kM);
+    }
   }
 }
 
@@ -290,8 +297,8 @@ TEST(PoreFluid, LaplacianOfAQuadraticField) {
     if (fp == 1.5) {
       EXPECT_LT(ratio, 0.5);  // the pore pressure's narrow kernel: too few neighbours
     }
-    if (fp >= 2.5) {
-      EXPECT_NEAR(ratio, 0.97, 0.04) << "range factor " << fp;
+    if (fp >= 2.5) {  // measured 0.9426 and 0.9436: 6 % short of exact on this lattice
+      EXPECT_NEAR(ratio, 0.943, 0.01) << "range factor " << fp;
     }
   }
 }
