@@ -125,6 +125,9 @@ PLANS = {
         "sets": {
             "none-a": plain("none-a", "none", "-"),
             "none-b": plain("none-b", "none", "-"),
+            # Nothing hidden, in the two-size design with 5 s holds (viscoelastic-d to -g): the
+            # false-mechanism check of the hold test and the hold-time size test.
+            "none-c": two_sizes("none-c", "none", "-; two sizes, 5 s holds"),
             "viscoelastic-a": plain("viscoelastic-a", "viscoelastic",
                                     "Maxwell ratio 5, tau 1 s"),
             "viscoelastic-b": plain("viscoelastic-b", "viscoelastic",

@@ -5,6 +5,7 @@
 #include <deque>
 #include <limits>
 #include <map>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 
@@ -402,22 +403,18 @@ LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
   stats::aggregate_campaign(db, campaign_id, grid);
   LocateInputs out;
   const std::vector<stats::StoredGroup> stored = stats::stored_groups(db, campaign_id);
-  if (gather.quasi_static) {
-    // One simulated group per parameter set and protocol stands for every rate.
-    std::map<std::pair<std::string, std::string>, double> rate_of;
-    for (const stats::StoredGroup& g : stored) {
-      const auto [it, fresh] =
-          rate_of.emplace(std::make_pair(g.key.param_set_id, g.key.protocol), g.key.rate_mm_s);
-      if (!fresh && !same_rate(it->second, g.key.rate_mm_s)) {
-        throw std::invalid_argument(
-            "--quasi-static compares one simulated rate with every recorded rate, but the "
-            "campaign has " +
-            g.key.protocol +
-            " groups at several rates of one parameter set (run it without "
-            "--quasi-static)");
-      }
-    }
-  }
+  // Quasi-static: a parameter set and protocol the campaign has at one rate stands for every
+  // recorded rate; at several rates (its holds run at the recorded rates, say), each is compared
+  // with its own rate.
+  std::map<std::pair<std::string, std::string>, std::set<double>> rates_of;
+  for (const stats::StoredGroup& g : stored)
+    rates_of[{g.key.param_set_id, g.key.protocol}].insert(g.key.rate_mm_s);
+  const auto stands_for_every_rate = [&](const stats::StoredGroup& g) {
+    if (!gather.quasi_static) return false;
+    const std::set<double>& rates = rates_of.at({g.key.param_set_id, g.key.protocol});
+    return std::all_of(rates.begin(), rates.end(),
+                       [&](double r) { return same_rate(r, *rates.begin()); });
+  };
   std::vector<bool> used(analysis.groups.size(), false);
   // Several bead sizes among the models: each recording goes to the nearest one's groups only.
   const bool by_size = several_sizes(gather.model_bead_sizes_mm);
@@ -434,11 +431,12 @@ LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
       if (name == "contact_share_tw_at_0.3") share_tw = summary.mean;
       if (name == "contact_share_ww_at_0.3") share_ww = summary.mean;
     }
+    const bool every_rate = stands_for_every_rate(g);
     std::vector<const recordings::RateGroup*> matches;
     for (std::size_t k = 0; k < analysis.groups.size(); ++k) {
       const recordings::RateGroup& r = analysis.groups[k];
       if (std::string(recordings::to_string(r.protocol)) != g.key.protocol ||
-          !(gather.quasi_static || same_rate(r.rate_mm_s, g.key.rate_mm_s)) || r.members.empty())
+          !(every_rate || same_rate(r.rate_mm_s, g.key.rate_mm_s)) || r.members.empty())
         continue;
       if (by_size && sim_size_mm) {
         recordings::RateGroup sub;
@@ -491,7 +489,7 @@ LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
       in.param_set_id = g.key.param_set_id;
       in.protocol = g.key.protocol;
       // Quasi-static: the simulated group is compared at the recordings' rate.
-      in.rate_mm_s = gather.quasi_static ? match->rate_mm_s : g.key.rate_mm_s;
+      in.rate_mm_s = every_rate ? match->rate_mm_s : g.key.rate_mm_s;
       in.simulated = simulated;
       in.sim_size_mm = sim_size_mm;
       in.recorded.resize(grid.points);
@@ -531,7 +529,7 @@ LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
       std::string note, quasi_static_note;
       std::optional<PhaseGroupInput> phase;
       std::optional<HoldEvidence> evidence;
-      if (hold && gather.quasi_static) {
+      if (hold && every_rate) {
         // The simulated holds on the recordings' clock; an unloading branch of a rate-independent
         // model is the same at every rate and is compared as it is.
         if (const auto stretched =
@@ -547,7 +545,7 @@ LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
       if (phase) {
         if (!quasi_static_note.empty())
           phase->notes.insert(phase->notes.begin(), quasi_static_note);
-        if (gather.quasi_static && !hold) {
+        if (every_rate && !hold) {
           std::ostringstream words;
           words << "--quasi-static: the model's unloading branch at its own rate ("
                 << g.key.rate_mm_s << " mm/s) stands for this rate's";

@@ -41,8 +41,9 @@ struct GatherOptions {
   // accelerated ensemble is compared with recordings at all rates. Its unloading branch is
   // compared as it is; each simulated hold is stretched in time to the recordings' hold (the
   // same on every time scale when the model is rate-independent), and not compared when the
-  // model's own holds relax by more than 5 % (then it is not). A campaign with several rates of
-  // one parameter set and protocol is refused (std::invalid_argument).
+  // model's own holds relax by more than 5 % (then it is not). Where a campaign has several
+  // rates of one parameter set and protocol (holds run at the recorded rates, by rate-time
+  // similarity), those groups are compared rate by rate, as without the option.
   bool quasi_static = false;
   // The bead sizes [mm] of every model ensemble of the diagnosis (model_bead_sizes_mm, over all
   // its campaigns). When they differ by more than 5 %, a recording is compared with the

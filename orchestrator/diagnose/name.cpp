@@ -68,7 +68,8 @@ const std::vector<Candidate>& candidates() {
       0.95,
       false,
       {0.0, 0.3},
-      "fraction of the hold force relaxing with the same time, beyond the loading's stiffening"};
+      "fraction of the hold force relaxing with the same time after an instant loading, beyond "
+      "the loading's stiffening"};
   static const std::vector<Candidate> kRegistry{
       {Mechanism::kNone, "nothing is missing: the model as it is", "-", {}},
       {Mechanism::kDrainage,
@@ -238,11 +239,14 @@ double predict_hold_log_shift(Mechanism mechanism, const std::vector<double>& th
   const double d = c.diameter_mm > 0.0 ? c.diameter_mm : ref.diameter_mm;
   const double t_relax = relaxation_time(mechanism, theta, d, ref);
   const double amplitude = theta.at(0);
-  const double loaded = rate_factor(amplitude, strain * d / c.rate_mm_s / t_relax);
+  const double y_loaded = strain * d / c.rate_mm_s / t_relax;
+  const double loaded = rate_factor(amplitude, y_loaded);
   const double relaxed = amplitude >= 0.0 ? 1.0 : 1.0 + amplitude;
   const double decay = std::exp(-duration_s / t_relax);
   const double held = relaxed + (loaded - relaxed) * decay;
-  const double beyond = theta.size() > 2 ? theta[2] : 0.0;
+  // B is the share that would relax after an instant loading; loaded over t_L, the share still
+  // unrelaxed at the hold's start is the rate factor's own 1 / (1 + t_L / t_relax).
+  const double beyond = theta.size() > 2 ? theta[2] / (1.0 + y_loaded) : 0.0;
   return std::log(held / loaded) + std::log1p(-beyond * (1.0 - decay));
 }
 
@@ -334,6 +338,9 @@ struct Cell {
   // mean diameter (over every batch, as the hold's ratios are).
   const HoldEvidence* hold = nullptr;
   double hold_diameter_mm = 0.0;
+  // Each side's variance of ln r pooled over every scored hold of the set, and its degrees of
+  // freedom (the sum of the groups' n - 1): a hold of three recordings alone has two.
+  double hold_rec_var = 0.0, hold_sim_var = 0.0, hold_rec_df = 0.0, hold_sim_df = 0.0;
 };
 
 // The diameter-trend test: at least this many members, and a spread of ln d above this (sd).
@@ -451,9 +458,25 @@ void finish_cells(std::vector<Cell>& cells, const std::vector<NameGroup>& groups
       std::remove_if(cells.begin(), cells.end(), [](const Cell& c) { return c.points.empty(); }),
       cells.end());
   // Each group's hold on its first surviving cell; a side needs two values for its variance.
+  const auto scored = [&](const std::optional<HoldEvidence>& h) {
+    return h && h->n_rec >= 2 && h->n_sim >= 2 && h->rec_var + h->sim_var > 0.0;
+  };
+  // The scatter of a hold's ln r pooled over the set's holds, per side, as s_pool is for the
+  // loading points: three or four recordings give a variance of two or three degrees of freedom,
+  // whose Welch t is so heavy-tailed that four holds each 2-4 standard errors off (the proof's
+  // viscoelastic-f) weigh like noise.
+  double rec_ss = 0.0, sim_ss = 0.0, rec_df = 0.0, sim_df = 0.0;
+  for (const NameGroup& group : groups) {
+    if (!scored(group.hold)) continue;
+    const HoldEvidence& h = *group.hold;
+    rec_ss += h.rec_var * static_cast<double>(h.n_rec - 1);
+    sim_ss += h.sim_var * static_cast<double>(h.n_sim - 1);
+    rec_df += static_cast<double>(h.n_rec - 1);
+    sim_df += static_cast<double>(h.n_sim - 1);
+  }
   for (std::size_t g = 0; g < groups.size(); ++g) {
     const std::optional<HoldEvidence>& h = groups[g].hold;
-    if (!h || h->n_rec < 2 || h->n_sim < 2 || !(h->rec_var + h->sim_var > 0.0)) continue;
+    if (!scored(h)) continue;
     double log_d = 0.0;
     std::size_t n = 0;
     Cell* first = nullptr;
@@ -468,6 +491,10 @@ void finish_cells(std::vector<Cell>& cells, const std::vector<NameGroup>& groups
     if (!first) continue;
     first->hold = &*h;
     first->hold_diameter_mm = std::exp(log_d / static_cast<double>(n));
+    first->hold_rec_var = rec_ss / rec_df;
+    first->hold_sim_var = sim_ss / sim_df;
+    first->hold_rec_df = rec_df;
+    first->hold_sim_df = sim_df;
   }
 }
 
@@ -545,15 +572,14 @@ CellScore score_cell(const Cell& c, Mechanism m, const std::vector<double>& thet
     s.chi2 += z * z;
   }
   if (c.hold) {
-    // Welch's t of the two sides' mean ln ratio about the candidate's shift, as a normal z.
+    // Welch's t of the two sides' mean ln ratio about the candidate's shift, each side's
+    // variance pooled over the set's holds, as a normal z.
     const HoldEvidence& h = *c.hold;
     const ReplicateContext ctx{c.rate_mm_s, c.hold_diameter_mm, std::nullopt};
     const double shift = predict_hold_log_shift(m, theta, h.strain, h.duration_s, ctx, ref);
-    const double a = h.rec_var / static_cast<double>(h.n_rec);
-    const double b = h.sim_var / static_cast<double>(h.n_sim);
-    const double df =
-        (a + b) * (a + b) /
-        (a * a / static_cast<double>(h.n_rec - 1) + b * b / static_cast<double>(h.n_sim - 1));
+    const double a = c.hold_rec_var / static_cast<double>(h.n_rec);
+    const double b = c.hold_sim_var / static_cast<double>(h.n_sim);
+    const double df = (a + b) * (a + b) / (a * a / c.hold_rec_df + b * b / c.hold_sim_df);
     const double z = t_as_z((h.rec_mean - h.sim_mean - shift) / std::sqrt(a + b), df);
     s.chi2 += z * z;
   }

@@ -21,7 +21,9 @@
 //
 // A relaxation group with a hold on both sides (two or more values each) adds one observation to
 // its first cell, the hold test: Welch's t of (mean ln r_rec - mean ln r_sim - shift_c),
-// r = F(t_c)/F(t0), shift_c from predict_hold_log_shift, as a normal z (at most +-8).
+// r = F(t_c)/F(t0), shift_c from predict_hold_log_shift, as a normal z (at most +-8). Each
+// side's variance of ln r is pooled over the set's scored holds (as s_pool is over cells), with
+// the summed degrees of freedom.
 //
 // Relaxation groups of bead sizes more than 15 % apart add one observation to drainage and to
 // viscoelastic bonds only, the hold-time size test: the slope b of the recordings' ln t50 on
@@ -137,9 +139,10 @@ inline constexpr const char* kHoldRelaxationParameter = "B";
 // The surrogate's change of a hold's ln F(t_c)/F(t0) against the baseline's, for a bead loaded
 // to `strain` at the context's rate and held for `duration_s`: the relaxation mechanisms
 // (drainage, viscoelastic: a standard-linear-solid reading of their rate factor, the excess over
-// the relaxed limit decaying as exp(-t / t_relax), times 1 - B (1 - exp(-t / t_relax)) with B the
+// the relaxed limit decaying as exp(-t / t_relax), times 1 - B u (1 - exp(-t / t_relax)) with B the
 // third parameter when given: a relaxation on hold with the same time that the loading's
-// stiffening does not imply); 0 for the others.
+// stiffening does not imply, B the share relaxing after an instant loading and u = 1 / (1 + y_L)
+// the share of it still unrelaxed after the loading's y_L = t_L / t_relax); 0 for the others.
 double predict_hold_log_shift(Mechanism mechanism, const std::vector<double>& parameters,
                               double strain, double duration_s, const ReplicateContext& context,
                               const SetReference& reference);

@@ -59,6 +59,13 @@ std::optional<SimulatedTest> simulated_test(const stats::BeadSeries& series, dou
     t.time_s[i] = time_scale * series.time_s[i];
     t.travel_mm[i] = (top0 - series.top_wall_z_m[i]) * 1e3;
   }
+  t.rest_index = n;
+  for (std::size_t i = contact; i < n; ++i) {
+    if (series.phase[i] == 3) {
+      t.rest_index = i;
+      break;
+    }
+  }
   t.contact_travel_mm = t.travel_mm[contact];
   t.diameter_mm = (series.top_wall_z_m[contact] - series.bottom_wall_z_m[contact]) * 1e3;
   return t;
@@ -120,15 +127,22 @@ std::optional<RelaxationMetrics> simulated_relaxation(
     const recordings::RelaxationOptions& options) {
   recordings::RelaxationOptions o = options;
   o.hold_tolerance_mm = 1e-6;
-  const auto full = recordings::analyse_relaxation(test.time_s, test.travel_mm, test.force_n, o);
+  // From the first sample at rest when the series marks one (the step at the stop left out).
+  const std::size_t from = test.rest_index < test.time_s.size() ? test.rest_index : 0;
+  const auto analyse = [&](std::size_t count) {
+    auto m = recordings::analyse_relaxation(
+        std::span<const double>(test.time_s).subspan(from, count - from),
+        std::span<const double>(test.travel_mm).subspan(from, count - from),
+        std::span<const double>(test.force_n).subspan(from, count - from), o);
+    if (m) m->hold_start_index += from;
+    return m;
+  };
+  const auto full = analyse(test.time_s.size());
   if (!full || !limit_s || *limit_s >= full->hold_duration_s) return full;
   const double end_time = full->hold_start_time_s + *limit_s;
   std::size_t end = full->hold_start_index;
   while (end + 1 < test.time_s.size() && test.time_s[end + 1] <= end_time * (1.0 + 1e-12)) ++end;
-  const std::size_t count = end + 1;
-  return recordings::analyse_relaxation(std::span<const double>(test.time_s).first(count),
-                                        std::span<const double>(test.travel_mm).first(count),
-                                        std::span<const double>(test.force_n).first(count), o);
+  return analyse(end + 1);
 }
 
 std::optional<CyclicMetrics> simulated_cycle(const SimulatedTest& test,

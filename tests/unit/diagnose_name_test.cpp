@@ -483,21 +483,33 @@ double sls_hold_shift(double a, double tau, double rate, double duration) {
 }
 
 // The hold relaxation beyond the loading's stiffening, B, against its closed form: with A = 0 a
-// hold of t relaxes ln(1 - B (1 - exp(-t / tau))), the same time for viscoelastic bonds at any
-// size and t_d ~ d^2 for drainage; with A > 0 it adds to the standard linear solid's shift.
+// bead loaded over t_L and held for t relaxes ln(1 - B u (1 - exp(-t / tau))), u = 1 / (1 +
+// t_L / tau) the share a loading of t_L leaves unrelaxed (the rate factor's own law); the same
+// tau for viscoelastic bonds at any size, t_d ~ d^2 for drainage; with A > 0 it adds to the
+// standard linear solid's shift. A faster loading leaves more of B to relax on the hold.
 TEST(DiagnoseName, TheHoldRelaxationBeyondTheStiffeningHasItsClosedForm) {
   const SetReference ref{kDiameterRef, std::nullopt};
   const ReplicateContext at_ref{0.3, kDiameterRef, std::nullopt};
   const ReplicateContext larger{0.3, 2.0 * kDiameterRef, std::nullopt};
+  const ReplicateContext faster{3.0, kDiameterRef, std::nullopt};
   const auto shift = [&](Mechanism m, std::vector<double> theta, const ReplicateContext& c,
                          double t) { return predict_hold_log_shift(m, theta, 0.3, t, c, ref); };
+  // B u (1 - exp(-t / tau)) for a bead of d loaded at v to 30 % strain.
+  const auto beyond = [](double d, double v, double tau, double t) {
+    const double t_load = 0.3 * d / v;
+    return std::log(1.0 - 0.4 / (1.0 + t_load / tau) * (1.0 - std::exp(-t / tau)));
+  };
   for (const double t : {0.1, 1.0, 10.0}) {
-    const double expected = std::log(1.0 - 0.4 * (1.0 - std::exp(-t)));
+    const double expected = beyond(kDiameterRef, 0.3, 1.0, t);
     EXPECT_NEAR(shift(Mechanism::kViscoelastic, {0.0, 1.0, 0.4}, at_ref, t), expected, 1e-12);
-    EXPECT_NEAR(shift(Mechanism::kViscoelastic, {0.0, 1.0, 0.4}, larger, t), expected, 1e-12);
+    EXPECT_NEAR(shift(Mechanism::kViscoelastic, {0.0, 1.0, 0.4}, larger, t),
+                beyond(2.0 * kDiameterRef, 0.3, 1.0, t), 1e-12);
     EXPECT_NEAR(shift(Mechanism::kDrainage, {0.0, 1.0, 0.4}, at_ref, t), expected, 1e-12);
     EXPECT_NEAR(shift(Mechanism::kDrainage, {0.0, 1.0, 0.4}, larger, t),
-                std::log(1.0 - 0.4 * (1.0 - std::exp(-t / 4.0))), 1e-12);
+                beyond(2.0 * kDiameterRef, 0.3, 4.0, t), 1e-12);
+    EXPECT_NEAR(shift(Mechanism::kViscoelastic, {0.0, 1.0, 0.4}, faster, t),
+                beyond(kDiameterRef, 3.0, 1.0, t), 1e-12);
+    EXPECT_LT(shift(Mechanism::kViscoelastic, {0.0, 1.0, 0.4}, faster, t), expected);
     EXPECT_NEAR(shift(Mechanism::kViscoelastic, {0.3, 1.0, 0.4}, at_ref, t),
                 sls_hold_shift(0.3, 1.0, 0.3, t) + expected, 1e-12);
     // Without B (a set without holds) the shift is the standard linear solid's alone.
@@ -540,37 +552,51 @@ TEST(DiagnoseName, HoldsAreScoredAgainstEachCandidatesRelaxation) {
   ASSERT_EQ(with.of(Mechanism::kViscoelastic).parameters.size(), 3u) << evidence_table(with);
   // Holds consistent with the loading's stiffening need no relaxation beyond it.
   EXPECT_LT(with.of(Mechanism::kViscoelastic).parameters[2].value, 0.1) << evidence_table(with);
-  // Holds that relax by 30 % more than the model's while the loading curves match it at every
-  // rate (the proof's beads with Maxwell elements off the load path, docs/diagnosis-proof.md).
-  const NameResult relaxing =
-      name_mechanism(with_holds(plain, 10.0, [](double) { return std::log(0.7); }));
-  // Every hold is off by its cap (z = 8, z^2 = 64) under none.
+  // Holds that relax more than the model's while the loading curves match it at every rate (the
+  // proof's beads with Maxwell elements off the load path, docs/diagnosis-proof.md): B = 0.6 with
+  // tau = 1 s, of which a loading of t_L leaves 1 / (1 + t_L / tau) to relax on the 10 s hold
+  // (8-54 % over the rates here).
+  const auto off_path = [](double rate) {
+    const double t_load = 0.3 * kDiameterRef / rate;
+    return std::log(1.0 - 0.6 / (1.0 + t_load) * (1.0 - std::exp(-10.0)));
+  };
+  const NameResult relaxing = name_mechanism(with_holds(plain, 10.0, off_path));
+  // Every hold but the slowest is off by its cap (z = 8, z^2 = 64) under none.
   EXPECT_GT(relaxing.of(Mechanism::kNone).heldout_chi2 - none.of(Mechanism::kNone).heldout_chi2,
-            6 * 50.0)
+            5 * 50.0)
       << evidence_table(relaxing);
   // The relaxation on hold beyond the loading's stiffening (B) explains them with a loading that
   // hardly stiffens: on one bead size the two relaxation candidates, tied, each with a small A
-  // and a hold that relaxes by the 30 % at every rate. (B and the time trade off once the time
-  // is not well below the 10 s hold: what the holds fix is B (1 - exp(-t_c / t_relax)), not B.)
-  EXPECT_TRUE(relaxing.mechanism == Mechanism::kViscoelastic ||
-              relaxing.mechanism == Mechanism::kDrainage)
-      << evidence_table(relaxing);
-  EXPECT_EQ(relaxing.tied.size(), 1u) << evidence_table(relaxing);
-  for (const Mechanism m : {Mechanism::kViscoelastic, Mechanism::kDrainage}) {
-    const Evidence& e = relaxing.of(m);
-    ASSERT_EQ(e.parameters.size(), 3u) << evidence_table(relaxing);
-    EXPECT_GT(e.parameters[2].value, 0.25) << evidence_table(relaxing);
-    EXPECT_LT(std::abs(e.parameters[0].value), 0.15) << evidence_table(relaxing);
-    std::vector<double> theta;
-    for (const FittedParameter& p : e.parameters) theta.push_back(p.value);
-    for (const double rate : kRates) {
-      const ReplicateContext c{rate, relaxing.reference.diameter_mm, std::nullopt};
-      EXPECT_NEAR(predict_hold_log_shift(m, theta, 0.3, 10.0, c, relaxing.reference), std::log(0.7),
-                  0.05)
-          << to_string(m) << " at " << rate << " mm/s\n"
-          << evidence_table(relaxing);
+  // and the holds' relaxation at every rate.
+  const auto check_relaxation = [&](const NameResult& r, const std::function<double(double)>& log_r,
+                                    bool small_amplitude) {
+    EXPECT_TRUE(r.mechanism == Mechanism::kViscoelastic || r.mechanism == Mechanism::kDrainage)
+        << evidence_table(r);
+    EXPECT_EQ(r.tied.size(), 1u) << evidence_table(r);
+    for (const Mechanism m : {Mechanism::kViscoelastic, Mechanism::kDrainage}) {
+      const Evidence& e = r.of(m);
+      ASSERT_EQ(e.parameters.size(), 3u) << evidence_table(r);
+      EXPECT_GT(e.parameters[2].value, 0.25) << evidence_table(r);
+      if (small_amplitude) {
+        EXPECT_LT(std::abs(e.parameters[0].value), 0.15) << evidence_table(r);
+      }
+      std::vector<double> theta;
+      for (const FittedParameter& p : e.parameters) theta.push_back(p.value);
+      for (const double rate : kRates) {
+        const ReplicateContext c{rate, r.reference.diameter_mm, std::nullopt};
+        EXPECT_NEAR(predict_hold_log_shift(m, theta, 0.3, 10.0, c, r.reference), log_r(rate), 0.05)
+            << to_string(m) << " at " << rate << " mm/s\n"
+            << evidence_table(r);
+      }
     }
-  }
+  };
+  check_relaxation(relaxing, off_path, true);
+  // A relaxation by 30 % at every rate is no single relaxation time's: the loading of the slow
+  // rates leaves too little unrelaxed. The relaxation candidates still explain it (a long time,
+  // the model read as the fast limit: A < 0), where none and the instrument effects cannot.
+  check_relaxation(
+      name_mechanism(with_holds(plain, 10.0, [](double) { return std::log(0.7); })),
+      [](double) { return std::log(0.7); }, false);
   EXPECT_LT(none.of(Mechanism::kNone).heldout_score, 2.5) << evidence_table(none);
   std::cout << "viscoelastic delta: loading only "
             << loading_only.of(Mechanism::kViscoelastic).delta << ", with holds "

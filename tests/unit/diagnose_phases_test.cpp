@@ -379,6 +379,39 @@ TEST(DiagnosePhases, TheSimulatedHoldIsAnalysedByTheRecordingsFunctions) {
   }
 }
 
+// An accelerated run's force drops at the stop within one sample (its contact damping, which goes
+// with the wall's speed): the hold's metrics start at the first sample at rest, so the step is
+// not read as relaxation (the recordings' synthesis starts the hold there too).
+TEST(DiagnosePhases, TheStepAtTheStopIsNotPartOfTheHold) {
+  const double tau = 2.0, hold = 10.0, c = 0.6, alpha = 50.0;
+  stats::BeadSeries s = relaxing_series(alpha, tau, hold, c);
+  std::size_t rest = 0;
+  while (s.phase[rest] != 3) ++rest;
+  // The turn: the last loading sample already at the hold's position, 20 % above the hold.
+  const double dt = s.time_s[rest + 1] - s.time_s[rest];
+  s.time_s.insert(s.time_s.begin() + static_cast<long>(rest), s.time_s[rest] - 0.5 * dt);
+  s.top_wall_z_m.insert(s.top_wall_z_m.begin() + static_cast<long>(rest), s.top_wall_z_m[rest]);
+  s.bottom_wall_z_m.insert(s.bottom_wall_z_m.begin() + static_cast<long>(rest),
+                           s.bottom_wall_z_m[rest]);
+  s.force_n.insert(s.force_n.begin() + static_cast<long>(rest), 1.2 * s.force_n[rest]);
+  s.phase.insert(s.phase.begin() + static_cast<long>(rest), 1);
+  s.strain.insert(s.strain.begin() + static_cast<long>(rest), s.strain[rest]);
+  const auto test = simulated_test(s, alpha);
+  ASSERT_TRUE(test);
+  EXPECT_EQ(test->rest_index, rest + 1);
+  const auto m = simulated_relaxation(*test, std::nullopt);
+  ASSERT_TRUE(m);
+  EXPECT_EQ(m->hold_start_index, rest + 1);
+  EXPECT_NEAR(m->final_ratio, c + (1.0 - c) * std::exp(-hold / tau), 2e-3);
+  // Without the phases (a hand-made test) the turn sample opens the hold, its step in F(t0): the
+  // running average's first value has the turn and the next five samples (window 11).
+  SimulatedTest unmarked = *test;
+  unmarked.rest_index = 0;
+  const auto with_step = simulated_relaxation(unmarked, std::nullopt);
+  ASSERT_TRUE(with_step);
+  EXPECT_NEAR(with_step->final_ratio, m->final_ratio / (1.0 + 0.2 / 6.0), 1e-3);
+}
+
 // A simulated loading at 50 mm/s onto a d = 1.2 mm bead: `foot_mm` of travel at a constant
 // 0.05 mN after the solver's first contact force, then Hertz F = (Y*/3) sqrt(d) H^1.5 from the
 // end of the foot; `approach` samples at zero force before contact.

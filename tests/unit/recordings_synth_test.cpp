@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
 
 #include "orchestrator/recordings/analysis/hertz.h"
 #include "orchestrator/recordings/synth/instrument.h"
@@ -141,6 +142,60 @@ TEST(RecordingsSynth, FrameComplianceAddsTheDeflectionToTheRecordedTravel) {
     largest = std::max(largest, deflection);
   }
   EXPECT_GT(largest, 0.05);  // the paper bead's ~1-2 N at 60 % strain: 50-100 um
+}
+
+// A solver truth's hold and unloading branch come from its series, its loading curve from its
+// strain grid; at the turn the two differ by a fluctuation. The recording starts each branch at
+// the loading's force of the turn and keeps the branch's own shape: no step that the analysis
+// would read as a relaxation or an unloading the truth does not have.
+TEST(RecordingsSynth, ATruthsOwnHoldAndUnloadingStartAtTheTurnsForce) {
+  BeadLaw law;
+  law.force_n = [](double h) { return 10.0 * h; };  // 6 N at the turn (0.3 of 2 mm)
+  law.max_compression_mm = 1.2;
+  // The series' hold starts 20 % below the curve's turn and relaxes by half with tau = 1 s.
+  law.hold_force_n = [](double t) { return 4.8 * (0.5 + 0.5 * std::exp(-t)); };
+  law.hold_duration_s = 10.0;
+  law.hold_compression_mm = 0.6;
+  // The series' unloading starts at 9 N, a third above the curve's, linear to zero at 0.3 mm.
+  law.unloading_force_n = [](double h) { return h <= 0.3 ? 0.0 : 9.0 * (h - 0.3) / 0.3; };
+  law.unloading_turn_compression_mm = 0.6;
+  law.unloading_zero_compression_mm = 0.3;
+  InstrumentModel im;
+  im.force_noise_n = im.displacement_noise_mm = im.force_offset_sd_n = 0.0;
+  im.ringing_amplitude_n = 0.0;
+  im.start_height_mm = 2.0;  // contact at the start
+  im.precompression_travel_mm = 0.0;
+  const auto record = [&](ProtocolKind kind) {
+    TestPlan plan;
+    plan.rate_mm_s = 0.1;
+    plan.protocol.kind = kind;
+    plan.protocol.target_strain = 0.3;
+    if (kind == ProtocolKind::kRelaxation) plan.protocol.hold_time_s = 5.0;
+    std::mt19937_64 rng(3);
+    return simulate_recording(law, 2.0, plan, im, {}, {}, {}, {}, rng).samples;
+  };
+  const Samples hold = record(ProtocolKind::kRelaxation);
+  const double turn_time = 0.6 / 0.1;
+  std::size_t first = 0;
+  while (hold.time_s[first] < turn_time + 1e-9) ++first;
+  // The last loading sample and the first hold sample: 6 N and the hold's relaxation from it over
+  // one sample (2 ms), to the 1 mN resolution.
+  EXPECT_NEAR(hold.force_n[first - 1], 6.0, 2e-3);
+  const double since = hold.time_s[first] - turn_time;
+  EXPECT_NEAR(hold.force_n[first], 6.0 * (0.5 + 0.5 * std::exp(-since)), 1e-3);
+  // The hold's relaxation is the truth's own: F(5 s) / F(0) = 0.5 + 0.5 exp(-5).
+  EXPECT_NEAR(hold.force_n.back() / 6.0, 0.5 + 0.5 * std::exp(-5.0), 1e-3);
+  const Samples cycle = record(ProtocolKind::kCyclic);
+  double largest_step = 0.0, at_half = -1.0;
+  for (std::size_t i = 1; i < cycle.size(); ++i) {
+    largest_step = std::max(largest_step, std::abs(cycle.force_n[i] - cycle.force_n[i - 1]));
+    if (cycle.time_s[i] > turn_time && at_half < 0.0 && cycle.displacement_mm[i] <= 0.45)
+      at_half = cycle.force_n[i];
+  }
+  // At 500 Hz and 0.1 mm/s a sample moves 0.2 um: 2 mN of loading, 6 mN of unloading (6 N over
+  // 0.3 mm); the 3 N step of the series' turn is gone.
+  EXPECT_LT(largest_step, 0.01);
+  EXPECT_NEAR(at_half, 3.0, 0.01);  // half way down the branch: half of the turn's 6 N
 }
 
 TEST(RecordingsSynth, StopForceEndsTheTest) {

@@ -168,13 +168,20 @@ SynthRecording simulate_recording(const BeadLaw& law, double d, const TestPlan& 
     if (phase == Phase::kApproach || phase == Phase::kDown) {
       force = loading_force(travel);
     } else if (phase == Phase::kUnload && law.unloading_force_n) {
-      // The truth's own branch, with the bead's stiffness draw at the turn (continuous there).
-      force = law.unloading_force_n(travel - gap) * draw.factor(scatter, turn_strain);
+      // The truth's own branch, scaled to start at the recorded force of the turn: a solver run's
+      // loading curve is its strain grid's reading and its branches its series', which differ at
+      // the turn by a fluctuation (up to ~30 % on the small beads); unscaled, that step would be
+      // recorded as an unloading (or, below, a relaxation) the truth does not have.
+      const double at_turn = law.unloading_force_n(turn_travel - gap);
+      force = at_turn > 0.0 ? peak_force * law.unloading_force_n(travel - gap) / at_turn : 0.0;
     } else if (phase == Phase::kUnload) {
       const double x = (strain - residual_strain) / (turn_strain - residual_strain);
       force = x > 0.0 ? peak_force * std::pow(std::min(x, 1.0), unloading.exponent) : 0.0;
     } else if (phase == Phase::kHold && law.hold_force_n) {
-      force = law.hold_force_n(std::max(0.0, t - turn_time)) * draw.factor(scatter, turn_strain);
+      // The truth's own relaxation F(t)/F(0), from the recorded force of the turn.
+      const double at_turn = law.hold_force_n(0.0);
+      force = at_turn > 0.0 ? peak_force * law.hold_force_n(std::max(0.0, t - turn_time)) / at_turn
+                            : 0.0;
     } else if (phase == Phase::kHold) {
       const double th = std::max(0.0, t - turn_time);
       force = peak_force * (relaxation.remaining_fraction +

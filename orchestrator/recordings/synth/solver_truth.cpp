@@ -84,11 +84,16 @@ void read_branches(const std::string& name, const stats::ResultFile& result, Sol
   // refuses it; a mean-curve truth does not use them).
   if (first == series.phase.size() || first == 0) return;
   const std::size_t turn = first - 1;
+  // The hold from its first sample at rest, its clock from there: at the stop, an accelerated
+  // run's force drops within one sample by its contact damping, which goes with the wall's
+  // speed (up to ~20 % of the force on the small beads at 50 mm/s) and is absent at the real
+  // rate. The instrument starts the hold's relaxation at the loading's force of the turn.
+  const std::size_t opens = wanted == 3 ? first : turn;
   std::vector<double> x, f;
-  for (std::size_t i = turn; i < series.phase.size(); ++i) {
+  for (std::size_t i = opens; i < series.phase.size(); ++i) {
     if (i > turn && series.phase[i] != wanted) break;
     if (!std::isfinite(series.force_n[i]) || !std::isfinite(series.strain[i])) break;
-    x.push_back(wanted == 2 ? series.strain[i] : alpha * (series.time_s[i] - series.time_s[turn]));
+    x.push_back(wanted == 2 ? series.strain[i] : alpha * (series.time_s[i] - series.time_s[opens]));
     f.push_back(series.force_n[i]);
   }
   if (wanted == 3) {

@@ -24,11 +24,13 @@ struct BeadLaw {
   double max_compression_mm = 0.0;
   // The truth's own unloading branch after a cyclic test's turning point (a solver run's):
   // force against compression, turning at unloading_turn_compression_mm and zero at and below
-  // unloading_zero_compression_mm. Empty: the instrument simulator's UnloadingModel.
+  // unloading_zero_compression_mm. Empty: the instrument simulator's UnloadingModel. The
+  // instrument records its shape, F(h) / F(turn), from the loading's force at the turn.
   std::function<double(double compression_mm)> unloading_force_n;
   double unloading_turn_compression_mm = 0.0, unloading_zero_compression_mm = 0.0;
   // The truth's own hold (a solver run's): force against the real time since the hold began,
-  // for 0 <= t <= hold_duration_s, at hold_compression_mm. Empty: the RelaxationModel.
+  // for 0 <= t <= hold_duration_s, at hold_compression_mm. Empty: the RelaxationModel. The
+  // instrument records its relaxation, F(t) / F(0), from the loading's force at the turn.
   std::function<double(double since_hold_s)> hold_force_n;
   double hold_duration_s = 0.0, hold_compression_mm = 0.0;
 };
