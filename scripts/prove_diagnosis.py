@@ -73,24 +73,29 @@ HOLD_SHORT = hold(0.5)
 
 def two_sizes(truth, label, amplitude, monotonic_06=None,
               sizes=(("0.6", 4, "1.5"), ("0.75", 3, "2.0")), hold="hold5", hold_protocol=HOLD,
-              hold_beads=None):
+              hold_beads=None, more_holds=False):
     """Monotonic and hold recordings of two bead sizes (each (diameter ratio, beads per rate,
     start height); by default 0.6 and 0.75), each size diagnosed against the model of its size
-    (proof-model-R and proof-model-hold-R; the 0.6 bead's monotonic model is proof-model);
+    (proof-model-R, the 0.6 bead's being proof-model, and proof-model-R-HOLD for the holds);
     monotonic_06 names a one-size truth of the same mechanism whose beads stand for the 0.6
-    bead's monotonic part; hold_beads: the hold campaigns' beads per rate (default: the size's)."""
+    bead's monotonic part; hold_beads: the hold campaigns' beads per rate (default: the size's);
+    more_holds: each size's holds also from a second campaign of beads of its own (TRUTH-R-HOLD-
+    more), doubling them."""
     out = {"label": label, "amplitude": amplitude, "parts": [], "models": []}
     for size, _, _ in sizes:
         out["models"].append("proof-model" if size == "0.6" else "proof-model-" + size)
-    out["models"] += ["proof-model-hold-" + size for size, _, _ in sizes]
+    # The holds' model at the recorded rates and hold (its holds as long, in simulated time, as
+    # the truths'): the baseline's own hold is not the same on every time scale.
+    out["models"] += ["proof-model-%s-%s" % (size, hold) for size, _, _ in sizes]
     for size, beads, height in sizes:
         base = dict(batch="d" + size)
         monotonic = monotonic_06 if size == "0.6" and monotonic_06 else "%s-%s" % (truth, size)
         out["parts"].append(dict(truth=monotonic, extra=["--start-height", height],
                                  replicates=beads, **base))
-        out["parts"].append(dict(truth="%s-%s-%s" % (truth, size, hold),
-                                 extra=["--start-height", height], protocol=hold_protocol,
-                                 replicates=hold_beads or beads, **base))
+        for suffix in ("", "-more") if more_holds else ("",):
+            out["parts"].append(dict(truth="%s-%s-%s%s" % (truth, size, hold, suffix),
+                                     extra=["--start-height", height], protocol=hold_protocol,
+                                     replicates=hold_beads or beads, **base))
     return out
 
 
@@ -127,7 +132,8 @@ PLANS = {
             "none-b": plain("none-b", "none", "-"),
             # Nothing hidden, in the two-size design with 5 s holds (viscoelastic-d to -g): the
             # false-mechanism check of the hold test and the hold-time size test.
-            "none-c": two_sizes("none-c", "none", "-; two sizes, 5 s holds"),
+            "none-c": two_sizes("none-c", "none", "-; two sizes, 5 s holds (twice as many)",
+                                more_holds=True),
             "viscoelastic-a": plain("viscoelastic-a", "viscoelastic",
                                     "Maxwell ratio 5, tau 1 s"),
             "viscoelastic-b": plain("viscoelastic-b", "viscoelastic",
@@ -152,12 +158,16 @@ PLANS = {
                                         "two sizes, 5 s holds"),
             # viscoelastic-a and -b's mechanism (the network's bonds) at two sizes with holds:
             # the one-size monotonic sets above show nothing beyond the scatter.
+            # (With 3-4 holds per size and rate they were located in the holds, not named: each
+            # has a second hold campaign since 2026-12-24.)
             "viscoelastic-f": two_sizes("viscoelastic-f", "viscoelastic",
                                         "Maxwell ratio 5 on the network bonds, tau 1 s; "
-                                        "two sizes, 5 s holds", "viscoelastic-a"),
+                                        "two sizes, 5 s holds (twice as many)", "viscoelastic-a",
+                                        more_holds=True),
             "viscoelastic-g": two_sizes("viscoelastic-g", "viscoelastic",
                                         "Maxwell ratio 3 on the network bonds, tau 0.3 s; "
-                                        "two sizes, 5 s holds", "viscoelastic-b"),
+                                        "two sizes, 5 s holds (twice as many)", "viscoelastic-b",
+                                        more_holds=True),
             # Drainage at two sizes with holds at 0.3 and 1 mm/s, where the drag's time, not
             # the baseline's rearrangements, sets the hold (k = 1.2e-12 m^2 in the run at
             # 1 mm/s: docs/mechanisms.md section 2). (The 0.55 bead, tried for a larger size

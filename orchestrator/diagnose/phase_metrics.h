@@ -21,7 +21,8 @@ namespace tetragel::diagnose {
 struct SimulatedTest {
   std::vector<double> time_s, travel_mm, force_n;
   double contact_travel_mm = 0.0, diameter_mm = 0.0;
-  // The first sample of a hold with the wall at rest (the series' phase 3); the size when none.
+  // The first sample of a hold with the wall at rest (the series' phase 3); the size when the
+  // series has none (then, as with 0, the hold is found from the first sample).
   // An accelerated run's force drops at the stop within one sample (its contact damping, which
   // goes with the wall's speed); the hold's metrics start after that step, as the recordings'
   // synthesis does (orchestrator/recordings/synth/solver_truth.cpp).

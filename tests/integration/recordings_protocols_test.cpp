@@ -70,7 +70,7 @@ TEST_F(ProtocolsTest, RelaxationTimesAgainstTheStretchedExponential) {
     return tau * std::pow(-std::log(1.0 - q * (1.0 - tail)), 1.0 / beta);
   };
   EXPECT_NEAR(g.final_ratio.mean, c + (1.0 - c) * tail, 0.005);
-  // The hold starts within a few samples of the true one; F(t0) is a 6-sample average.
+  // The hold starts within a few samples of the true one; F(t0) is the mean over its first 0.01 %.
   EXPECT_NEAR(g.t50_s.mean, drop(0.5), 0.05 * drop(0.5));
   EXPECT_NEAR(g.t80_s.mean, drop(0.8), 0.05 * drop(0.8));
   EXPECT_NEAR(g.stretched_tau_s.mean, tau, 0.05 * tau);

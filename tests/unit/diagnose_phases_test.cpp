@@ -403,13 +403,23 @@ TEST(DiagnosePhases, TheStepAtTheStopIsNotPartOfTheHold) {
   ASSERT_TRUE(m);
   EXPECT_EQ(m->hold_start_index, rest + 1);
   EXPECT_NEAR(m->final_ratio, c + (1.0 - c) * std::exp(-hold / tau), 2e-3);
-  // Without the phases (a hand-made test) the turn sample opens the hold, its step in F(t0): the
-  // running average's first value has the turn and the next five samples (window 11).
+  // Without the phases (a hand-made test) the turn sample opens the hold, and its step enters
+  // F(t0), the mean over the hold's first 0.01 %: the turn and the rest samples of that window.
   SimulatedTest unmarked = *test;
   unmarked.rest_index = 0;
   const auto with_step = simulated_relaxation(unmarked, std::nullopt);
   ASSERT_TRUE(with_step);
-  EXPECT_NEAR(with_step->final_ratio, m->final_ratio / (1.0 + 0.2 / 6.0), 1e-3);
+  double sum = 0.0;
+  std::size_t count = 0;
+  const double turn = test->time_s[rest];
+  const double window = recordings::RelaxationOptions{}.t0_fraction * with_step->hold_duration_s;
+  for (std::size_t i = rest; test->time_s[i] - turn <= window; ++i) {
+    sum += test->force_n[i];
+    ++count;
+  }
+  ASSERT_GE(count, 2u);
+  EXPECT_NEAR(with_step->peak_force_n, sum / static_cast<double>(count), 1e-12);
+  EXPECT_LT(with_step->final_ratio, m->final_ratio - 0.005);
 }
 
 // A simulated loading at 50 mm/s onto a d = 1.2 mm bead: `foot_mm` of travel at a constant

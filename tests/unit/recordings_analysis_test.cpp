@@ -258,12 +258,20 @@ TEST(RecordingsRelaxation, FindsTheHoldInARampAndHoldRecording) {
   }
   const auto m = analyse_relaxation(t, s, f);
   ASSERT_TRUE(m.has_value());
-  // The first sample within 2 um of the plateau: 0.3 t >= 0.598 at t = 1.994 (0.6 um/sample).
-  EXPECT_EQ(m->hold_start_index, 997u);
-  // F(t0) averages the first six samples of the hold (three still on the ramp, 0.1994-0.1998 N).
-  EXPECT_NEAR(m->peak_force_n, 0.2, 5e-4);
+  // Where the ramp reaches the plateau: t = 2 s, sample 1000 (the first sample within 2 um of the
+  // plateau, 0.3 t >= 0.598 at t = 1.994, is three samples early, on the ramp).
+  EXPECT_EQ(m->hold_start_index, 1000u);
   const double hold = m->hold_duration_s;
-  EXPECT_NEAR(hold, 39.998 - 1.994, 1e-9);
+  EXPECT_NEAR(hold, 39.998 - 2.0, 1e-9);
+  // F(t0) is the mean over the hold's first 0.01 % (3.8 ms: two samples of a 5 s relaxation from
+  // 0.2 N).
+  double window = 0.0;
+  int samples = 0;
+  for (double th = 0.0; th <= RelaxationOptions{}.t0_fraction * hold + 1e-12;
+       th += 0.002, ++samples)
+    window += 0.2 * (0.5 + 0.5 * std::exp(-th / 5.0));
+  EXPECT_EQ(samples, 2);
+  EXPECT_NEAR(m->peak_force_n, window / samples, 1e-9);
   EXPECT_NEAR(*m->t50_s, -5.0 * std::log(1.0 - 0.5 * (1.0 - std::exp(-hold / 5.0))), 0.02);
   ASSERT_TRUE(m->stretched.has_value());
   EXPECT_NEAR(m->stretched->beta, 1.0, 0.02);  // a single exponential is beta = 1
@@ -287,9 +295,33 @@ TEST(RecordingsRelaxation, QuantisedTravelFlickeringOnTheApproachIsStillOneHold)
   }
   const auto m = analyse_relaxation(t, s, f);
   ASSERT_TRUE(m.has_value());
-  EXPECT_NEAR(m->hold_start_time_s, t_hold, 0.03);  // within 3 um of travel before the plateau
+  // Where the loading's line meets the plateau: within 0.5 um of travel (the first sample within
+  // the 2 um band is up to 2 um early).
+  EXPECT_NEAR(m->hold_start_time_s, t_hold, 0.005);
   EXPECT_NEAR(m->hold_duration_s, t.back() - t_hold, 0.03);
   EXPECT_NEAR(m->final_ratio, 0.7 + 0.3 * std::exp(-(t.back() - t_hold) / 0.3), 0.01);
+}
+
+TEST(RecordingsRelaxation, AHoldThatDoesNotRelaxIsFlatThoughTheLoadingIsSteepAtTheTurn) {
+  // A mN bead at 0.3 mm/s and 5 kHz whose force still rises 8 % over the last 2 um of travel
+  // (d ln F / dx = 40 / mm, as on the proof's 1.3 mm beads), then holds without relaxing. The
+  // first sample within the 2 um band is 6.7 ms before the stop: taken as t0, the hold would
+  // "relax" upwards by ~8 %.
+  std::vector<double> t, s, f;
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> noise(0.0, 2e-4);
+  const double rate = 0.3, top = 0.62, t_stop = top / rate;
+  for (int i = 0; i < 20000; ++i) {
+    const double time = i * 2e-4;
+    t.push_back(time);
+    const double exact = std::min(rate * time, top);
+    s.push_back(std::round((exact + noise(rng)) * 1e3) * 1e-3);  // 1 um resolution
+    f.push_back(0.04 * std::exp(40.0 * (exact - top)));
+  }
+  const auto m = analyse_relaxation(t, s, f);
+  ASSERT_TRUE(m.has_value());
+  EXPECT_NEAR(m->hold_start_time_s, t_stop, 0.002);  // within 0.6 um of travel
+  EXPECT_NEAR(m->final_ratio, 1.0, 0.005);
 }
 
 // ---------------------------------------------------------------------------------- cyclic

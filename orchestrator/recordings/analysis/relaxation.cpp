@@ -22,6 +22,41 @@ void thin(std::span<const double> t, std::span<const double> y, std::vector<doub
   }
 }
 
+// Where the probe stopped: the plateau's level (the median travel from the first sample within
+// the tolerance to the hold's end) and the time the loading reached it, by a straight line
+// through the loading samples of the 10 tolerances below the band. The first sample within the
+// tolerance is up to a tolerance early, and on a mN bead the force still rises over that travel
+// (2 um at 0.3 mm/s: 7 ms and several per cent of the force on the proof's 1.3 mm beads), which
+// F(t0) would count and the hold then "relax" upwards. Without a usable line (too few samples,
+// a probe not moving), the first sample within the tolerance.
+std::size_t stop_index(std::span<const double> time, std::span<const double> travel,
+                       std::size_t first, std::size_t end, double tolerance) {
+  std::vector<double> plateau(travel.begin() + static_cast<std::ptrdiff_t>(first),
+                              travel.begin() + static_cast<std::ptrdiff_t>(end) + 1);
+  const double level = median(std::move(plateau));
+  double n = 0.0, st = 0.0, sx = 0.0, stt = 0.0, stx = 0.0;
+  for (std::size_t i = first; i-- > 0;) {
+    if (travel[i] < level - 10.0 * tolerance) break;
+    if (travel[i] > level - tolerance) continue;
+    const double t = time[i] - time[first];
+    n += 1.0;
+    st += t;
+    sx += travel[i];
+    stt += t * t;
+    stx += t * travel[i];
+  }
+  const double det = n * stt - st * st;
+  if (n < 3.0 || !(det > 0.0)) return first;
+  const double speed = (n * stx - st * sx) / det;
+  if (!(speed > 0.0)) return first;
+  const double at_stop = time[first] + (level - (sx - speed * st) / n) / speed;
+  // The sample nearest the stop.
+  std::size_t i = first;
+  while (i < end && time[i] < at_stop) ++i;
+  if (i > first && at_stop - time[i - 1] < time[i] - at_stop) --i;
+  return i;
+}
+
 }  // namespace
 
 std::optional<double> drop_time(std::span<const double> t, std::span<const double> f,
@@ -118,6 +153,8 @@ std::optional<RelaxationMetrics> analyse_relaxation(std::span<const double> time
   std::size_t end = s.size() - 1;
   while (end > start && s[end] < top - options.hold_tolerance_mm) --end;
   if (end <= start + 8) return std::nullopt;
+  start = stop_index(time, s, start, end, options.hold_tolerance_mm);
+  if (end <= start + 8) return std::nullopt;
 
   const std::vector<double> smooth =
       running_average(force.subspan(start, end - start + 1), options.window);
@@ -126,12 +163,21 @@ std::optional<RelaxationMetrics> analyse_relaxation(std::span<const double> time
   m.hold_start_index = start;
   m.hold_start_time_s = time[start];
   m.hold_duration_s = time[end] - time[start];
-  // F(t0): the running average of the hold samples alone (the window shrinks at the edge, so
-  // no loading sample enters).
-  m.peak_force_n = smooth.front();
+  // F(t0): the mean of the hold's samples over its first t0_fraction (no loading sample enters).
+  // A window in time, not in samples, so that a recording and a simulated series sampled 20 x
+  // more coarsely on the real clock read the start of the same hold alike.
+  double sum = 0.0;
+  std::size_t count = 0;
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    if (count > 0 && t[i] - t.front() > options.t0_fraction * m.hold_duration_s) break;
+    sum += force[start + i];
+    ++count;
+  }
+  m.peak_force_n = sum / static_cast<double>(count);
   if (!(m.peak_force_n > 0.0)) return std::nullopt;
   std::vector<double> ratio(smooth.size());
   for (std::size_t i = 0; i < smooth.size(); ++i) ratio[i] = smooth[i] / m.peak_force_n;
+  ratio.front() = 1.0;  // F(t0) itself: the drop times count from it
   m.final_ratio = ratio.back();
   m.t50_s = drop_time(t, ratio, 0.5);
   m.t80_s = drop_time(t, ratio, 0.8);

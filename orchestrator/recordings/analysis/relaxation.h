@@ -23,11 +23,17 @@ struct StretchedExponential {
 };
 
 struct RelaxationOptions {
-  // The hold starts at the first sample whose travel is within this of the maximum travel:
-  // twice the instrument's 1 um displacement resolution.
+  // The plateau is the samples whose travel is within this of the maximum travel (twice the
+  // instrument's 1 um displacement resolution). The hold starts where the loading, a line
+  // through the samples of the 10 tolerances below that band, reaches the plateau's median
+  // travel (without such a line: at the first sample within the band).
   double hold_tolerance_mm = 0.002;
-  // Running-average length [samples] for F(t0) and the drop times.
+  // Running-average length [samples] for the drop times and F(t_c).
   std::size_t window = 11;
+  // F(t0) is the mean force over this fraction of the hold from its start, at least one sample
+  // (0.01 %: 0.5 ms of a 5 s hold, 13 ms of the paper's 130 s; a stretched exponential with
+  // beta = 0.6 and tau = 15 s falls 0.5 % over 6 ms, so a longer window lowers F(t0)).
+  double t0_fraction = 1e-4;
 };
 
 struct RelaxationMetrics {
