@@ -3,7 +3,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <functional>
 #include <random>
+#include <vector>
 
 #include "orchestrator/recordings/analysis/analysis.h"
 #include "orchestrator/recordings/analysis/least_squares.h"
@@ -277,48 +280,54 @@ TEST(RecordingsRelaxation, FindsTheHoldInARampAndHoldRecording) {
   EXPECT_NEAR(m->stretched->beta, 1.0, 0.02);  // a single exponential is beta = 1
 }
 
-TEST(RecordingsRelaxation, QuantisedTravelFlickeringOnTheApproachIsStillOneHold) {
-  // 0.1 mm/s sampled at 5 kHz: 50 samples per 1 um step of the travel, and a noise that flips
-  // the reading between two steps near each boundary. The hold (1 s at 0.624 mm) must be found
-  // whole, from the first sample within 2 um of the plateau to the last.
+// A ramp-and-hold recording at 5 kHz: the probe at `rate` [mm/s] to `top` [mm], its travel read
+// with 0.2 um of noise at the 1 um resolution (so it flickers between two steps near each
+// boundary), and the force of the exact travel at each time.
+struct RampAndHold {
   std::vector<double> t, s, f;
-  std::mt19937_64 rng(3);
+};
+RampAndHold ramp_and_hold(double rate, double top, int samples, std::uint64_t seed,
+                          const std::function<double(double time, double travel)>& force) {
+  RampAndHold r;
+  std::mt19937_64 rng(seed);
   std::normal_distribution<double> noise(0.0, 2e-4);
-  const double rate = 0.1, top = 0.624, t_hold = top / rate;
-  for (int i = 0; i < 36200; ++i) {
+  for (int i = 0; i < samples; ++i) {
     const double time = i * 2e-4;
-    t.push_back(time);
     const double exact = std::min(rate * time, top);
-    s.push_back(std::round((exact + noise(rng)) * 1e3) * 1e-3);  // 1 um resolution
-    f.push_back(time < t_hold ? 0.05 * time / t_hold
-                              : 0.05 * (0.7 + 0.3 * std::exp(-(time - t_hold) / 0.3)));
+    r.t.push_back(time);
+    r.s.push_back(std::round((exact + noise(rng)) * 1e3) * 1e-3);
+    r.f.push_back(force(time, exact));
   }
-  const auto m = analyse_relaxation(t, s, f);
+  return r;
+}
+
+TEST(RecordingsRelaxation, QuantisedTravelFlickeringOnTheApproachIsStillOneHold) {
+  // 0.1 mm/s: 50 samples per 1 um step of the travel. The hold (1 s at 0.624 mm) must be found
+  // whole, from where the loading meets the plateau to the last sample.
+  const double rate = 0.1, top = 0.624, t_hold = top / rate;
+  const RampAndHold r = ramp_and_hold(rate, top, 36200, 3, [&](double time, double) {
+    return time < t_hold ? 0.05 * time / t_hold
+                         : 0.05 * (0.7 + 0.3 * std::exp(-(time - t_hold) / 0.3));
+  });
+  const auto m = analyse_relaxation(r.t, r.s, r.f);
   ASSERT_TRUE(m.has_value());
   // Where the loading's line meets the plateau: within 0.5 um of travel (the first sample within
   // the 2 um band is up to 2 um early).
   EXPECT_NEAR(m->hold_start_time_s, t_hold, 0.005);
-  EXPECT_NEAR(m->hold_duration_s, t.back() - t_hold, 0.03);
-  EXPECT_NEAR(m->final_ratio, 0.7 + 0.3 * std::exp(-(t.back() - t_hold) / 0.3), 0.01);
+  EXPECT_NEAR(m->hold_duration_s, r.t.back() - t_hold, 0.03);
+  EXPECT_NEAR(m->final_ratio, 0.7 + 0.3 * std::exp(-(r.t.back() - t_hold) / 0.3), 0.01);
 }
 
 TEST(RecordingsRelaxation, AHoldThatDoesNotRelaxIsFlatThoughTheLoadingIsSteepAtTheTurn) {
-  // A mN bead at 0.3 mm/s and 5 kHz whose force still rises 8 % over the last 2 um of travel
+  // A mN bead at 0.3 mm/s whose force still rises 8 % over the last 2 um of travel
   // (d ln F / dx = 40 / mm, as on the proof's 1.3 mm beads), then holds without relaxing. The
   // first sample within the 2 um band is 6.7 ms before the stop: taken as t0, the hold would
-  // "relax" upwards by ~8 %.
-  std::vector<double> t, s, f;
-  std::mt19937_64 rng(5);
-  std::normal_distribution<double> noise(0.0, 2e-4);
+  // "relax" upwards by ~8 % (it read 1.061 so).
   const double rate = 0.3, top = 0.62, t_stop = top / rate;
-  for (int i = 0; i < 20000; ++i) {
-    const double time = i * 2e-4;
-    t.push_back(time);
-    const double exact = std::min(rate * time, top);
-    s.push_back(std::round((exact + noise(rng)) * 1e3) * 1e-3);  // 1 um resolution
-    f.push_back(0.04 * std::exp(40.0 * (exact - top)));
-  }
-  const auto m = analyse_relaxation(t, s, f);
+  const RampAndHold r = ramp_and_hold(rate, top, 20000, 5, [&](double, double travel) {
+    return 0.04 * std::exp(40.0 * (travel - top));
+  });
+  const auto m = analyse_relaxation(r.t, r.s, r.f);
   ASSERT_TRUE(m.has_value());
   EXPECT_NEAR(m->hold_start_time_s, t_stop, 0.002);  // within 0.6 um of travel
   EXPECT_NEAR(m->final_ratio, 1.0, 0.005);
