@@ -555,7 +555,7 @@ TEST(DiagnoseName, HoldsAreScoredAgainstEachCandidatesRelaxation) {
   // Holds that relax more than the model's while the loading curves match it at every rate (the
   // proof's beads with Maxwell elements off the load path, docs/diagnosis-proof.md): B = 0.6 with
   // tau = 1 s, of which a loading of t_L leaves 1 / (1 + t_L / tau) to relax on the 10 s hold
-  // (8-54 % over the rates here).
+  // (8-49 % over the rates here).
   const auto off_path = [](double rate) {
     const double t_load = 0.3 * kDiameterRef / rate;
     return std::log(1.0 - 0.6 / (1.0 + t_load) * (1.0 - std::exp(-10.0)));
