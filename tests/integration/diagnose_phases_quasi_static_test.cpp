@@ -5,7 +5,8 @@
 //       solver's (~0.27 of 0.30 on this plastic bead, where the assumed shape gives 0.09);
 //   (b) `diagnose --quasi-static` compares one accelerated model's unloading branch and hold
 //       with every recorded rate's (the hold stretched to the recordings' clock), and refuses a
-//       hold when the model's own holds relax (Maxwell bonds: not rate-independent);
+//       hold when the model's own holds relax (Maxwell bonds: not rate-independent); a campaign
+//       at the recorded rates it compares rate by rate;
 //   (c) synth refuses what would mix a replayed branch with an assumed one or outrun it;
 //   and one model campaign per protocol (--campaign repeated) for a set with both protocols.
 // One TEST: the solver runs (13 small beads) are shared by every check.
@@ -152,6 +153,18 @@ TEST(DiagnosePhasesQuasiStatic, ReplayedBranchesAndOneAcceleratedModelForEveryRa
   EXPECT_TRUE(j.at("located").empty()) << j.at("located").dump();
   j = diagnose(dir, "truth-hold", "rec-hold", false);
   ASSERT_EQ(j.at("phase_groups").size(), 2u) << j.dump();
+  EXPECT_TRUE(j.at("located").empty()) << j.at("located").dump();
+  // The same under --quasi-static: a campaign at the recorded rates is compared rate by rate,
+  // each hold at its own rate and not stretched (refused as a usage error until 2026-12-24).
+  j = diagnose(dir, "truth-hold", "rec-hold", true);
+  ASSERT_EQ(j.at("phase_groups").size(), 2u) << j.dump();
+  std::vector<double> own_rates;
+  for (const Json& g : j.at("phase_groups")) {
+    own_rates.push_back(g.at("rate").get<double>());
+    EXPECT_FALSE(any_note(g, "stretched to the recordings'")) << g.at("notes");
+  }
+  std::sort(own_rates.begin(), own_rates.end());
+  EXPECT_EQ(own_rates, (std::vector<double>{10.0, 20.0}));
   EXPECT_TRUE(j.at("located").empty()) << j.at("located").dump();
 
   // (b) One model at 100 mm/s for both recorded rates, unloading and hold.
