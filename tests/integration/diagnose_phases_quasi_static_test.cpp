@@ -96,6 +96,14 @@ bool any_note(const Json& group, const std::string& text) {
   return false;
 }
 
+// The rates of a diagnosis's phase groups, in order.
+std::vector<double> group_rates(const Json& j) {
+  std::vector<double> rates;
+  for (const Json& g : j.at("phase_groups")) rates.push_back(g.at("rate").get<double>());
+  std::sort(rates.begin(), rates.end());
+  return rates;
+}
+
 TEST(DiagnosePhasesQuasiStatic, ReplayedBranchesAndOneAcceleratedModelForEveryRate) {
   Dir dir{fs::temp_directory_path() / ("tetragel_phases_qs_" + std::to_string(::getpid()))};
   fs::remove_all(dir.path);
@@ -158,25 +166,17 @@ TEST(DiagnosePhasesQuasiStatic, ReplayedBranchesAndOneAcceleratedModelForEveryRa
   // each hold at its own rate and not stretched (refused as a usage error until 2026-12-24).
   j = diagnose(dir, "truth-hold", "rec-hold", true);
   ASSERT_EQ(j.at("phase_groups").size(), 2u) << j.dump();
-  std::vector<double> own_rates;
-  for (const Json& g : j.at("phase_groups")) {
-    own_rates.push_back(g.at("rate").get<double>());
+  for (const Json& g : j.at("phase_groups"))
     EXPECT_FALSE(any_note(g, "stretched to the recordings'")) << g.at("notes");
-  }
-  std::sort(own_rates.begin(), own_rates.end());
-  EXPECT_EQ(own_rates, (std::vector<double>{10.0, 20.0}));
+  EXPECT_EQ(group_rates(j), (std::vector<double>{10.0, 20.0}));
   EXPECT_TRUE(j.at("located").empty()) << j.at("located").dump();
 
   // (b) One model at 100 mm/s for both recorded rates, unloading and hold.
   j = diagnose(dir, "model-cycle", "rec-cycle", true);
   ASSERT_EQ(j.at("phase_groups").size(), 2u) << j.dump();
-  std::vector<double> rates;
-  for (const Json& g : j.at("phase_groups")) {
-    rates.push_back(g.at("rate").get<double>());
+  for (const Json& g : j.at("phase_groups"))
     EXPECT_TRUE(any_note(g, "stands for this rate's")) << g.at("notes");
-  }
-  std::sort(rates.begin(), rates.end());
-  EXPECT_EQ(rates, (std::vector<double>{10.0, 20.0}));
+  EXPECT_EQ(group_rates(j), (std::vector<double>{10.0, 20.0}));
   EXPECT_TRUE(j.at("located").empty()) << j.at("located").dump();
   j = diagnose(dir, "model-hold", "rec-hold", true);
   ASSERT_EQ(j.at("phase_groups").size(), 2u) << j.dump();

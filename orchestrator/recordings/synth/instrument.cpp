@@ -77,6 +77,11 @@ SynthRecording simulate_recording(const BeadLaw& law, double d, const TestPlan& 
   const double residual_strain = law.unloading_force_n ? law.unloading_zero_compression_mm / d
                                                        : unloading.residual_fraction * turn_strain;
   const double dt = 1.0 / im.sample_rate_hz;
+  // A solver truth's own branches are recorded with their own shape from the loading's force at
+  // the turn (below): their values at the turn, once.
+  const double unloading_at_turn =
+      law.unloading_force_n ? law.unloading_force_n(turn_travel - gap) : 0.0;
+  const double hold_at_turn = law.hold_force_n ? law.hold_force_n(0.0) : 0.0;
 
   const auto loading_force = [&](double travel) {
     const double h = travel - gap;
@@ -172,16 +177,17 @@ SynthRecording simulate_recording(const BeadLaw& law, double d, const TestPlan& 
       // loading curve is its strain grid's reading and its branches its series', which differ at
       // the turn by a fluctuation (up to ~30 % on the small beads); unscaled, that step would be
       // recorded as an unloading (or, below, a relaxation) the truth does not have.
-      const double at_turn = law.unloading_force_n(turn_travel - gap);
-      force = at_turn > 0.0 ? peak_force * law.unloading_force_n(travel - gap) / at_turn : 0.0;
+      force = unloading_at_turn > 0.0
+                  ? peak_force * law.unloading_force_n(travel - gap) / unloading_at_turn
+                  : 0.0;
     } else if (phase == Phase::kUnload) {
       const double x = (strain - residual_strain) / (turn_strain - residual_strain);
       force = x > 0.0 ? peak_force * std::pow(std::min(x, 1.0), unloading.exponent) : 0.0;
     } else if (phase == Phase::kHold && law.hold_force_n) {
       // The truth's own relaxation F(t)/F(0), from the recorded force of the turn.
-      const double at_turn = law.hold_force_n(0.0);
-      force = at_turn > 0.0 ? peak_force * law.hold_force_n(std::max(0.0, t - turn_time)) / at_turn
-                            : 0.0;
+      force = hold_at_turn > 0.0
+                  ? peak_force * law.hold_force_n(std::max(0.0, t - turn_time)) / hold_at_turn
+                  : 0.0;
     } else if (phase == Phase::kHold) {
       const double th = std::max(0.0, t - turn_time);
       force = peak_force * (relaxation.remaining_fraction +
