@@ -67,6 +67,9 @@ def hold(seconds):
 
 
 HOLD = hold(5.0)
+
+# "At the floor": a held-out RMSLE after within this factor of the one an exact model would leave.
+AT_FLOOR = 1.25
 # The drainage set's holds: 0.5 s (real), many times its hold relaxation (~10 ms real).
 HOLD_SHORT = hold(0.5)
 
@@ -264,6 +267,9 @@ def summarise(report):
         "after_relative": mean(report["rmsle_after"], "relative"),
         "before_log1p": mean(report["rmsle_before"], "log1p"),
         "after_log1p": mean(report["rmsle_after"], "log1p"),
+        # What an exact model would leave from the scatter alone (the ensemble's finite mean and
+        # the replicates'): the mean over the held-out cells, as the two above.
+        "floor_relative": mean(report["rmsle_after"], "floor_relative"),
         "deltas": {e["mechanism"]: e.get("delta") for e in report["evidence"]},
         "parameters": report.get("parameters"),
     }
@@ -390,9 +396,16 @@ def main():
               if r["truth"] != "none" and correct(r["truth"], r["named"])
               and r["after_relative"] is not None
               and r["after_relative"] <= 0.5 * r["before_relative"]]
+    # Correctly named effect sets not halved whose RMSLE after is within AT_FLOOR of the floor:
+    # the fit left no more than the scatter would with an exact model.
+    at_floor = [r["set"] for r in results.values()
+                if r["truth"] != "none" and correct(r["truth"], r["named"])
+                and r["set"] not in halved and r.get("floor_relative")
+                and r["after_relative"] is not None
+                and r["after_relative"] <= AT_FLOOR * r["floor_relative"]]
     summary = {"plan": args.plan, "sets": results, "matrix": matrix, "columns": columns,
                "correct": right, "total": len(results), "false_on_none": false_on_none,
-               "halved": halved}
+               "halved": halved, "at_floor": at_floor}
     with open(summary_file, "w") as f:
         json.dump(summary, f, indent=1)
 
@@ -403,29 +416,33 @@ def main():
     for t in labels:
         lines.append("| %s | " % t + " | ".join(str(matrix[t][c] or "") for c in columns) + " |")
     lines += ["", "| set | amplitude | located (entries) | named | confidence | concealed at every "
-              "rate (max z / z_crit) | held-out RMSLE before -> after (relative; log1p) | "
+              "rate (max z / z_crit) | held-out RMSLE before -> after (relative; log1p) | scatter floor "
+              "(relative) | "
               "solver: monotonic before -> after (relative; --verify; held out from the solver fit) "
               "| truth runs not resolved at their time scale (of those checked; least wave times) |",
-              "|---|---|---|---|---|---|---|---|---|"]
+              "|---|---|---|---|---|---|---|---|---|---|"]
     for r in results.values():
         solver = r.get("solver_after_relative")
         ts = r.get("time_scale") or {"checked": 0}
         checked = "-" if not ts["checked"] else "%d / %d (%.2g)" % (
             ts["unresolved"], ts["checked"], ts["min_wave_times"])
+        floor = r.get("floor_relative")
         lines.append("| %s | %s | %d | %s | %.2f | %s (%.1f / %.1f) | %.3f -> %.3f; %.4f -> %.4f "
-                     "| %s | %s |" % (
+                     "| %s | %s | %s |" % (
             r["set"], r["amplitude"], r["located"], cell(r["named"]), r["confidence"] or 0.0,
             "yes" if r["concealed"] else "no", r["max_abs_z_single_rate"],
             r["z_crit_single_rate"] or 0.0, r["before_relative"] or 0.0,
             r["after_relative"] or 0.0, r["before_log1p"] or 0.0, r["after_log1p"] or 0.0,
+            "-" if floor is None else "%.3f" % floor,
             "-" if solver is None else "%.3f -> %.3f" % (r["solver_before_relative"], solver),
             checked))
     lines.append("")
     lines.append("%d / %d named correctly; %d false mechanism(s) on the none sets; held-out RMSLE "
-                 "halved on %d of the %d correctly named effect sets." % (
+                 "halved on %d of the %d correctly named effect sets; of the others, %d end "
+                 "within %g x the scatter floor." % (
                      right, len(results), false_on_none, len(halved),
                      sum(correct(r["truth"], r["named"]) for r in results.values()
-                         if r["truth"] != "none")))
+                         if r["truth"] != "none"), len(at_floor), AT_FLOOR))
     text = "\n".join(lines) + "\n"
     with open(os.path.join(args.out, "proof.md"), "w") as f:
         f.write(text)

@@ -1012,8 +1012,19 @@ std::vector<RmsleRow> before_after(const std::vector<NameGroup>& groups,
       grid.points = g.simulated.size();
       const calibrate::Comparison before = calibrate::compare(baseline, recorded, grid, window);
       const calibrate::Comparison after = calibrate::compare(predicted, recorded, grid, window);
+      double se2 = 0.0;
+      std::size_t n = 0;
+      for (std::size_t k = 0; k < c.points.size(); ++k) {
+        const double strain = o.grid.strain(c.points[k]);
+        if (strain < o.rmsle_lo - 1e-9 || strain > o.rmsle_hi + 1e-9) continue;
+        se2 += c.se[k] * c.se[k];
+        ++n;
+      }
+      std::optional<double> floor;
+      if (n > 0) floor = std::sqrt(se2 / static_cast<double>(n));
       rows.push_back({c.protocol, c.rate_mm_s, c.batch, before.rmsle_log1p, before.rmsle_relative,
-                      after.rmsle_log1p, after.rmsle_relative, after.points, c.mean_diameter_mm});
+                      after.rmsle_log1p, after.rmsle_relative, floor, after.points,
+                      c.mean_diameter_mm});
     }
   }
   std::sort(rows.begin(), rows.end(), [](const RmsleRow& a, const RmsleRow& b) {

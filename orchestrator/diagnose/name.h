@@ -196,6 +196,10 @@ struct RmsleRow {
   double rate_mm_s = 0.0;
   std::string batch;
   std::optional<double> before_log1p, before_relative, after_log1p, after_relative;
+  // The relative RMSLE an exact model would still show here: the RMS over the window of the
+  // comparison's standard error (the model's finite ensemble and the cell's replicates, the
+  // scatter Name's z uses). A fit cannot be expected to go below it.
+  std::optional<double> floor_relative;
   std::size_t points = 0;
   double diameter_mm = 0.0;  // the cell's recordings' mean diameter
 };

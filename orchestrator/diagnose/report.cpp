@@ -133,6 +133,7 @@ Json rmsle_json(const std::vector<RmsleRow>& rows, bool after) {
                 {"rate", r.rate_mm_s},
                 {"log1p", opt(after ? r.after_log1p : r.before_log1p)},
                 {"relative", opt(after ? r.after_relative : r.before_relative)},
+                {"floor_relative", opt(r.floor_relative)},
                 {"points", r.points}};
     if (!r.batch.empty()) row["batch"] = r.batch;
     if (r.diameter_mm > 0.0) row["diameter_mm"] = r.diameter_mm;
@@ -203,7 +204,10 @@ std::string verdict_in_words(const LocateResult& result, const Diagnosis& d) {
   if (before && after) {
     s += "; held-out RMSLE " + fmt(*before, 2) + " → " + fmt(*after, 2) + " (log ratio";
     if (before1 && after1) s += "; log1p " + fmt(*before1, 2) + " → " + fmt(*after1, 2);
-    s += ", mean over the held-out " + std::string(n.rmsle.size() == 1 ? "cell" : "cells") + ")";
+    s += ", mean over the held-out " + std::string(n.rmsle.size() == 1 ? "cell" : "cells");
+    if (const auto floor = mean_of(n.rmsle, &RmsleRow::floor_relative))
+      s += "; the scatter alone would leave " + fmt(*floor, 2);
+    s += ")";
   }
   s += "; confidence " + fmt(n.confidence, 2) + " (screening level: surrogate, no solver run).";
   return s;
@@ -689,25 +693,27 @@ void diagnosis_sections(std::ostringstream& out, const LocateResult& r, const Di
       << "–" << fmt(n.options.rmsle_hi) << " strain, before (baseline) and after ("
       << to_string(n.mechanism) << " surrogate; " << kAfterNote << ")\n";
   if (markdown) {
-    out << "\n| protocol | rate [mm/s] | batch | before (log ratio) | after (log ratio) | before "
-           "(log1p) | after (log1p) |\n|---|---|---|---|---|---|---|\n";
+    out << "\n| protocol | rate [mm/s] | batch | before (log ratio) | after (log ratio) | scatter "
+           "floor (log ratio) | before (log1p) | after (log1p) |\n|---|---|---|---|---|---|---|---|"
+           "\n";
   } else {
-    out << "protocol    rate[mm/s]  batch     before  after (log ratio)   before  after (log1p)\n";
+    out << "protocol    rate[mm/s]  batch     before  after   floor (log ratio)   before  after "
+           "(log1p)\n";
   }
   auto cell = [](const std::optional<double>& x) { return x ? fmt(*x, 3) : std::string("–"); };
   for (const RmsleRow& row : n.rmsle) {
     if (markdown) {
       out << "| " << row.protocol << " | " << fmt(row.rate_mm_s, 4) << " | "
           << (row.batch.empty() ? "–" : row.batch) << " | " << cell(row.before_relative) << " | "
-          << cell(row.after_relative) << " | " << cell(row.before_log1p) << " | "
-          << cell(row.after_log1p) << " |\n";
+          << cell(row.after_relative) << " | " << cell(row.floor_relative) << " | "
+          << cell(row.before_log1p) << " | " << cell(row.after_log1p) << " |\n";
     } else {
       char line[160];
-      std::snprintf(line, sizeof line, "%-11s %10.4g  %-8s %7s %7s             %7s %7s\n",
+      std::snprintf(line, sizeof line, "%-11s %10.4g  %-8s %7s %7s %7s             %7s %7s\n",
                     row.protocol.c_str(), row.rate_mm_s,
                     row.batch.empty() ? "-" : row.batch.c_str(), cell(row.before_relative).c_str(),
-                    cell(row.after_relative).c_str(), cell(row.before_log1p).c_str(),
-                    cell(row.after_log1p).c_str());
+                    cell(row.after_relative).c_str(), cell(row.floor_relative).c_str(),
+                    cell(row.before_log1p).c_str(), cell(row.after_log1p).c_str());
       out << line;
     }
   }

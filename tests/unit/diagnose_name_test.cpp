@@ -262,6 +262,15 @@ TEST(DiagnoseName, NoEffectGivesNoneAndTheHeldOutScoreIsAboutOne) {
       // Under the truth each observation's z^2 has mean one.
       EXPECT_GT(r.of(Mechanism::kNone).heldout_score, 0.3) << evidence_table(r);
       EXPECT_LT(r.of(Mechanism::kNone).heldout_score, 2.5) << evidence_table(r);
+      // The model is exact, so its held-out RMSLE is the scatter's floor, as its z^2 is one.
+      double rmsle2 = 0.0, floor2 = 0.0;
+      for (const RmsleRow& row : r.rmsle) {
+        ASSERT_TRUE(row.before_relative && row.floor_relative);
+        rmsle2 += *row.before_relative * *row.before_relative;
+        floor2 += *row.floor_relative * *row.floor_relative;
+      }
+      EXPECT_GT(std::sqrt(rmsle2 / floor2), std::sqrt(0.3)) << evidence_table(r);
+      EXPECT_LT(std::sqrt(rmsle2 / floor2), std::sqrt(2.5)) << evidence_table(r);
     }
   }
 }
@@ -305,6 +314,12 @@ TEST(DiagnoseName, HeldOutRmsleFallsForTheNamedMechanism) {
       EXPECT_GT(row.points, 70u);  // 0.10-0.50 by 0.005: 81 points
     }
     EXPECT_LT(after, 0.7 * before) << to_string(m) << " before " << before << " after " << after;
+    // What the fit leaves is within the scatter's floor. (The floor counts the model ensemble's
+    // finite mean, which these designs' exact simulated curves do not have: the concealed
+    // effects here are below it before the fit too.)
+    double floor = 0.0;
+    for (const RmsleRow& row : r.rmsle) floor += *row.floor_relative;
+    EXPECT_LT(after, 1.6 * floor) << to_string(m) << " after " << after << " floor " << floor;
   }
 }
 
