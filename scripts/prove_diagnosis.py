@@ -44,9 +44,28 @@ AGES = (30.0, 320.0)
 
 # Every truth is two campaigns of 4 beads per rate each (proof-truth-T and proof-truth-T-more):
 # a set's part is synthesised from each.
-def parts(truth, extra, **kw):
-    """Both campaigns of a truth of the full plan."""
-    return [dict(truth=t, extra=list(extra), **kw) for t in (truth, truth + "-more")]
+TWO = ("", "-more")
+# The none truths behind the none, instrument, aging and size sets have two more (2026-12-24):
+# with --none-parts 4 those sets get 16 recordings per rate, which lowers the scatter floor of a
+# held-out cell (docs/diagnose.md, Step 4) from 0.13-0.15 to 0.11-0.12 (docs/diagnosis-proof.md,
+# "Sixteen recordings per rate": more sets halved, and three no longer concealed at one rate).
+MORE_NONE = ("-more2", "-more3")
+
+
+def with_more_none(spec):
+    """--none-parts 4: a set built from none-a's or none-b's campaigns gets their two more."""
+    out = dict(spec, parts=[])
+    for part in spec["parts"]:
+        out["parts"].append(part)
+        if part["truth"] in ("none-a-more", "none-b-more"):
+            base = part["truth"][:-len("-more")]
+            out["parts"] += [dict(part, truth=base + m) for m in MORE_NONE]
+    return out
+
+
+def parts(truth, extra, suffixes=TWO, **kw):
+    """The campaigns of a truth of the full plan, one part each."""
+    return [dict(truth=truth + s, extra=list(extra), **kw) for s in suffixes]
 
 
 def aging(beta, young, old):
@@ -308,6 +327,9 @@ def main():
                         help="run the campaigns of and diagnose only these sets; their entries "
                              "replace those in the output folder's proof.json of the same plan, "
                              "the other sets' entries are kept")
+    parser.add_argument("--none-parts", default="2", choices=["2", "4"],
+                        help="campaigns of 4 beads per rate behind the none, instrument, aging "
+                             "and size sets: 2 (8 recordings per rate, the matrix) or 4 (16)")
     parser.add_argument("--no-run", action="store_true",
                         help="do not run the campaigns (they must be done already)")
     parser.add_argument("--verify", nargs="*", default=[],
@@ -318,6 +340,8 @@ def main():
     args.db = os.path.abspath(args.db)
     args.out = os.path.abspath(args.out or os.path.dirname(args.db))
     plan = PLANS[args.plan]
+    if args.none_parts == "4":
+        plan = dict(plan, sets={n: with_more_none(spec) for n, spec in plan["sets"].items()})
     os.makedirs(args.out, exist_ok=True)
 
     args.prefix = plan["prefix"]
@@ -379,7 +403,8 @@ def main():
     if args.only and os.path.exists(summary_file):
         with open(summary_file) as f:
             earlier = json.load(f)
-        if earlier.get("plan") == args.plan:
+        if (earlier.get("plan") == args.plan and
+                earlier.get("none_parts", "2") == args.none_parts):
             kept = {n: r for n, r in earlier.get("sets", {}).items()
                     if n not in results and n in plan["sets"]}
             merged = dict(kept, **results)
@@ -403,7 +428,8 @@ def main():
                 and r["set"] not in halved and r.get("floor_relative")
                 and r["after_relative"] is not None
                 and r["after_relative"] <= AT_FLOOR * r["floor_relative"]]
-    summary = {"plan": args.plan, "sets": results, "matrix": matrix, "columns": columns,
+    summary = {"plan": args.plan, "none_parts": args.none_parts, "sets": results,
+               "matrix": matrix, "columns": columns,
                "correct": right, "total": len(results), "false_on_none": false_on_none,
                "halved": halved, "at_floor": at_floor}
     with open(summary_file, "w") as f:
