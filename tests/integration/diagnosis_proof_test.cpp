@@ -43,6 +43,11 @@ TEST(DiagnosisProof, SmallPlanNamesWhatItCanAndNothingFalse) {
     EXPECT_EQ(s.at("named"), "none") << s.dump();
     EXPECT_EQ(summary.at("false_on_none"), 0);
     EXPECT_DOUBLE_EQ(s.at("after_relative").get<double>(), s.at("before_relative").get<double>());
+    // The model is exact here, so what it leaves is the scatter floor (docs/diagnose.md, Step 4;
+    // measured when this was written: 0.273 against a floor of 0.232).
+    const double floor = s.at("floor_relative").get<double>();
+    EXPECT_GT(s.at("before_relative").get<double>(), 0.5 * floor) << s.dump();
+    EXPECT_LT(s.at("before_relative").get<double>(), 2.0 * floor) << s.dump();
   }
   {
     // The drag stiffens the fast rates (measured when this was written: F_sim/F_rec 1.03, 0.88,
