@@ -14,6 +14,7 @@ the sets are regenerated (deterministic seeds) and diagnosed again.
 
   /usr/bin/python3 scripts/prove_diagnosis.py [--plan full|small] [--db PATH] [--out DIR]
                                              [--no-run] [--only SET...] [--verify SET...]
+                                             [--none-parts 2|4]
 """
 import argparse
 import json
@@ -86,11 +87,11 @@ def hold(seconds):
 
 
 HOLD = hold(5.0)
+# The drainage set's holds: 0.5 s (real), many times its hold relaxation (~10 ms real).
+HOLD_SHORT = hold(0.5)
 
 # "At the floor": a held-out RMSLE after within this factor of the one an exact model would leave.
 AT_FLOOR = 1.25
-# The drainage set's holds: 0.5 s (real), many times its hold relaxation (~10 ms real).
-HOLD_SHORT = hold(0.5)
 
 
 def two_sizes(truth, label, amplitude, monotonic_06=None,
@@ -442,8 +443,8 @@ def main():
     for t in labels:
         lines.append("| %s | " % t + " | ".join(str(matrix[t][c] or "") for c in columns) + " |")
     lines += ["", "| set | amplitude | located (entries) | named | confidence | concealed at every "
-              "rate (max z / z_crit) | held-out RMSLE before -> after (relative; log1p) | scatter floor "
-              "(relative) | "
+              "rate (max z / z_crit) | held-out RMSLE before -> after (relative; log1p) | "
+              "scatter floor (relative) | "
               "solver: monotonic before -> after (relative; --verify; held out from the solver fit) "
               "| truth runs not resolved at their time scale (of those checked; least wave times) |",
               "|---|---|---|---|---|---|---|---|---|---|"]

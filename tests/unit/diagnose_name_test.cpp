@@ -314,7 +314,7 @@ TEST(DiagnoseName, HeldOutRmsleFallsForTheNamedMechanism) {
       EXPECT_GT(row.points, 70u);  // 0.10-0.50 by 0.005: 81 points
     }
     EXPECT_LT(after, 0.7 * before) << to_string(m) << " before " << before << " after " << after;
-    // What the fit leaves is within the scatter's floor. (The floor counts the model ensemble's
+    // What the fit leaves is within 1.6 x the scatter's floor. (The floor counts the model's
     // finite mean, which these designs' exact simulated curves do not have: the concealed
     // effects here are below it before the fit too.)
     double floor = 0.0;
