@@ -45,7 +45,11 @@ AGES = (30.0, 320.0)
 
 # Every truth is two campaigns of 4 beads per rate each (proof-truth-T and proof-truth-T-more):
 # a set's part is synthesised from each.
-TWO = ("", "-more")
+def parts(truth, extra, **kw):
+    """Both campaigns of a truth of the full plan."""
+    return [dict(truth=t, extra=list(extra), **kw) for t in (truth, truth + "-more")]
+
+
 # The none truths behind the none, instrument, aging and size sets have two more (2026-12-24):
 # with --none-parts 4 those sets get 16 recordings per rate, which lowers the scatter floor of a
 # held-out cell (docs/diagnose.md, Step 4) from 0.13-0.15 to 0.11-0.12 (docs/diagnosis-proof.md,
@@ -62,11 +66,6 @@ def with_more_none(spec):
             base = part["truth"][:-len("-more")]
             out["parts"] += [dict(part, truth=base + m) for m in MORE_NONE]
     return out
-
-
-def parts(truth, extra, suffixes=TWO, **kw):
-    """The campaigns of a truth of the full plan, one part each."""
-    return [dict(truth=truth + s, extra=list(extra), **kw) for s in suffixes]
 
 
 def aging(beta, young, old):
