@@ -206,6 +206,7 @@ Campaign load_campaign(const json::Document& document,
   c.failure_policy.retries = policy.at("retries").get<int>();
   c.failure_policy.on_failure =
       policy.at("on_failure") == "abort" ? OnFailure::kAbort : OnFailure::kKeepGoing;
+  c.failure_policy.unstable_step_halvings = policy.value("unstable_step_halvings", 0);
   c.seeds = resolve_seeds(resolved.at("seeds"), c.source);
   c.run = resolved.at("run");
   if (resolved.at("seeds").value("distinct_per_rate", false)) {

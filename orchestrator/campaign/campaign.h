@@ -57,6 +57,9 @@ std::string to_string(OnFailure on_failure);
 struct FailurePolicy {
   int retries = 2;  // extra attempts after the first failure
   OnFailure on_failure = OnFailure::kKeepGoing;
+  // Attempts of a bead job whose protocol went unstable, each with half the previous protocol
+  // step (docs/database.md); they do not count against `retries`.
+  int unstable_step_halvings = 0;
 };
 
 // A run-config member that names a file (today only "packing_file"; the table is

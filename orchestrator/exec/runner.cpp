@@ -231,8 +231,13 @@ store::AttemptFailure failure_of(const TaskResult& r, const fs::path& log_file) 
         f.retriable = false;
         break;
       case 3:
-        // The solver is deterministic for a seed: the same job goes unstable at the same step.
+        // The solver is deterministic for a seed: the same job goes unstable at the same step,
+        // unless its protocol's step is smaller (handle() decides whether it may be).
         f.error += " (simulation unstable)";
+        f.retriable = false;
+        break;
+      case 4:
+        f.error += " (unstable while the bead was prepared; a smaller protocol step does not help)";
         f.retriable = false;
         break;
       case 127:
@@ -452,13 +457,29 @@ RunSummary run_campaign(store::Database& db, const std::string& campaign_name, E
       }
       return;
     }
-    const store::AttemptFailure f = failure_of(r, job.paths.log);
+    store::AttemptFailure f = failure_of(r, job.paths.log);
+    if (f.exit_status == 3 && claim.kind == store::JobKind::kBead) {
+      if (claim.step_halvings < claim.max_step_halvings) {
+        f.smaller_step = true;
+      } else if (claim.max_step_halvings == 0) {
+        f.error +=
+            " (failure_policy.unstable_step_halvings would run it again with a smaller step)";
+      }
+    }
     const store::FailureOutcome outcome = store.record_failure(claim, f, retries);
     ++summary.failed_attempts;
     switch (outcome) {
       case store::FailureOutcome::kRequeued:
-        log.warn("job {} attempt {}{} failed, will retry: {}", claim.job_id, claim.attempt, on,
-                 f.error);
+        if (f.smaller_step) {
+          log.warn(
+              "job {} attempt {}{} went unstable, will run again with the protocol's time "
+              "step x {}: {}",
+              claim.job_id, claim.attempt, on, store::factor_text(claim.time_step_factor() / 2.0),
+              f.error);
+        } else {
+          log.warn("job {} attempt {}{} failed, will retry: {}", claim.job_id, claim.attempt, on,
+                   f.error);
+        }
         break;
       case store::FailureOutcome::kFailed:
         log.error("job {} failed for good after attempt {}{}: {}", claim.job_id, claim.attempt, on,
@@ -506,6 +527,10 @@ RunSummary run_campaign(store::Database& db, const std::string& campaign_name, E
           task.argv.push_back("--seed");
           task.argv.push_back(std::to_string(*claim.seed));
         }
+        if (claim.step_halvings > 0) {
+          task.argv.push_back("--time-step-factor");
+          task.argv.push_back(store::factor_text(claim.time_step_factor()));
+        }
         task.log_file = job.paths.log;
         task.result_file = job.paths.result;
         try {
@@ -525,8 +550,11 @@ RunSummary run_campaign(store::Database& db, const std::string& campaign_name, E
         }
         ++summary.started;
         pids.emplace_back(claim.attempt_id, job.pid);
-        log.info("job {} attempt {} started: pid {}{}", claim.job_id, claim.attempt, job.pid,
-                 claim.seed ? ", seed " + std::to_string(*claim.seed) : std::string());
+        log.info("job {} attempt {} started: pid {}{}{}", claim.job_id, claim.attempt, job.pid,
+                 claim.seed ? ", seed " + std::to_string(*claim.seed) : std::string(),
+                 claim.step_halvings > 0
+                     ? ", protocol time step x " + store::factor_text(claim.time_step_factor())
+                     : std::string());
         running.emplace(task.id, std::move(job));
       }
       store.set_pids(pids);

@@ -143,7 +143,16 @@ CampaignRecord campaign_record(const campaign::Campaign& c) {
   r.definition_sha256 = c.definition_sha256;
   r.retries = c.failure_policy.retries;
   r.on_failure = campaign::to_string(c.failure_policy.on_failure);
+  r.unstable_step_halvings = c.failure_policy.unstable_step_halvings;
   return r;
+}
+
+double Claim::time_step_factor() const { return std::ldexp(1.0, -step_halvings); }
+
+std::string factor_text(double factor) {
+  std::ostringstream out;
+  out << factor;
+  return out.str();
 }
 
 NewJob new_job(const campaign::JobSpec& spec, const std::string& solver_version) {
@@ -307,6 +316,9 @@ CampaignInfo campaign_from_row(Statement& q) {
   info.record.definition_sha256 = q.column_text(6);
   info.record.retries = static_cast<int>(q.column_int64(7));
   info.record.on_failure = q.column_text(8);
+  info.record.unstable_step_halvings =
+      info.record.definition.value("failure_policy", Json::object())
+          .value("unstable_step_halvings", 0);
   info.created_at = q.column_text(9);
   info.updated_at = q.column_text(10);
   return info;
@@ -461,6 +473,11 @@ std::vector<Claim> JobStore::claim(std::int64_t campaign_id, const Owner& owner,
   std::vector<Claim> claims;
   if (max == 0) return claims;
   Transaction transaction(db_);
+  Statement policy = db_.prepare(
+      "SELECT coalesce(json_extract(definition_json, '$.failure_policy.unstable_step_halvings'), "
+      "0) FROM campaigns WHERE id = ?1");
+  policy.bind(1, campaign_id);
+  const int max_halvings = policy.step() ? static_cast<int>(policy.column_int64(0)) : 0;
   auto read = [&](Statement& pick) {
     std::int64_t last_position = -1;
     while (pick.step()) {
@@ -473,13 +490,19 @@ std::vector<Claim> JobStore::claim(std::int64_t campaign_id, const Owner& owner,
       c.attempt = static_cast<int>(pick.column_int64(5)) + 1;
       c.campaign_id = campaign_id;
       last_position = pick.column_int64(6);
+      if (c.kind == JobKind::kBead) {
+        c.max_step_halvings = max_halvings;
+        c.step_halvings = std::min(static_cast<int>(pick.column_int64(7)), max_halvings);
+      }
       claims.push_back(std::move(c));
     }
     return last_position;
   };
+  // The earlier attempts of the job whose protocol went unstable (solver exit status 3).
   constexpr std::string_view kColumns =
       "SELECT j.job_id, j.kind, j.config_json, j.seed, j.solver_version, j.attempts, "
-      "cj.position ";
+      "cj.position, (SELECT count(*) FROM attempts a WHERE a.job_id = j.job_id AND "
+      "a.exit_status = 3) ";
   // Forward from where this store's last claim stopped: the jobs before it are running or done,
   // and stepping over them on every claim would make a claim cost O(done).
   std::int64_t& cursor = claim_cursor_[campaign_id];
@@ -505,15 +528,18 @@ std::vector<Claim> JobStore::claim(std::int64_t campaign_id, const Owner& owner,
   }
   Statement attempt = db_.prepare(sql_with_now(
       "INSERT INTO attempts (job_id, number, campaign_id, host, owner_pid, owner_start, "
-      "started_at, heartbeat_at, outcome) VALUES (?1, ?2, ?3, ?4, ?5, ?6, {now}, {now}, "
-      "'running')"));
+      "started_at, heartbeat_at, outcome, time_step_factor) VALUES (?1, ?2, ?3, ?4, ?5, ?6, "
+      "{now}, {now}, 'running', ?7)"));
   Statement take = db_.prepare(
       sql_with_now("UPDATE jobs SET state = 'running', attempts = attempts + 1, last_attempt = ?2, "
                    "error = NULL, updated_at = {now} WHERE job_id = ?1 AND state = 'queued'"));
   for (Claim& c : claims) {
     attempt.reset();
     attempt.bind(1, c.job_id).bind(2, c.attempt).bind(3, campaign_id).bind(4, owner.host);
-    attempt.bind(5, owner.pid).bind(6, owner.start_ticks).run();
+    attempt.bind(5, owner.pid).bind(6, owner.start_ticks);
+    attempt.bind(7,
+                 c.step_halvings > 0 ? std::optional<double>(c.time_step_factor()) : std::nullopt);
+    attempt.run();
     c.attempt_id = db_.last_insert_rowid();
     take.reset();
     take.bind(1, c.job_id).bind(2, c.attempt_id).run();
@@ -602,8 +628,9 @@ FailureOutcome JobStore::record_failure(const Claim& claim, const AttemptFailure
   Statement read = db_.prepare("SELECT failures FROM jobs WHERE job_id = ?1");
   read.bind(1, claim.job_id);
   read.step();
-  const std::int64_t failures = read.column_int64(0) + 1;
-  const bool final = !failure.retriable || failures > retries;
+  // A re-queue for a smaller step is not a retry: the failure count stays.
+  const std::int64_t failures = read.column_int64(0) + (failure.smaller_step ? 0 : 1);
+  const bool final = !failure.smaller_step && (!failure.retriable || failures > retries);
 
   Statement attempt = db_.prepare(
       sql_with_now("UPDATE attempts SET outcome = 'failed', finished_at = {now}, exit_status = ?2, "
@@ -615,7 +642,12 @@ FailureOutcome JobStore::record_failure(const Claim& claim, const AttemptFailure
   attempt.bind(4, failure.error).bind(5, failure.stderr_tail).run();
 
   std::string reason = "attempt " + std::to_string(claim.attempt) + ": " + failure.error;
-  if (!final) {
+  if (failure.smaller_step) {
+    reason += " (re-queued with the protocol's time step x " +
+              factor_text(std::ldexp(claim.time_step_factor(), -1)) + ", halving " +
+              std::to_string(claim.step_halvings + 1) + " of " +
+              std::to_string(claim.max_step_halvings) + ")";
+  } else if (!final) {
     reason += " (retry " + std::to_string(failures) + " of " + std::to_string(retries) + ")";
   } else if (!failure.retriable) {
     reason += " (not retried: the same input fails the same way)";

@@ -54,6 +54,7 @@ struct CampaignRecord {
   std::string definition_sha256;
   int retries = 2;
   std::string on_failure = "keep_going";  // or "abort"
+  int unstable_step_halvings = 0;         // definition's failure_policy (not a column)
 };
 CampaignRecord campaign_record(const campaign::Campaign& campaign);
 
@@ -105,7 +106,16 @@ struct Claim {
   std::optional<std::uint64_t> seed;
   std::string solver_version;
   std::int64_t campaign_id = 0;
+  // The protocol time step of this attempt is 0.5^step_halvings of the job's own: one halving
+  // per earlier attempt whose protocol went unstable (solver exit status 3), at most the
+  // campaign's failure_policy.unstable_step_halvings (max_step_halvings; 0 for scene jobs).
+  int step_halvings = 0;
+  int max_step_halvings = 0;
+  double time_step_factor() const;
 };
+
+// A time-step factor as text: 0.5, 0.25, ... (powers of two print exactly).
+std::string factor_text(double factor);
 
 // How an attempt ended, when it did not succeed.
 struct AttemptFailure {
@@ -116,6 +126,9 @@ struct AttemptFailure {
   // Whether another attempt may succeed: false for invalid input (solver exit 2), whose result
   // would be the same.
   bool retriable = true;
+  // The protocol went unstable and the campaign allows another halving of its step: re-queued
+  // for that, outside the retry budget (Claim::step_halvings of the next attempt is one more).
+  bool smaller_step = false;
 };
 
 enum class FailureOutcome {

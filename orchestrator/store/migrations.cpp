@@ -350,6 +350,14 @@ void rekey_mechanism_param_sets(Database& db) {
   }
 }
 
+// Migration 5: the protocol time step an attempt ran with, as a factor of the job's own (NULL:
+// its own). The orchestrator halves it for a job whose protocol went unstable
+// (failure_policy.unstable_step_halvings).
+constexpr std::string_view kTimeStepSql = R"sql(
+ALTER TABLE attempts ADD COLUMN time_step_factor REAL
+  CHECK (time_step_factor IS NULL OR (time_step_factor > 0 AND time_step_factor <= 1));
+)sql";
+
 constexpr std::array kMigrations = {
     Migration{1, "laboratory recordings: recording_sets, recordings, recording_samples",
               kRecordingsSql},
@@ -359,6 +367,8 @@ constexpr std::array kMigrations = {
     Migration{4,
               "parameter sets include the run's mechanisms: jobs and calibration points re-keyed",
               "", &rekey_mechanism_param_sets},
+    Migration{5, "attempts record the protocol time step they ran with (time_step_factor)",
+              kTimeStepSql},
 };
 
 constexpr std::string_view kVersionTableSql = R"sql(

@@ -1,15 +1,18 @@
 // tetragel-solver: runs one realisation per process.
-//   tetragel-solver run --config SCENE.json --out RESULT.h5           a scene (schemas/scene.schema.json)
-//   tetragel-solver run --config RUN.json --seed N --out RESULT.h5    a bead (schemas/run.schema.json)
+//   tetragel-solver run --config SCENE.json --out RESULT.h5           a scene
+//   (schemas/scene.schema.json) tetragel-solver run --config RUN.json --seed N --out RESULT.h5    a
+//   bead (schemas/run.schema.json)
+//     [--time-step-factor F]                                          its protocol at F x the step
 //   tetragel-solver pack --preset paper --seed N --out PACK.h5        a packing only
-// Exit codes: 0 success, 2 invalid input, 3 the simulation became unstable, 1 anything else.
+// Exit codes: 0 success, 2 invalid input, 3 the simulation became unstable (in a bead run: in its
+// protocol), 4 a bead run became unstable while its packing was prepared, 1 anything else.
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cstdio>
-#include <spdlog/sinks/stdout_color_sinks.h>
-#include <spdlog/spdlog.h>
 
 #include "solver/engine/run.h"
 #include "solver/io/result_file.h"
@@ -22,6 +25,7 @@ namespace {
 
 constexpr int kExitInvalidInput = 2;
 constexpr int kExitUnstable = 3;
+constexpr int kExitPreparationUnstable = 4;
 
 class UnstableRun : public std::runtime_error {
  public:
@@ -72,16 +76,21 @@ int run_scene(const std::string& config, const std::string& out, bool progress) 
   } catch (const std::runtime_error& e) {
     throw UnstableRun(e.what());
   }
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double wall =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   tetragel::write_scene_result(out, sys, series, scene.resolved);
   spdlog::info("wrote {} ({} samples); {:.3g} s wall, {:.3g} sphere-steps/s", out, series.size(),
-               wall, wall > 0 ? static_cast<double>(sys.spheres.size() * scene.run.steps) / wall : 0.0);
+               wall,
+               wall > 0 ? static_cast<double>(sys.spheres.size() * scene.run.steps) / wall : 0.0);
   return 0;
 }
 
 int run_bead(const nlohmann::json& config, const std::string& source, std::uint64_t seed,
-             const std::string& out, bool progress) {
-  const tetragel::bead_run::RunSpec spec = tetragel::bead_run::parse_run(config, source);
+             double time_step_factor, const std::string& out, bool progress) {
+  tetragel::bead_run::RunSpec spec = tetragel::bead_run::parse_run(config, source);
+  spec.protocol_time_step_factor = time_step_factor;
+  if (time_step_factor != 1.0)
+    spdlog::info("the protocol's time step x {} (--time-step-factor)", time_step_factor);
   spdlog::info("bead run {}: preset {} lambda {}, {} at {} mm/s, seed {}", source, spec.preset,
                spec.lambda, spec.resolved["protocol"]["kind"].get<std::string>(),
                spec.protocol.rate * 1e3, seed);
@@ -93,11 +102,14 @@ int run_bead(const nlohmann::json& config, const std::string& source, std::uint6
     if (std::chrono::duration<double>(now - last).count() < 2.0) return;
     last = now;
     const double elapsed = std::chrono::duration<double>(now - start).count();
-    std::fprintf(stderr, "\r%-13s %5.1f %%  elapsed %.0f s   ", stage.c_str(), 100.0 * fraction, elapsed);
+    std::fprintf(stderr, "\r%-13s %5.1f %%  elapsed %.0f s   ", stage.c_str(), 100.0 * fraction,
+                 elapsed);
   };
   try {
     tetragel::bead_run::run(spec, seed, out, report);
   } catch (const tetragel::InputError&) {
+    throw;
+  } catch (const tetragel::bead_run::PreparationUnstable&) {
     throw;
   } catch (const std::runtime_error& e) {
     throw UnstableRun(e.what());
@@ -108,8 +120,10 @@ int run_bead(const nlohmann::json& config, const std::string& source, std::uint6
   return 0;
 }
 
-int pack(const std::string& preset, double lambda, double ratio, std::uint64_t seed, const std::string& out) {
-  nlohmann::json cfg = {{"preset", preset}, {"protocol", {{"kind", "monotonic"}, {"rate_mm_s", 3.0}}}};
+int pack(const std::string& preset, double lambda, double ratio, std::uint64_t seed,
+         const std::string& out) {
+  nlohmann::json cfg = {{"preset", preset},
+                        {"protocol", {{"kind", "monotonic"}, {"rate_mm_s", 3.0}}}};
   if (preset != "paper") cfg["lambda"] = lambda;
   if (preset == "small") cfg["diameter_ratio"] = ratio;
   const tetragel::bead_run::RunSpec spec = tetragel::bead_run::parse_run(cfg, "pack options");
@@ -117,11 +131,12 @@ int pack(const std::string& preset, double lambda, double ratio, std::uint64_t s
   const auto packing = tetragel::bead::generate_packing(recipe, seed);
   tetragel::bead_run::write_packing(out, packing, {{"preset", preset}, {"lambda", spec.lambda}});
   const auto& s = packing.stats;
-  std::printf("packing %s seed %llu: N1 = %zu tetrapods (%zu surface), N2 = %zu water, w = %.3f wt.%%, "
-              "solid fraction %.3f (of d = %.3f mm), lattice gap %.3f\n",
-              recipe.label.c_str(), static_cast<unsigned long long>(seed), s.n_tetrapods,
-              s.n_surface_tetrapods, s.n_water, 100.0 * s.alginate_mass_fraction,
-              s.solid_volume_fraction, 1e3 * s.bead_diameter, s.lattice_gap);
+  std::printf(
+      "packing %s seed %llu: N1 = %zu tetrapods (%zu surface), N2 = %zu water, w = %.3f wt.%%, "
+      "solid fraction %.3f (of d = %.3f mm), lattice gap %.3f\n",
+      recipe.label.c_str(), static_cast<unsigned long long>(seed), s.n_tetrapods,
+      s.n_surface_tetrapods, s.n_water, 100.0 * s.alginate_mass_fraction, s.solid_volume_fraction,
+      1e3 * s.bead_diameter, s.lattice_gap);
   return 0;
 }
 
@@ -129,15 +144,16 @@ int pack(const std::string& preset, double lambda, double ratio, std::uint64_t s
 
 int main(int argc, char** argv) {
   CLI::App app{"tetragel-solver: one DEM realisation of spheres and rigid tetrapods per process"};
-  app.set_version_flag("--version", std::string(tetragel::kSolverVersion) + " (" +
-                                        tetragel::kSolverBuild + ")");
+  app.set_version_flag("--version",
+                       std::string(tetragel::kSolverVersion) + " (" + tetragel::kSolverBuild + ")");
   app.require_subcommand(1);
   std::string log_level = "info";
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error or off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));
 
   CLI::App* run = app.add_subcommand(
-      "run", "Run a scene (schemas/scene.schema.json) or a bead realisation (schemas/run.schema.json)");
+      "run",
+      "Run a scene (schemas/scene.schema.json) or a bead realisation (schemas/run.schema.json)");
   std::string config, out;
   bool quiet = false;
   std::uint64_t seed = 1;
@@ -147,15 +163,24 @@ int main(int argc, char** argv) {
   run->add_option("--seed", seed, "packing seed of a bead realisation")->capture_default_str();
   run->add_option("--out", out, "result HDF5 file (written atomically)")->required();
   run->add_flag("--quiet", quiet, "no progress line");
+  double time_step_factor = 1.0;
+  run->add_option("--time-step-factor", time_step_factor,
+                  "a bead run only: the protocol's time step x this (the packing and its "
+                  "preparation keep theirs, so a seed gives the same prepared bead); the "
+                  "orchestrator's retry of a run that went unstable")
+      ->check(CLI::Range(1e-3, 1.0))
+      ->capture_default_str();
 
-  CLI::App* pk = app.add_subcommand("pack", "Generate a bead packing (SPEC 2.3 steps 1-4) into HDF5");
+  CLI::App* pk =
+      app.add_subcommand("pack", "Generate a bead packing (SPEC 2.3 steps 1-4) into HDF5");
   std::string preset = "paper";
   double lambda = 2.0, ratio = 0.5;
   pk->add_option("--preset", preset, "paper, coarse or small")
       ->check(CLI::IsMember({"paper", "coarse", "small"}))
       ->capture_default_str();
   pk->add_option("--lambda", lambda, "resolution of coarse/small presets")->capture_default_str();
-  pk->add_option("--diameter-ratio", ratio, "small preset: bead diameter / 2.22 mm")->capture_default_str();
+  pk->add_option("--diameter-ratio", ratio, "small preset: bead diameter / 2.22 mm")
+      ->capture_default_str();
   pk->add_option("--seed", seed, "packing seed")->capture_default_str();
   pk->add_option("--out", out, "packing HDF5 file")->required();
 
@@ -175,7 +200,11 @@ int main(int argc, char** argv) {
       }
       const bool progress = !quiet && ::isatty(STDERR_FILENO);
       if (doc.value.is_object() && doc.value.contains("preset"))
-        return run_bead(doc.value, config, seed, out, progress);
+        return run_bead(doc.value, config, seed, time_step_factor, out, progress);
+      if (time_step_factor != 1.0)
+        throw tetragel::InputError(config +
+                                   ": --time-step-factor applies to bead runs only (a scene "
+                                   "sets its own time step in /time)");
       return run_scene(config, out, progress);
     }
   } catch (const tetragel::InputError& e) {
@@ -184,6 +213,9 @@ int main(int argc, char** argv) {
   } catch (const UnstableRun& e) {
     spdlog::error("{}", e.what());
     return kExitUnstable;
+  } catch (const tetragel::bead_run::PreparationUnstable& e) {
+    spdlog::error("{}", e.what());
+    return kExitPreparationUnstable;
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
     return 1;

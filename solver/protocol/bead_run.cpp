@@ -295,6 +295,14 @@ RunSpec parse_run(const Json& in, const std::string& source) {
       s.resolved["mechanisms"]["maxwell"]["pairs"] = m.maxwell_pairs;
   }
   if (in.contains("time_scale")) s.resolved["time_scale"] = m.time_scale;
+  // The packing recipe these give must be feasible (a small bead of too small a diameter ratio
+  // has fewer tetrapods than its surface shell): an input error, not a failed run.
+  try {
+    (void)recipe_for(s);
+  } catch (const std::invalid_argument& e) {
+    reject(source, s.preset == "small" ? "/diameter_ratio" : "/lambda", "feasible packing recipe",
+           e.what());
+  }
   return s;
 }
 
@@ -530,9 +538,11 @@ ProtocolResult run_protocol(System& sys, const RunSpec& spec_in,
   spec.protocol.rate *= alpha;
   spec.protocol.pre_compression_rate *= alpha;
   spec.protocol.hold_time /= alpha;
+  sys.dt *= spec.protocol_time_step_factor;  // before the mechanisms, which may read the step
   enable_mechanisms(sys, spec);
   const ProtocolSpec& q = spec.protocol;
   ProtocolResult res;
+  res.dt = sys.dt;
   res.time_scale = alpha;
   res.wall_speed = q.rate;
   SphereArrays& sp = sys.spheres;
@@ -909,6 +919,8 @@ void write_result(const std::string& path, const RunSpec& spec, std::uint64_t se
                         {"water_water", s.shares.water_water}});
     derived["contact_force_shares"] = shares;
     derived["time_scale"] = r.time_scale;
+    derived["protocol_dt_s"] = r.dt;
+    derived["protocol_time_step_factor"] = spec.protocol_time_step_factor;
     derived["wall_speed_simulated_m_s"] = r.wall_speed;
     derived["inertial_number"] = r.inertial_number;
     if (r.time_check.applies) {
@@ -1025,7 +1037,14 @@ void run(const RunSpec& spec, std::uint64_t seed, const std::string& out,
     packing = bead::generate_packing(recipe_for(spec), seed);
   }
   System sys = build_system(packing, spec);
-  const PreparationReport prep = prepare(sys, packing, spec, progress);
+  PreparationReport prep;
+  try {
+    prep = prepare(sys, packing, spec, progress);
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::runtime_error& e) {
+    throw PreparationUnstable(std::string("while preparing the bead: ") + e.what());
+  }
   const ProtocolResult res = run_protocol(sys, spec, progress);
   const double wall =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

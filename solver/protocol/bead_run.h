@@ -90,6 +90,11 @@ struct RunSpec {
   MechanismSpec mechanisms;
   double strain_grid_step = 0.005;
   std::vector<double> snapshot_strains{0.1, 0.3, 0.5};
+  // The protocol's time step over the prepared bead's (tetragel-solver run --time-step-factor):
+  // the orchestrator's remedy for a run that went unstable (docs/database.md). The packing and
+  // its preparation keep their step, so a seed gives the same prepared bead at any factor. Not
+  // part of RUN.json; the result records it (derived.protocol_time_step_factor).
+  double protocol_time_step_factor = 1.0;
   nlohmann::json resolved;  // RUN.json with every default filled in
 };
 
@@ -192,6 +197,7 @@ struct ProtocolResult {
   // I = (v / H0) d_water sqrt(rho_water / P) at the peak force, P = F_max / (pi W0^2 / 4):
   // quasi-static while well below 1e-3.
   double inertial_number = 0.0;
+  double dt = 0.0;                // the protocol's time step [s]
   double drag_step_number = 0.0;  // System::drag_step_number() at the end (0 without drainage)
   DragSolveStats drag_solve;      // the implicit drag's solves over the protocol
   PoreFluidStats pore_fluid;      // the Biot pore fluid at the end (drainage model "biot")
@@ -206,6 +212,14 @@ ProtocolResult run_protocol(System& system, const RunSpec& spec,
 void write_result(const std::string& path, const RunSpec& spec, std::uint64_t seed,
                   const bead::Packing& packing, const PreparationReport& prep,
                   const ProtocolResult& result, double wall_seconds);
+
+// A realisation that became unstable while its packing was prepared, before the protocol: a
+// smaller protocol step (RunSpec::protocol_time_step_factor) cannot help it. tetragel-solver
+// exits with status 4 for it, 3 for an instability in the protocol.
+class PreparationUnstable : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
 
 // The whole realisation.
 void run(const RunSpec& spec, std::uint64_t seed, const std::string& out,

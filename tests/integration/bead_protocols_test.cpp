@@ -149,5 +149,21 @@ TEST(BeadRunInput, InvalidRunNamesPointerAndRule) {
   }
 }
 
+TEST(BeadRunInput, ADiameterRatioTooSmallForItsPackingIsAnInputError) {
+  // 0.5 x at lambda = 2 has 19 tetrapods, fewer than its surface shell of 20: refused when the
+  // run is read (tetragel-solver exits 2), not when the packing is generated (it exited 1).
+  nlohmann::json cfg = small_run("monotonic");
+  cfg["diameter_ratio"] = 0.5;
+  try {
+    parse_run(cfg, "RUN.json");
+    FAIL() << "accepted an infeasible packing";
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("RUN.json: /diameter_ratio:"), std::string::npos) << what;
+    EXPECT_NE(what.find("smaller than the surface shell"), std::string::npos) << what;
+    EXPECT_NE(what.find("[feasible packing recipe]"), std::string::npos) << what;
+  }
+}
+
 }  // namespace
 }  // namespace tetragel::bead_run

@@ -30,4 +30,20 @@ inline std::optional<double> query_number(const std::filesystem::path& db, const
   return value;
 }
 
+// The first column of the first row of `sql` as text; "" when there is none (as query_number).
+inline std::string query_text(const std::filesystem::path& db, const std::string& sql) {
+  sqlite3* handle = nullptr;
+  std::string value;
+  if (sqlite3_open_v2(db.c_str(), &handle, SQLITE_OPEN_READONLY, nullptr) == SQLITE_OK) {
+    sqlite3_busy_timeout(handle, 2000);
+    sqlite3_stmt* q = nullptr;
+    if (sqlite3_prepare_v2(handle, sql.c_str(), -1, &q, nullptr) == SQLITE_OK &&
+        sqlite3_step(q) == SQLITE_ROW && sqlite3_column_type(q, 0) != SQLITE_NULL)
+      value = reinterpret_cast<const char*>(sqlite3_column_text(q, 0));
+    sqlite3_finalize(q);
+  }
+  sqlite3_close(handle);
+  return value;
+}
+
 }  // namespace tetragel::test

@@ -233,8 +233,23 @@ TEST(Defaults, EnsembleGetsTwentySeedsFromOneAndTheDocumentedPolicy) {
   EXPECT_EQ(c.seeds.back(), 20u);
   EXPECT_EQ(c.failure_policy.retries, 2);
   EXPECT_EQ(c.failure_policy.on_failure, OnFailure::kKeepGoing);
+  EXPECT_EQ(c.failure_policy.unstable_step_halvings, 0);
+  // Absent, the halvings are not filled in: campaigns written before they existed keep their
+  // resolved definition and its hash.
+  EXPECT_FALSE(c.document.at("failure_policy").contains("unstable_step_halvings"));
   EXPECT_EQ(c.run, Json::parse(R"({"preset": "paper", "lambda": 1, "overrides": {},
       "protocol": {"kind": "monotonic", "rate_mm_s": 1, "max_strain": 0.6}})"));
+}
+
+TEST(Policy, UnstableStepHalvingsAreReadAndBounded) {
+  const std::string head = R"({"name": "d", "kind": "ensemble",
+      "run": {"preset": "paper", "protocol": {"kind": "monotonic", "rate_mm_s": 1}},
+      "failure_policy": {"unstable_step_halvings": )";
+  EXPECT_EQ(from_text(head + "3}}").failure_policy.unstable_step_halvings, 3);
+  const CampaignError e = error_of(head + "7}}");
+  ASSERT_EQ(e.errors().size(), 1u) << e.what();
+  EXPECT_EQ(e.errors()[0].pointer, "/failure_policy/unstable_step_halvings");
+  EXPECT_EQ(e.errors()[0].rule, "maximum");
 }
 
 TEST(Defaults, RateSweepGetsThePaperRates) {

@@ -241,6 +241,62 @@ TEST_F(JobStoreTest, FailuresAreRetriedThenFailWithTheirReason) {
   EXPECT_EQ(store.jobs(id).front().failures, 0);
 }
 
+TEST_F(JobStoreTest, AnUnstableBeadJobIsClaimedWithOneHalvingPerUnstableAttempt) {
+  Database db = open();
+  JobStore store(db);
+  CampaignRecord c =
+      campaign("c", /*retries=*/0, R"({"failure_policy": {"unstable_step_halvings": 2}})");
+  c.kind = "ensemble";
+  NewJob bead;
+  bead.job_id = std::string(64, 'b');
+  bead.config = Json::object();
+  bead.seed = 1;
+  bead.param_set_id = "p";
+  bead.rate_mm_s = 1.0;
+  bead.protocol = "monotonic";
+  bead.solver_version = "test";
+  store.submit(c, {bead});
+  const std::int64_t id = store.find_campaign("c")->id;
+  EXPECT_EQ(store.find_campaign("c")->record.unstable_step_halvings, 2);
+  AttemptFailure unstable;
+  unstable.exit_status = 3;
+  unstable.error = "solver exited with status 3 (simulation unstable)";
+  unstable.retriable = false;
+  unstable.smaller_step = true;
+  const auto factor_of = [&](int number) {
+    Statement q = db.prepare("SELECT time_step_factor FROM attempts WHERE number = ?1");
+    q.bind(1, number);
+    EXPECT_TRUE(q.step());
+    return q.column_optional_double(0);
+  };
+
+  Claim a = store.claim(id, current_owner(), 1).at(0);
+  EXPECT_EQ(a.step_halvings, 0);
+  EXPECT_EQ(a.max_step_halvings, 2);
+  EXPECT_EQ(factor_of(1), std::nullopt);  // the job's own step
+  // Re-queued although the retry budget is 0, and not counted as a failure.
+  EXPECT_EQ(store.record_failure(a, unstable, 0), FailureOutcome::kRequeued);
+  EXPECT_EQ(store.jobs(id).front().failures, 0);
+  EXPECT_NE(store.jobs(id).front().error.find("time step x 0.5, halving 1 of 2"), std::string::npos)
+      << store.jobs(id).front().error;
+  a = store.claim(id, current_owner(), 1).at(0);
+  EXPECT_EQ(a.step_halvings, 1);
+  EXPECT_DOUBLE_EQ(a.time_step_factor(), 0.5);
+  EXPECT_EQ(factor_of(2), 0.5);
+  EXPECT_EQ(store.record_failure(a, unstable, 0), FailureOutcome::kRequeued);
+  a = store.claim(id, current_owner(), 1).at(0);
+  EXPECT_EQ(a.step_halvings, 2);
+  EXPECT_EQ(factor_of(3), 0.25);
+  // The last halving spent (the runner no longer sets smaller_step): the job fails for good.
+  unstable.smaller_step = false;
+  EXPECT_EQ(store.record_failure(a, unstable, 0), FailureOutcome::kFailed);
+  // Retried by hand, it keeps the smallest step it was allowed: more unstable attempts than
+  // halvings do not take it further.
+  EXPECT_EQ(store.requeue_failed(id), 1u);
+  a = store.claim(id, current_owner(), 1).at(0);
+  EXPECT_EQ(a.step_halvings, 2);
+}
+
 TEST_F(JobStoreTest, ReleasedJobsGoBackWithoutCountingAFailure) {
   Database db = open();
   JobStore store(db);
