@@ -196,6 +196,8 @@ int run_run(const RunArgs& args, const Context& context) {
                                 {"stopped", s.stopped},
                                 {"reaped", s.reaped},
                                 {"time_scale_unresolved", s.time_scale_unresolved},
+                                {"smaller_step_requeued", s.smaller_step_requeued},
+                                {"smaller_step_done", s.smaller_step_done},
                                 {"requeued_at_start", s.requeued_at_start},
                                 {"signal", s.signal},
                                 {"aborted", s.aborted},
@@ -222,6 +224,14 @@ int run_run(const RunArgs& args, const Context& context) {
                 << " realisation(s) of this run: a mechanism's half-time below ten wave times of "
                    "the bead, not resolved at its time scale (lower simulated_rate_mm_s; the "
                    "log names them; docs/mechanisms.md §3)\n";
+    }
+    if (s.smaller_step_requeued + s.smaller_step_done > 0) {
+      std::cout << s.smaller_step_requeued
+                << " attempt(s) of this run went unstable and were re-queued with half the "
+                   "protocol's time step; "
+                << s.smaller_step_done
+                << " job(s) finished with a smaller step (failure_policy.unstable_step_halvings; "
+                   "attempts.time_step_factor; docs/database.md)\n";
     }
     if (s.aborted) std::cout << "aborted (failure policy 'abort'): " << s.abort_reason << '\n';
     if (s.after.failed > 0) {

@@ -73,6 +73,7 @@ int run_campaign_status(store::JobStore& store, const StatusArgs& args, Format f
                {}};
   const std::vector<store::GroupCounts> group_counts = store.group_counts(c.id);
   const store::TimeScaleSummary time_scale = store.time_scale_summary(c.id);
+  const std::size_t smaller_step_done = store.smaller_step_done(c.id);
   for (const store::GroupCounts& g : group_counts) {
     groups.rows.push_back(row_of(number(g.rate_mm_s, format), g.protocol, short_id(g.param_set_id),
                                  count(g.counts.total()), count(g.counts.queued),
@@ -127,6 +128,7 @@ int run_campaign_status(store::JobStore& store, const StatusArgs& args, Format f
                           {"heartbeat_age_s", optional(j.heartbeat_age_s)},
                           {"exit_status", optional(j.exit_status)},
                           {"signal", optional(j.signal)},
+                          {"time_step_factor", optional(j.time_step_factor)},
                           {"error", j.error},
                           {"result_path", j.result_path}});
     }
@@ -142,6 +144,8 @@ int run_campaign_status(store::JobStore& store, const StatusArgs& args, Format f
                              {"aggregates", aggregates},
                              {"retries", c.record.retries},
                              {"on_failure", c.record.on_failure},
+                             {"unstable_step_halvings", c.record.unstable_step_halvings},
+                             {"smaller_step_done", smaller_step_done},
                              {"time_scale", time_scale.json()},
                              {"groups", std::move(group_list)},
                              {"job_list", std::move(job_list)}};
@@ -163,8 +167,15 @@ int run_campaign_status(store::JobStore& store, const StatusArgs& args, Format f
   std::cout << "campaign '" << c.record.name << "' (" << c.record.kind << "): " << n.done << " of "
             << n.total() << " done, " << n.running << " running, " << n.failed << " failed, "
             << n.queued << " queued; aggregates " << aggregates
-            << "; failure policy: " << c.record.retries << " retries, " << c.record.on_failure
-            << "\n";
+            << "; failure policy: " << c.record.retries << " retries, " << c.record.on_failure;
+  if (c.record.unstable_step_halvings > 0)
+    std::cout << ", up to " << c.record.unstable_step_halvings << " step halvings when unstable";
+  std::cout << "\n";
+  if (smaller_step_done > 0) {
+    std::cout << smaller_step_done
+              << " job(s) done with a smaller protocol time step after going unstable "
+                 "(attempts.time_step_factor)\n";
+  }
   if (time_scale.checked > 0) {
     std::cout << "time-scale check (docs/mechanisms.md §3): " << time_scale.unresolved << " of "
               << time_scale.checked << " realisations with a mechanism not resolved";

@@ -418,6 +418,7 @@ RunSummary run_campaign(store::Database& db, const std::string& campaign_name, E
       if (checked.record) {
         if (store.record_success(claim, *checked.record)) {
           ++summary.succeeded;
+          if (claim.step_halvings > 0) ++summary.smaller_step_done;
           log.info("job {} done (attempt {}, {:.2f} s{}, sha256 {})", claim.job_id, claim.attempt,
                    r.wall_seconds, r.where.empty() ? "" : ", " + r.where,
                    checked.record->sha256.substr(0, 16));
@@ -471,6 +472,7 @@ RunSummary run_campaign(store::Database& db, const std::string& campaign_name, E
     switch (outcome) {
       case store::FailureOutcome::kRequeued:
         if (f.smaller_step) {
+          ++summary.smaller_step_requeued;
           log.warn(
               "job {} attempt {}{} went unstable, will run again with the protocol's time "
               "step x {}: {}",

@@ -74,6 +74,10 @@ struct RunSummary {
   std::size_t retried_failed = 0;
   // Done by this run with a mechanism time the solver's time-scale check did not resolve.
   std::size_t time_scale_unresolved = 0;
+  // Attempts whose protocol went unstable and were re-queued with half the step
+  // (failure_policy.unstable_step_halvings), and jobs this run finished with a smaller step.
+  std::size_t smaller_step_requeued = 0;
+  std::size_t smaller_step_done = 0;
   int signal = 0;        // the signal that interrupted the run, 0 if none
   bool aborted = false;  // the failure policy `abort` fired
   std::string abort_reason;

@@ -399,6 +399,15 @@ TimeScaleSummary JobStore::time_scale_summary(std::int64_t campaign_id) {
   return out;
 }
 
+std::size_t JobStore::smaller_step_done(std::int64_t campaign_id) {
+  Statement q = db_.prepare(
+      "SELECT count(*) FROM campaign_jobs cj JOIN results r ON r.job_id = cj.job_id "
+      "JOIN attempts a ON a.id = r.attempt_id "
+      "WHERE cj.campaign_id = ?1 AND a.time_step_factor IS NOT NULL");
+  q.bind(1, campaign_id);
+  return q.step() ? static_cast<std::size_t>(q.column_int64(0)) : 0;
+}
+
 std::vector<JobRow> JobStore::jobs(std::int64_t campaign_id, std::optional<JobState> state) {
   Statement q = db_.prepare(
       "SELECT j.job_id, j.kind, j.seed, j.rate_mm_s, coalesce(j.protocol, ''), j.state, "
@@ -406,7 +415,7 @@ std::vector<JobRow> JobStore::jobs(std::int64_t campaign_id, std::optional<JobSt
       "coalesce(a.started_at, ''), coalesce(a.finished_at, ''), "
       "CASE WHEN a.outcome = 'running' THEN "
       "(julianday('now') - julianday(a.heartbeat_at)) * 86400.0 END, "
-      "a.exit_status, a.term_signal, coalesce(r.path, '') "
+      "a.exit_status, a.term_signal, coalesce(r.path, ''), a.time_step_factor "
       // One state: found through the state index (status asks for the few running and failed
       // jobs of campaigns with thousands done).
       + std::string(state ? "FROM jobs j INDEXED BY jobs_by_state CROSS JOIN campaign_jobs cj "
@@ -440,6 +449,7 @@ std::vector<JobRow> JobStore::jobs(std::int64_t campaign_id, std::optional<JobSt
     if (const auto e = q.column_optional_int64(14)) r.exit_status = static_cast<int>(*e);
     if (const auto s = q.column_optional_int64(15)) r.signal = static_cast<int>(*s);
     r.result_path = q.column_text(16);
+    r.time_step_factor = q.column_optional_double(17);
     out.push_back(std::move(r));
   }
   return out;

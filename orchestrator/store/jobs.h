@@ -192,6 +192,7 @@ struct JobRow {
   std::string started_at, finished_at;
   std::optional<double> heartbeat_age_s;  // running attempts
   std::optional<int> exit_status, signal;
+  std::optional<double> time_step_factor;  // the protocol step's factor, when below 1
   std::string result_path;
 };
 
@@ -237,6 +238,8 @@ class JobStore {
   // Bead jobs only, by rate.
   std::vector<GroupCounts> group_counts(std::int64_t campaign_id);
   TimeScaleSummary time_scale_summary(std::int64_t campaign_id);
+  // Done jobs whose result came from an attempt with a smaller protocol step (time_step_factor).
+  std::size_t smaller_step_done(std::int64_t campaign_id);
 
   // Claims up to `max` queued jobs of the campaign for `owner` in one transaction: each becomes
   // running with a new attempt. Jobs come in campaign order (a job this store re-queues comes

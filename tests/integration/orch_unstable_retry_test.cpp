@@ -85,7 +85,10 @@ class UnstableRetry : public ::testing::Test {
 TEST_F(UnstableRetry, AnUnstableProtocolRunsAgainWithHalfTheStepUntilItFinishes) {
   const test::Exit e = run(campaign("halve", {{"retries", 0}, {"unstable_step_halvings", 3}}));
   ASSERT_EQ(e.code, 0) << e.out << e.err;
-  EXPECT_EQ(Json::parse(e.out).at("done"), 1) << e.out;
+  const Json out = Json::parse(e.out);
+  EXPECT_EQ(out.at("done"), 1) << e.out;
+  EXPECT_EQ(out.at("smaller_step_requeued"), 2) << e.out;
+  EXPECT_EQ(out.at("smaller_step_done"), 1) << e.out;
   // Unstable with the full step and with half of it; done with a quarter. The third halving
   // allowed is not needed.
   EXPECT_EQ(attempts(), "3@- 3@0.50 0@0.25 ");
@@ -102,6 +105,14 @@ TEST_F(UnstableRetry, AnUnstableProtocolRunsAgainWithHalfTheStepUntilItFinishes)
   EXPECT_EQ(r.derived.at("protocol_time_step_factor").get<double>(), 0.25);
   EXPECT_GE(r.derived.at("max_strain_reached").get<double>(), 0.5 - 1e-9);
   EXPECT_EQ(r.derived.value("ended_early", std::string("?")), "");
+  // tetragel status says so too.
+  const test::Exit status = test::run_in(dir_, {kBin + "tetragel", "status", "--campaign", "halve",
+                                                "--format", "json", "--db", db_.string()});
+  ASSERT_EQ(status.code, 0) << status.err;
+  const Json st = Json::parse(status.out);
+  EXPECT_EQ(st.at("unstable_step_halvings"), 3);
+  EXPECT_EQ(st.at("smaller_step_done"), 1);
+  EXPECT_EQ(st.at("job_list").at(0).at("time_step_factor"), 0.25);
 }
 
 TEST_F(UnstableRetry, WithoutHalvingsTheJobFailsAtOnceAndTheErrorSaysWhatWouldHelp) {
