@@ -56,11 +56,13 @@ class UnstableRetry : public ::testing::Test {
     if (!HasFailure()) fs::remove_all(dir_);
   }
 
-  test::Exit run(const Json& c) {
+  test::Exit run(const Json& c, const std::vector<std::string>& extra = {}) {
     const fs::path file = dir_ / (c.at("name").get<std::string>() + ".json");
     std::ofstream(file) << c.dump(2);
-    return test::run_in(
-        dir_, {kBin + "tetragel", "run", file.string(), "--db", db_.string(), "--format", "json"});
+    std::vector<std::string> argv = {kBin + "tetragel", "run",      file.string(), "--db",
+                                     db_.string(),      "--format", "json"};
+    argv.insert(argv.end(), extra.begin(), extra.end());
+    return test::run_in(dir_, argv);
   }
   double number(const std::string& sql) {
     return test::query_number(db_, sql).value_or(std::nan(""));
@@ -123,6 +125,12 @@ TEST_F(UnstableRetry, WithoutHalvingsTheJobFailsAtOnceAndTheErrorSaysWhatWouldHe
   const std::string error = test::query_text(db_, "SELECT error FROM attempts");
   EXPECT_NE(error.find("(simulation unstable)"), std::string::npos) << error;
   EXPECT_NE(error.find("failure_policy.unstable_step_halvings"), std::string::npos) << error;
+  // The user adds the halvings and retries the failed job: the unstable attempt already made
+  // counts, so the next one starts at half the step.
+  const test::Exit again =
+      run(campaign("plain", {{"retries", 2}, {"unstable_step_halvings", 2}}), {"--retry-failed"});
+  ASSERT_EQ(again.code, 0) << again.out << again.err;
+  EXPECT_EQ(attempts(), "3@- 3@0.50 0@0.25 ");
 }
 
 TEST_F(UnstableRetry, WhenTheHalvingsRunOutTheJobFails) {
