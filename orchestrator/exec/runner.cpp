@@ -97,6 +97,17 @@ std::string last_line(const std::string& text) {
                      end + 1 - (start == std::string::npos ? 0 : start + 1));
 }
 
+// A solver log line without spdlog's "[time] [logger] [level] " prefix: the error of an attempt
+// is then the solver's own words.
+std::string without_log_prefix(std::string line) {
+  for (int group = 0; group < 3 && line.size() > 1 && line.front() == '['; ++group) {
+    const std::size_t close = line.find("] ");
+    if (close == std::string::npos) break;
+    line.erase(0, close + 2);
+  }
+  return line;
+}
+
 void sleep_interruptibly(std::chrono::milliseconds ms) {
   ::poll(nullptr, 0, static_cast<int>(ms.count()));
 }
@@ -248,7 +259,8 @@ store::AttemptFailure failure_of(const TaskResult& r, const fs::path& log_file) 
     }
   }
   f.stderr_tail = file_tail(log_file);
-  if (const std::string line = last_line(f.stderr_tail); !line.empty()) f.error += ": " + line;
+  if (const std::string line = without_log_prefix(last_line(f.stderr_tail)); !line.empty())
+    f.error += ": " + line;
   return f;
 }
 

@@ -123,7 +123,9 @@ TEST_F(UnstableRetry, WithoutHalvingsTheJobFailsAtOnceAndTheErrorSaysWhatWouldHe
   // Not retried: the same step goes unstable at the same place again.
   EXPECT_EQ(attempts(), "3@- ");
   const std::string error = test::query_text(db_, "SELECT error FROM attempts");
-  EXPECT_NE(error.find("(simulation unstable)"), std::string::npos) << error;
+  // The solver's own words, without its log prefix.
+  EXPECT_NE(error.find("(simulation unstable): simulation unstable at t = "), std::string::npos)
+      << error;
   EXPECT_NE(error.find("failure_policy.unstable_step_halvings"), std::string::npos) << error;
   // The user adds the halvings and retries the failed job: the unstable attempt already made
   // counts, so the next one starts at half the step.
