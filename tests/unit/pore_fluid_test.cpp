@@ -245,6 +245,7 @@ TEST(PoreFluid, RefusesAnUnstableDiffusionNumber) {
 
 TEST(PoreFluid, BeadRunRefusesAnIncompleteConfiguration) {
   Json run = {{"preset", "small"},
+              {"diameter_ratio", 0.6},  // the default 0.5 has no feasible packing at lambda = 2
               {"protocol", {{"kind", "relaxation"}, {"rate_mm_s", 60.0}}},
               {"mechanisms", {{"drainage", {{"model", "biot"}, {"permeability_m2", 1e-14}}}}}};
   try {
