@@ -163,8 +163,8 @@ TEST(TimeStepFactor, TheSameSeedPreparesTheSameBeadAndOnlyTheProtocolStepChanges
   const fs::path dir = fs::temp_directory_path() / ("tetragel_step_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
-  std::ofstream(dir / "run.json") << R"({"preset": "small", "lambda": 2, "diameter_ratio": 0.55,
-    "protocol": {"kind": "monotonic", "rate_mm_s": 100, "max_strain": 0.1}})";
+  std::ofstream(dir / "run.json") << R"({"preset": "small", "lambda": 2, "diameter_ratio": 0.52,
+    "protocol": {"kind": "monotonic", "rate_mm_s": 100, "max_strain": 0.05}})";
   std::vector<stats::ResultFile> r;
   for (const std::string factor : {"1", "0.5"}) {
     const fs::path out = dir / ("r" + factor + ".h5");
