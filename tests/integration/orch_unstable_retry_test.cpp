@@ -6,6 +6,9 @@
 // Rayleigh time (the default is 0.1), loaded at 300 mm/s. Seed 1 prepares (the preparation
 // stages are damped) and goes unstable in the loading at strain 0.27 with the full step and at
 // 0.39 with half of it; with a quarter it reaches strain 0.5 (1.7, 2.3 and 3.5 s of one core).
+// The solver is bit-deterministic for a build, and these are this machine's places. The margins
+// are wide at half the step (a sphere moving 0.094 of the smallest radius per step, against the
+// limit 0.05); at the full step the run trips at 0.0503, and would only trip later if it did not.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
