@@ -87,23 +87,36 @@ class UnstableRetry : public ::testing::Test {
   fs::path dir_, db_;
 };
 
-TEST_F(UnstableRetry, AnUnstableProtocolRunsAgainWithHalfTheStepUntilItFinishes) {
-  const test::Exit e = run(campaign("halve", {{"retries", 0}, {"unstable_step_halvings", 3}}));
-  ASSERT_EQ(e.code, 0) << e.out << e.err;
-  const Json out = Json::parse(e.out);
-  EXPECT_EQ(out.at("done"), 1) << e.out;
-  EXPECT_EQ(out.at("smaller_step_requeued"), 2) << e.out;
-  EXPECT_EQ(out.at("smaller_step_done"), 1) << e.out;
-  // Unstable with the full step and with half of it; done with a quarter. The third halving
-  // allowed is not needed.
+TEST_F(UnstableRetry, WithoutHalvingsItFailsAtOnceAndWithThemItRunsAgainWithHalfTheStep) {
+  const test::Exit e = run(campaign("c", {{"retries", 2}}));
+  EXPECT_EQ(Json::parse(e.out).at("failed"), 1) << e.out << e.err;
+  // Not retried: the same step goes unstable at the same place again.
+  EXPECT_EQ(attempts(), "3@- ");
+  const std::string error = test::query_text(db_, "SELECT error FROM attempts");
+  // The solver's own words, without its log prefix, and what would help.
+  EXPECT_NE(error.find("(simulation unstable): simulation unstable at t = "), std::string::npos)
+      << error;
+  EXPECT_NE(error.find("failure_policy.unstable_step_halvings"), std::string::npos) << error;
+
+  // The user allows three halvings and a retry budget of 0, and retries the failed job. The
+  // unstable attempt already made counts: the next starts at half the step, goes unstable again
+  // and is re-queued within the run; a quarter of the step finishes. The third halving allowed
+  // is not needed.
+  const test::Exit again =
+      run(campaign("c", {{"retries", 0}, {"unstable_step_halvings", 3}}), {"--retry-failed"});
+  ASSERT_EQ(again.code, 0) << again.out << again.err;
+  const Json out = Json::parse(again.out);
+  EXPECT_EQ(out.at("done"), 1) << again.out;
+  EXPECT_EQ(out.at("smaller_step_requeued"), 1) << again.out;
+  EXPECT_EQ(out.at("smaller_step_done"), 1) << again.out;
   EXPECT_EQ(attempts(), "3@- 3@0.50 0@0.25 ");
-  // Neither halving counted against the retry budget of 0.
+  // The halving within the run did not count against the retry budget of 0.
   EXPECT_EQ(number("SELECT failures FROM jobs"), 0.0);
-  const std::string log = test::read_text(dir_ / "halve" / "campaign.log");
-  EXPECT_NE(log.find("went unstable, will run again with the protocol's time step x 0.5"),
+  const std::string log = test::read_text(dir_ / "c" / "campaign.log");
+  EXPECT_NE(log.find("went unstable, will run again with the protocol's time step x 0.25"),
             std::string::npos)
       << log;
-  EXPECT_NE(log.find("protocol time step x 0.25"), std::string::npos) << log;
+  EXPECT_NE(log.find("protocol time step x 0.5"), std::string::npos) << log;
   // The result says the step it ran with, and that step is a quarter of the prepared bead's.
   const std::string path = test::query_text(db_, "SELECT path FROM results");
   const stats::ResultFile r = stats::read_result_file(path);
@@ -111,31 +124,13 @@ TEST_F(UnstableRetry, AnUnstableProtocolRunsAgainWithHalfTheStepUntilItFinishes)
   EXPECT_GE(r.derived.at("max_strain_reached").get<double>(), 0.5 - 1e-9);
   EXPECT_EQ(r.derived.value("ended_early", std::string("?")), "");
   // tetragel status says so too.
-  const test::Exit status = test::run_in(dir_, {kBin + "tetragel", "status", "--campaign", "halve",
+  const test::Exit status = test::run_in(dir_, {kBin + "tetragel", "status", "--campaign", "c",
                                                 "--format", "json", "--db", db_.string()});
   ASSERT_EQ(status.code, 0) << status.err;
   const Json st = Json::parse(status.out);
   EXPECT_EQ(st.at("unstable_step_halvings"), 3);
   EXPECT_EQ(st.at("smaller_step_done"), 1);
   EXPECT_EQ(st.at("job_list").at(0).at("time_step_factor"), 0.25);
-}
-
-TEST_F(UnstableRetry, WithoutHalvingsTheJobFailsAtOnceAndTheErrorSaysWhatWouldHelp) {
-  const test::Exit e = run(campaign("plain", {{"retries", 2}}));
-  EXPECT_EQ(Json::parse(e.out).at("failed"), 1) << e.out << e.err;
-  // Not retried: the same step goes unstable at the same place again.
-  EXPECT_EQ(attempts(), "3@- ");
-  const std::string error = test::query_text(db_, "SELECT error FROM attempts");
-  // The solver's own words, without its log prefix.
-  EXPECT_NE(error.find("(simulation unstable): simulation unstable at t = "), std::string::npos)
-      << error;
-  EXPECT_NE(error.find("failure_policy.unstable_step_halvings"), std::string::npos) << error;
-  // The user adds the halvings and retries the failed job: the unstable attempt already made
-  // counts, so the next one starts at half the step.
-  const test::Exit again =
-      run(campaign("plain", {{"retries", 2}, {"unstable_step_halvings", 2}}), {"--retry-failed"});
-  ASSERT_EQ(again.code, 0) << again.out << again.err;
-  EXPECT_EQ(attempts(), "3@- 3@0.50 0@0.25 ");
 }
 
 TEST_F(UnstableRetry, WhenTheHalvingsRunOutTheJobFails) {
