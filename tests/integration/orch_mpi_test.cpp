@@ -599,6 +599,39 @@ TEST_F(OrchestratorMpi, SameSeedsGiveTheSameResultFilesAsTheLocalPool) {
                 .preparation.at("wall_seconds"));
 }
 
+// A realisation whose protocol goes unstable on a worker rank is run again there with half the
+// protocol's step (failure_policy.unstable_step_halvings): the factor travels in the task's argv.
+// The case of tests/integration/orch_unstable_retry_test.cpp: unstable with the full step and
+// with half of it, done with a quarter.
+TEST_F(OrchestratorMpi, AnUnstableProtocolOnAWorkerRunsAgainWithHalfTheStep) {
+  const fs::path campaign = dir_ / "unstable.json";
+  std::ofstream(campaign) << R"({
+  "name": "unstable", "kind": "ensemble",
+  "run": {"preset": "small", "lambda": 2, "diameter_ratio": 0.6,
+          "protocol": {"kind": "monotonic", "rate_mm_s": 300, "max_strain": 0.5},
+          "overrides": {"dt_rayleigh_fraction": 0.35}},
+  "seeds": {"list": [1]},
+  "failure_policy": {"retries": 0, "unstable_step_halvings": 2}
+})";
+  const Exit e = run(mpirun(3, {"run", campaign.string(), "--mpi", "--db", db_path_.string(),
+                                "--results", dir_.string(), "--format", "json"}),
+                     "mpi");
+  ASSERT_EQ(e.code, 0) << e.out << e.err;
+  EXPECT_EQ(Json::parse(e.out).at("smaller_step_done"), 1) << e.out;
+  EXPECT_EQ(count("SELECT count(*) FROM attempts WHERE exit_status = 3"), 2);
+  EXPECT_EQ(count("SELECT count(*) FROM attempts a JOIN results r ON r.attempt_id = a.id "
+                  "WHERE a.time_step_factor = 0.25"),
+            1);
+  const std::string log = read_text(dir_ / "unstable" / "campaign.log");
+  EXPECT_NE(log.find("protocol time step x 0.25"), std::string::npos) << log;
+  // The unstable attempt names its rank and host, as every attempt under MPI does.
+  const std::size_t at =
+      log.find(") went unstable, will run again with the protocol's time step x 0.5");
+  ASSERT_NE(at, std::string::npos) << log;
+  const std::size_t line = log.rfind('\n', at);
+  EXPECT_LT(log.find(" (rank ", line == std::string::npos ? 0 : line), at) << log;
+}
+
 TEST_F(OrchestratorMpi, OneRankIsAUsageErrorThatTouchesNothing) {
   const fs::path campaign = dir_ / "tiny.json";
   std::ofstream(campaign) << kTinyEnsemble;
