@@ -654,7 +654,7 @@ FailureOutcome JobStore::record_failure(const Claim& claim, const AttemptFailure
   std::string reason = "attempt " + std::to_string(claim.attempt) + ": " + failure.error;
   if (failure.smaller_step) {
     reason += " (re-queued with the protocol's time step x " +
-              factor_text(std::ldexp(claim.time_step_factor(), -1)) + ", halving " +
+              factor_text(claim.time_step_factor() / 2.0) + ", halving " +
               std::to_string(claim.step_halvings + 1) + " of " +
               std::to_string(claim.max_step_halvings) + ")";
   } else if (!final) {

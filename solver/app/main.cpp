@@ -1,9 +1,10 @@
 // tetragel-solver: runs one realisation per process.
-//   tetragel-solver run --config SCENE.json --out RESULT.h5           a scene
-//   (schemas/scene.schema.json) tetragel-solver run --config RUN.json --seed N --out RESULT.h5    a
-//   bead (schemas/run.schema.json)
-//     [--time-step-factor F]                                          its protocol at F x the step
-//   tetragel-solver pack --preset paper --seed N --out PACK.h5        a packing only
+//   a scene (schemas/scene.schema.json):
+//     tetragel-solver run --config SCENE.json --out RESULT.h5
+//   a bead (schemas/run.schema.json), its protocol at F x the step when F is given:
+//     tetragel-solver run --config RUN.json --seed N --out RESULT.h5 [--time-step-factor F]
+//   a packing only:
+//     tetragel-solver pack --preset paper --seed N --out PACK.h5
 // Exit codes: 0 success, 2 invalid input, 3 the simulation became unstable (in a bead run: in its
 // protocol), 4 a bead run became unstable while its packing was prepared, 1 anything else.
 #include <spdlog/sinks/stdout_color_sinks.h>

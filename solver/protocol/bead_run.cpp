@@ -295,13 +295,16 @@ RunSpec parse_run(const Json& in, const std::string& source) {
       s.resolved["mechanisms"]["maxwell"]["pairs"] = m.maxwell_pairs;
   }
   if (in.contains("time_scale")) s.resolved["time_scale"] = m.time_scale;
-  // The packing recipe these give must be feasible (a small bead of too small a diameter ratio
-  // has fewer tetrapods than its surface shell): an input error, not a failed run.
-  try {
-    (void)recipe_for(s);
-  } catch (const std::invalid_argument& e) {
-    reject(source, s.preset == "small" ? "/diameter_ratio" : "/lambda", "feasible packing recipe",
-           e.what());
+  // The packing recipe these give must be feasible when the packing is generated (a small bead
+  // of too small a diameter ratio has fewer tetrapods than its surface shell): an input error,
+  // not a failed run. A packing file brings its own.
+  if (s.packing_file.empty()) {
+    try {
+      (void)recipe_for(s);
+    } catch (const std::invalid_argument& e) {
+      reject(source, s.preset == "small" ? "/diameter_ratio" : "/lambda", "feasible packing recipe",
+             e.what());
+    }
   }
   return s;
 }

@@ -163,6 +163,9 @@ TEST(BeadRunInput, ADiameterRatioTooSmallForItsPackingIsAnInputError) {
     EXPECT_NE(what.find("smaller than the surface shell"), std::string::npos) << what;
     EXPECT_NE(what.find("[feasible packing recipe]"), std::string::npos) << what;
   }
+  // A packing file brings its own packing: the preset's recipe is not generated then.
+  cfg["packing_file"] = "PACKING.h5";
+  EXPECT_NO_THROW(parse_run(cfg, "RUN.json"));
 }
 
 }  // namespace
