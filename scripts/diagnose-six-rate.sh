@@ -4,13 +4,34 @@
 # three protocols — monotonic, one cycle to 30 % strain, a 130 s hold at 30 % strain — made by
 # the instrument simulator from the paper's reconstructed law (SYNTHETIC: `tetragel synth
 # --truth paper`, Table 4's scatter, 5 replicates per rate and protocol), diagnosed against the
-# lambda = 2 coarse model at one accelerated rate (campaigns/diagnosis/: 30 mm/s, 4 monotonic,
-# 2 cyclic and 2 relaxation realisations) with --quasi-static, from an empty store.
+# lambda = 2 coarse model, from an empty store. Two modes (MODE=...):
+#   fast (default; ~11 min on 2 cores): the model at one accelerated rate (campaigns/diagnosis/
+#     six-rate-model-*.json: 30 mm/s, 4 monotonic, 2 cyclic and 2 relaxation realisations)
+#     standing for all six, diagnosed with --quasi-static;
+#   thorough (a cluster: ~800 CPU-hours, docs/diagnose.md "Fast and thorough"): the model at
+#     each recorded rate at its real speed (six-rate-thorough-*.json: 10 beads, the same at every
+#     rate, a 1 s hold), diagnosed rate by rate without --quasi-static.
 # Prints the wall time of the model runs and of the diagnosis. The store and the report go to
-# results/six-rate/ (override with OUT=...); rerunning resumes (finished realisations are kept).
+# OUT (default results/six-rate, or results/six-rate-thorough); rerunning resumes (finished
+# realisations are kept).
+# Environment: MODE (fast | thorough), OUT, LAUNCH (e.g. "mpirun -n 65" or "srun": run the
+# campaigns on the ranks of an MPI job, `tetragel run --mpi`, docs/cluster.md; without it the
+# local pool, one solver per core), RESULTS (the result files' folder, shared by all nodes under
+# LAUNCH; default: beside the store).
+# Usage: [MODE=thorough] [LAUNCH="mpirun -n N"] scripts/diagnose-six-rate.sh [--help]
 set -euo pipefail
+if [ "${1:-}" = "--help" ] || [ "${1:-}" = "-h" ]; then
+  sed -n '2,/^# Usage/p' "$0" | sed 's/^# \{0,1\}//'
+  exit 0
+fi
+[ $# -eq 0 ] || { echo "usage: [MODE=fast|thorough] $0 [--help]" >&2; exit 2; }
 cd "$(dirname "$0")/.."
-OUT=${OUT:-results/six-rate}
+MODE=${MODE:-fast}
+case "$MODE" in
+  fast) MODELS=six-rate-model; QUASI_STATIC=--quasi-static; OUT=${OUT:-results/six-rate} ;;
+  thorough) MODELS=six-rate-thorough; QUASI_STATIC=; OUT=${OUT:-results/six-rate-thorough} ;;
+  *) echo "MODE must be fast or thorough, not '$MODE'" >&2; exit 2 ;;
+esac
 DB="$OUT/tetragel.db"
 BIN=build/bin
 mkdir -p "$OUT/recordings"
@@ -51,14 +72,22 @@ PY
 "$BIN/tetragel" recordings import "$OUT/recordings/all" --name six-rate-phases --replace \
   --db "$DB" > /dev/null
 
-# 2. The model at one accelerated rate, then the diagnosis; both timed.
+# 2. The model (fast: one accelerated rate; thorough: every recorded rate at its real speed),
+# then the diagnosis; both timed.
 start=$(date +%s)
 for protocol in monotonic cyclic relaxation; do
-  "$BIN/tetragel" run "campaigns/diagnosis/six-rate-model-$protocol.json" --db "$DB"
+  campaign="campaigns/diagnosis/$MODELS-$protocol.json"
+  if [ -n "${LAUNCH:-}" ]; then
+    # shellcheck disable=SC2086  # LAUNCH is a command line: "mpirun -n 65", "srun", ...
+    $LAUNCH "$BIN/tetragel" run --mpi "$campaign" --db "$DB" ${RESULTS:+--results "$RESULTS"}
+  else
+    "$BIN/tetragel" run "$campaign" --db "$DB" ${RESULTS:+--results "$RESULTS"}
+  fi
 done
 ran=$(date +%s)
-"$BIN/tetragel" diagnose --campaign six-rate-model-monotonic --campaign six-rate-model-cyclic \
-  --campaign six-rate-model-relaxation --recordings six-rate-phases --quasi-static \
+# shellcheck disable=SC2086  # QUASI_STATIC is one flag or none
+"$BIN/tetragel" diagnose --campaign "$MODELS-monotonic" --campaign "$MODELS-cyclic" \
+  --campaign "$MODELS-relaxation" --recordings six-rate-phases $QUASI_STATIC \
   --report "$OUT/report" --db "$DB"
 end=$(date +%s)
-echo "wall time: model runs $((ran - start)) s, diagnosis $((end - ran)) s, total $((end - start)) s"
+echo "$MODE mode, wall time: model runs $((ran - start)) s, diagnosis $((end - ran)) s, total $((end - start)) s"

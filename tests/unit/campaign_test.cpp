@@ -104,6 +104,42 @@ TEST(ExampleCampaigns, PaperRateSweepIsTwentySeedsAtEachOfTheSixPaperRates) {
   EXPECT_EQ(ids_of(ensemble), std::vector<std::string>(sweep_ids.begin() + 100, sweep_ids.end()));
 }
 
+// The six-rate diagnosis's thorough mode (scripts/diagnose-six-rate.sh, MODE=thorough): each
+// protocol's model at the six recorded rates at their real speeds, on the fast mode's bead and
+// with its seeds among the ten, so that the thorough runs test what the fast mode assumes.
+TEST(ExampleCampaigns, SixRateThoroughRunsTheFastModesBeadAtEveryRecordedRateAtItsRealSpeed) {
+  for (const std::string protocol : {"monotonic", "cyclic", "relaxation"}) {
+    const Campaign fast =
+        load_campaign_file(kCampaignDir + "diagnosis/six-rate-model-" + protocol + ".json");
+    const Campaign c =
+        load_campaign_file(kCampaignDir + "diagnosis/six-rate-thorough-" + protocol + ".json");
+    EXPECT_EQ(c.rates_mm_s, (std::vector<double>{0.10, 0.15, 0.30, 0.50, 1.00, 3.00}));
+    const auto jobs = expand(c);
+    ASSERT_EQ(jobs.size(), 60u) << protocol;
+    const JobSpec fast_job = expand(fast).front();
+    for (std::size_t i = 0; i < jobs.size(); ++i) {
+      const JobSpec& job = jobs[i];
+      EXPECT_EQ(job.seed, 1 + i % 10) << protocol << " " << i;  // the same 10 beads at every rate
+      EXPECT_EQ(job.protocol, protocol);
+      Json run = job.run_config;
+      EXPECT_FALSE(run.contains("time_scale")) << protocol;  // the real speed
+      EXPECT_EQ(run.at("protocol").at("rate_mm_s"), job.rate_mm_s);
+      // The fast mode's bead: everything but the speed (and the hold's length) alike.
+      Json fast_run = fast_job.run_config;
+      for (Json* r : {&run, &fast_run}) {
+        r->at("protocol").erase("rate_mm_s");
+        r->at("protocol").erase("hold_time_s");
+      }
+      EXPECT_EQ(run, fast_run) << protocol;
+    }
+    EXPECT_EQ(c.failure_policy.unstable_step_halvings, 2) << protocol;
+  }
+  // The hold: 1 s at the real speed (the recordings' 130 s are compared over its first second).
+  const auto hold =
+      expand(load_campaign_file(kCampaignDir + "diagnosis/six-rate-thorough-relaxation.json"));
+  EXPECT_EQ(hold.front().run_config.at("protocol").at("hold_time_s"), 1.0);
+}
+
 TEST(ExampleCampaigns, EveryFileInCampaignsValidates) {
   int files = 0;
   // campaigns/ and its subfolders (the proof's), less runs/ (RUN.json files) and data/
