@@ -14,7 +14,7 @@
 # Prints the wall time of the model runs and of the diagnosis. The store and the report go to
 # OUT (default results/six-rate, or results/six-rate-thorough); rerunning resumes (finished
 # realisations are kept).
-# Environment: MODE (fast | thorough), OUT, LAUNCH (e.g. "mpirun -n 65" or "srun": run the
+# Environment: MODE (fast | thorough), OUT, LAUNCH (e.g. "mpirun -n 61" or "srun": run the
 # campaigns on the ranks of an MPI job, `tetragel run --mpi`, docs/cluster.md; without it the
 # local pool, one solver per core), RESULTS (the result files' folder, shared by all nodes under
 # LAUNCH; default: beside the store).
@@ -78,7 +78,7 @@ start=$(date +%s)
 for protocol in monotonic cyclic relaxation; do
   campaign="campaigns/diagnosis/$MODELS-$protocol.json"
   if [ -n "${LAUNCH:-}" ]; then
-    # shellcheck disable=SC2086  # LAUNCH is a command line: "mpirun -n 65", "srun", ...
+    # shellcheck disable=SC2086  # LAUNCH is a command line: "mpirun -n 61", "srun", ...
     $LAUNCH "$BIN/tetragel" run --mpi "$campaign" --db "$DB" ${RESULTS:+--results "$RESULTS"}
   else
     "$BIN/tetragel" run "$campaign" --db "$DB" ${RESULTS:+--results "$RESULTS"}
