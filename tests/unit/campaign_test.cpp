@@ -116,28 +116,27 @@ TEST(ExampleCampaigns, SixRateThoroughRunsTheFastModesBeadAtEveryRecordedRateAtI
     EXPECT_EQ(c.rates_mm_s, (std::vector<double>{0.10, 0.15, 0.30, 0.50, 1.00, 3.00}));
     const auto jobs = expand(c);
     ASSERT_EQ(jobs.size(), 60u) << protocol;
-    const JobSpec fast_job = expand(fast).front();
+    // The fast mode's bead: everything but the speed (and the hold's length) alike.
+    const auto without_speed = [](Json run) {
+      run.at("protocol").erase("rate_mm_s");
+      run.at("protocol").erase("hold_time_s");
+      return run;
+    };
+    const Json fast_run = without_speed(expand(fast).front().run_config);
     for (std::size_t i = 0; i < jobs.size(); ++i) {
       const JobSpec& job = jobs[i];
       EXPECT_EQ(job.seed, 1 + i % 10) << protocol << " " << i;  // the same 10 beads at every rate
       EXPECT_EQ(job.protocol, protocol);
-      Json run = job.run_config;
-      EXPECT_FALSE(run.contains("time_scale")) << protocol;  // the real speed
-      EXPECT_EQ(run.at("protocol").at("rate_mm_s"), job.rate_mm_s);
-      // The fast mode's bead: everything but the speed (and the hold's length) alike.
-      Json fast_run = fast_job.run_config;
-      for (Json* r : {&run, &fast_run}) {
-        r->at("protocol").erase("rate_mm_s");
-        r->at("protocol").erase("hold_time_s");
-      }
-      EXPECT_EQ(run, fast_run) << protocol;
+      EXPECT_FALSE(job.run_config.contains("time_scale")) << protocol;  // the real speed
+      EXPECT_EQ(job.run_config.at("protocol").at("rate_mm_s"), job.rate_mm_s);
+      EXPECT_EQ(without_speed(job.run_config), fast_run) << protocol;
     }
     EXPECT_EQ(c.failure_policy.unstable_step_halvings, 2) << protocol;
+    // The hold: 1 s at the real speed (the recordings' 130 s are compared over its first second).
+    if (protocol == "relaxation") {
+      EXPECT_EQ(jobs.front().run_config.at("protocol").at("hold_time_s"), 1.0);
+    }
   }
-  // The hold: 1 s at the real speed (the recordings' 130 s are compared over its first second).
-  const auto hold =
-      expand(load_campaign_file(kCampaignDir + "diagnosis/six-rate-thorough-relaxation.json"));
-  EXPECT_EQ(hold.front().run_config.at("protocol").at("hold_time_s"), 1.0);
 }
 
 TEST(ExampleCampaigns, EveryFileInCampaignsValidates) {
