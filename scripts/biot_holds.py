@@ -25,6 +25,7 @@ Then per campaign and rate: the mean and sd of the logs of the times, for compar
 import argparse
 import json
 import math
+import pathlib
 import subprocess
 import sys
 
@@ -33,7 +34,7 @@ import numpy as np
 from scipy.optimize import curve_fit
 from scipy.spatial import cKDTree
 
-TETRAGEL = "build/bin/tetragel"
+TETRAGEL = str(pathlib.Path(__file__).resolve().parents[1] / "build" / "bin" / "tetragel")
 
 
 def done_jobs(db, campaign):
