@@ -10,10 +10,13 @@
 //     at rest; the storage is 1/M and c = k M / mu, the diffusion operator on the real packing.
 //   --skeleton free: the skeleton swells under the pressure and its stiffness enters the storage.
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
 
 #include "solver/protocol/bead_run.h"
 
