@@ -9,7 +9,7 @@ TETRAGEL_PACKAGES=(
   libspdlog-dev libfmt-dev libcli11-dev libgtest-dev libbenchmark-dev
   libboost-math-dev libnlopt-dev libopenmpi-dev openmpi-bin
   json-schema-test-suite liggghts
-  python3-numpy python3-matplotlib python3-h5py
+  python3-numpy python3-matplotlib python3-h5py python3-scipy
   clang libclang-rt-14-dev
 )
 
