@@ -88,7 +88,7 @@ int probe(const std::string& run_file, std::uint64_t seed, const std::string& sk
 
   std::vector<double> omega(n);
   for (std::size_t i = 0; i < n; ++i)
-    omega[i] = 4.0 / 3.0 * M_PI * std::pow(sys.spheres.radius[i], 3) / sys.pore_fluid_reference[i];
+    omega[i] = sphere_volume(sys.spheres.radius[i]) / sys.pore_fluid_reference[i];
   auto interior = [&](double& fluid, double& mean_p) {
     const std::vector<double>& p = sys.pore_fluid_pressure();
     double w = 0.0, pw = 0.0;

@@ -107,7 +107,8 @@ def measure(path, range_factor):
         force = s["force"][()][hold]
         abs_p = s["pore_pressure_abs_mean"][()][hold]
         mean_p = s["pore_pressure_mean"][()][hold]
-        inflow = -(s["pore_fluid_drained_volume"][()][hold] - s["pore_fluid_drained_volume"][()][hold][0])
+        drained = s["pore_fluid_drained_volume"][()][hold]
+        inflow = drained[0] - drained  # the series counts what left
         row = {"kept": force[-1] / force[0], "t50": half_time(t, force), "T": exp_time(t, force)}
         k50 = np.argmax(t >= row["t50"])
         row["T_late"] = exp_time(t[k50:] - t[k50], force[k50:])
