@@ -85,17 +85,25 @@ diagnose::Diagnosis name_and_model(const diagnose::LocateResult& located,
   return d;
 }
 
-// The mechanism's member the solver fit calibrates, with its bounds: the Maxwell element's
-// stiffness ratio over its prior (the surrogate's bead-level amplitude maps to it only
-// roughly, docs/diagnose.md), the permeability within a decade around the surrogate's.
-std::optional<std::pair<std::string, nlohmann::json>> calibrated_member(
-    const nlohmann::json& run_fragment) {
+// The mechanism's member the solver fit calibrates, with its bounds and scale: the Maxwell
+// element's stiffness ratio over its prior (the surrogate's bead-level amplitude maps to it only
+// roughly, docs/diagnose.md); the permeability from 100 x below the surrogate's to 3 x above, in
+// log10. The surrogate's k takes the bead's radius as the drainage length; on coarse DEM beads
+// the fluid drains over a few sphere spacings, and the k that reproduced the paper's rate
+// stiffening on the solver was 33 x lower (docs/diagnosis-proof.md, "The paper's
+// reconstruction").
+struct CalibratedMember {
+  std::string name;
+  nlohmann::json bounds;
+  bool log_scale = false;
+};
+std::optional<CalibratedMember> calibrated_member(const nlohmann::json& run_fragment) {
   const nlohmann::json& mechanisms = run_fragment.at("mechanisms");
   if (mechanisms.contains("maxwell"))
-    return std::pair{std::string("maxwell.stiffness_ratio"), nlohmann::json{0.1, 10.0}};
+    return CalibratedMember{"maxwell.stiffness_ratio", nlohmann::json{0.1, 10.0}, false};
   if (mechanisms.contains("drainage")) {
     const double k = mechanisms.at("drainage").at("permeability_m2").get<double>();
-    return std::pair{std::string("drainage.permeability_m2"), nlohmann::json{k / 3.0, 3.0 * k}};
+    return CalibratedMember{"drainage.permeability_m2", nlohmann::json{k / 100.0, 3.0 * k}, true};
   }
   return std::nullopt;
 }
@@ -151,13 +159,13 @@ nlohmann::json calibration_campaign(const diagnose::ModelSetting& m,
       {"name", name},
       {"kind", "calibration"},
       {"description", "tetragel diagnose: the solver fit of " + diagnose::to_string(m.mechanism) +
-                          "'s " + member->first + " against recording set '" + args.recordings +
+                          "'s " + member->name + " against recording set '" + args.recordings +
                           "' at " + json::canonical_dump(nlohmann::json(rate)) +
                           " mm/s, on campaign '" + model.record.name + "''s run"},
       {"run", run},
       {"seeds", {{"list", seeds}}},
       {"calibration",
-       {{"parameters", {{member->first, member->second}}},
+       {{"parameters", {{member->name, member->bounds}}},
         {"target", target},
         // The strain window of the before/after table (Show), in its unit-free form.
         {"objective", {{"form", "relative"}, {"window", {0.10, 0.50}}}},
@@ -167,6 +175,7 @@ nlohmann::json calibration_campaign(const diagnose::ModelSetting& m,
         {"min_iterations", 2},
         {"max_iterations", 3},
         {"seed", 1}}}};
+  if (member->log_scale) c["calibration"]["log_scale"] = nlohmann::json::array({member->name});
   if (def.contains("failure_policy")) c["failure_policy"] = def.at("failure_policy");
   if (args.quasi_static && def.at("run").contains("protocol") &&
       def.at("run").at("protocol").contains("rate_mm_s"))

@@ -11,12 +11,14 @@ namespace tetragel::calibrate {
 
 void to_json(nlohmann::json& j, const Parameter& p) {
   j = nlohmann::json{{"name", p.name}, {"min", p.min}, {"max", p.max}};
+  if (p.log_scale) j["scale"] = "log";
 }
 
 void from_json(const nlohmann::json& j, Parameter& p) {
   j.at("name").get_to(p.name);
   j.at("min").get_to(p.min);
   j.at("max").get_to(p.max);
+  p.log_scale = j.value("scale", "linear") == "log";
 }
 
 void validate(std::span<const Parameter> parameters) {
@@ -29,7 +31,30 @@ void validate(std::span<const Parameter> parameters) {
     if (!std::isfinite(p.min) || !std::isfinite(p.max) || !(p.min < p.max))
       throw std::invalid_argument("calibration: parameter '" + p.name +
                                   "' needs finite bounds with min < max");
+    if (p.log_scale && !(p.min > 0.0))
+      throw std::invalid_argument("calibration: parameter '" + p.name +
+                                  "' is log-scaled and needs a positive lower bound");
   }
+}
+
+std::vector<Parameter> search_space(std::span<const Parameter> parameters) {
+  validate(parameters);
+  std::vector<Parameter> out;
+  for (const Parameter& p : parameters) {
+    out.push_back(p.log_scale ? Parameter{p.name, std::log10(p.min), std::log10(p.max), false} : p);
+  }
+  return out;
+}
+
+double to_search(double natural, const Parameter& p) {
+  return p.log_scale ? std::log10(natural) : natural;
+}
+
+double from_search(double search, const Parameter& p) {
+  if (!p.log_scale) return search;
+  if (search == std::log10(p.min)) return p.min;
+  if (search == std::log10(p.max)) return p.max;
+  return std::pow(10.0, search);
 }
 
 double to_natural(double coded, const Parameter& p) {
@@ -60,6 +85,20 @@ Point to_coded(std::span<const double> natural, std::span<const Parameter> param
   Point c(natural.size());
   for (std::size_t i = 0; i < c.size(); ++i) c[i] = to_coded(natural[i], parameters[i]);
   return c;
+}
+
+Point to_search(std::span<const double> natural, std::span<const Parameter> parameters) {
+  check_size(natural.size(), parameters);
+  Point s(natural.size());
+  for (std::size_t i = 0; i < s.size(); ++i) s[i] = to_search(natural[i], parameters[i]);
+  return s;
+}
+
+Point from_search(std::span<const double> search, std::span<const Parameter> parameters) {
+  check_size(search.size(), parameters);
+  Point v(search.size());
+  for (std::size_t i = 0; i < v.size(); ++i) v[i] = from_search(search[i], parameters[i]);
+  return v;
 }
 
 FactorialDesign full_factorial(std::span<const Parameter> parameters) {

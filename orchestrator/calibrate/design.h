@@ -16,19 +16,32 @@
 namespace tetragel::calibrate {
 
 // A calibrated parameter and its range in natural units (the unit is the caller's; Table 2).
+// A log-scaled one is searched in log10 of its value (search_space below): for a range of decades,
+// such as a permeability, where a linear design would put every start point in the top decade.
 struct Parameter {
   std::string name;
   double min = 0.0;
   double max = 0.0;
+  bool log_scale = false;
 };
 void to_json(nlohmann::json& j, const Parameter& p);
+using Point = std::vector<double>;  // one value per parameter, in the parameters' order
 void from_json(const nlohmann::json& j, Parameter& p);
 
 // Throws std::invalid_argument unless there is at least one parameter, names are non-empty and
-// unique, and every range is finite with min < max.
+// unique, and every range is finite with min < max (and min > 0 when log-scaled).
 void validate(std::span<const Parameter> parameters);
 
-using Point = std::vector<double>;  // one value per parameter, in the parameters' order
+// The space the designs, the optimiser and the mid-range work in: a log-scaled parameter as
+// [log10 min, log10 max], the others as they are (every parameter of the result is linear, so
+// everything below applies to it unchanged). to_search / from_search map a value or a point
+// between the two; from_search returns a log-scaled parameter's bounds exactly at the search
+// space's bounds (the factorial's corners run at the bounds as given).
+std::vector<Parameter> search_space(std::span<const Parameter> parameters);
+double to_search(double natural, const Parameter& p);
+double from_search(double search, const Parameter& p);
+Point to_search(std::span<const double> natural, std::span<const Parameter> parameters);
+Point from_search(std::span<const double> search, std::span<const Parameter> parameters);
 
 double to_natural(double coded, const Parameter& p);
 double to_coded(double natural, const Parameter& p);

@@ -23,7 +23,8 @@ constexpr const char* kNow = "strftime('%Y-%m-%dT%H:%M:%fZ', 'now')";
 struct Setup {
   const campaign::Campaign& campaign;
   std::int64_t campaign_id = 0;
-  std::vector<Parameter> parameters;
+  std::vector<Parameter> parameters;  // natural units, as the campaign gives them
+  std::vector<Parameter> search;      // search_space(parameters): what the designs work in
   const Json& settings;
   stats::StrainGrid grid;
   Curve target;
@@ -97,6 +98,14 @@ Point point_of(const std::vector<Parameter>& parameters, const Json& values) {
   Point x;
   for (const Parameter& p : parameters) x.push_back(values.at(p.name).get<double>());
   return x;
+}
+
+// A stored point (natural values) in the search space, and a search-space point as stored.
+Point search_point_of(const std::vector<Parameter>& parameters, const Json& values) {
+  return to_search(point_of(parameters, values), parameters);
+}
+Json point_json_of_search(const std::vector<Parameter>& parameters, const Point& search) {
+  return point_json(parameters, from_search(search, parameters));
 }
 
 // Every point has ended failed (none pending or evaluated): at the screening stage, the start
@@ -235,8 +244,11 @@ Json convergence_json(const ConvergenceCheck& c) {
 
 std::vector<Parameter> calibrated_parameters(const campaign::Campaign& campaign) {
   std::vector<Parameter> out;
-  for (const auto& [name, range] : campaign.kind_settings.at("parameters").items()) {
-    out.push_back({name, range.at(0).get<double>(), range.at(1).get<double>()});
+  const Json& settings = campaign.kind_settings;
+  const Json log_scale = settings.contains("log_scale") ? settings.at("log_scale") : Json::array();
+  for (const auto& [name, range] : settings.at("parameters").items()) {
+    const bool log = std::find(log_scale.begin(), log_scale.end(), Json(name)) != log_scale.end();
+    out.push_back({name, range.at(0).get<double>(), range.at(1).get<double>(), log});
   }
   return out;
 }
@@ -260,6 +272,7 @@ CalibrationSummary run_calibration(store::Database& db, const campaign::Campaign
   Setup setup{campaign,
               0,
               calibrated_parameters(campaign),
+              {},
               settings,
               options.grid,
               {},
@@ -267,6 +280,7 @@ CalibrationSummary run_calibration(store::Database& db, const campaign::Campaign
               false,
               campaign.rates_mm_s.front(),
               campaign.run.at("protocol").at("kind").get<std::string>()};
+  setup.search = search_space(setup.parameters);
   setup.target = target_curve(db, settings.at("target"), setup.grid);
   setup.window = {settings.at("objective").at("window").at(0).get<double>(),
                   settings.at("objective").at("window").at(1).get<double>()};
@@ -295,16 +309,16 @@ CalibrationSummary run_calibration(store::Database& db, const campaign::Campaign
     if (points.empty()) {
       std::vector<Json> start;
       if (factorial) {
-        for (const Point& x : full_factorial(setup.parameters).natural) {
-          start.push_back(point_json(setup.parameters, x));
+        for (const Point& x : full_factorial(setup.search).natural) {
+          start.push_back(point_json_of_search(setup.parameters, x));
         }
       } else {
         const std::size_t n = settings.contains("initial_points")
                                   ? settings.at("initial_points").get<std::size_t>()
                                   : 2 * setup.parameters.size() + 1;
         for (const Point& x :
-             latin_hypercube(setup.parameters, n, settings.at("seed").get<std::uint64_t>())) {
-          start.push_back(point_json(setup.parameters, x));
+             latin_hypercube(setup.search, n, settings.at("seed").get<std::uint64_t>())) {
+          start.push_back(point_json_of_search(setup.parameters, x));
         }
       }
       insert_points(db, setup, factorial ? "factorial" : "initial", 0, start, 0);
@@ -344,7 +358,7 @@ CalibrationSummary run_calibration(store::Database& db, const campaign::Campaign
     if (state.stage == "screening") {
       std::vector<std::string> active;
       if (factorial) {
-        const FactorialDesign design = full_factorial(setup.parameters);
+        const FactorialDesign design = full_factorial(setup.search);
         std::vector<std::optional<double>> response;
         for (const CalibrationPoint& p : points) response.push_back(p.objective);
         try {
@@ -367,11 +381,13 @@ CalibrationSummary run_calibration(store::Database& db, const campaign::Campaign
       if (active.empty()) {
         for (const Parameter& p : setup.parameters) active.push_back(p.name);
       }
-      const Subspace sub = fix_at_mid_range(setup.parameters, active);
+      // Mid-range in the search space: a log-scaled parameter is fixed at its bounds' geometric
+      // mean.
+      const Subspace sub = fix_at_mid_range(setup.search, active);
       Json fixed = Json::object();
       for (std::size_t i = 0; i < sub.all.size(); ++i) {
         if (std::find(sub.active.begin(), sub.active.end(), i) == sub.active.end()) {
-          fixed[sub.all[i].name] = sub.full_values[i];
+          fixed[sub.all[i].name] = from_search(sub.full_values[i], setup.parameters[i]);
         }
       }
       state.active = {{"active", active}, {"fixed", fixed}};
@@ -393,11 +409,12 @@ CalibrationSummary run_calibration(store::Database& db, const campaign::Campaign
     // The next batch, in the subspace of the parameters that went on.
     const std::vector<std::string> active =
         state.active.at("active").get<std::vector<std::string>>();
-    const Subspace sub = fix_at_mid_range(setup.parameters, active);
+    const Subspace sub = fix_at_mid_range(setup.search, active);
     const std::vector<Parameter> bounds = sub.active_parameters();
     std::vector<Evaluation> history;
     for (const CalibrationPoint& p : points) {
-      history.push_back({sub.project(point_of(setup.parameters, p.parameters)), p.objective});
+      history.push_back(
+          {sub.project(search_point_of(setup.parameters, p.parameters)), p.objective});
     }
     BatchOptions batch;
     batch.batch_size = settings.at("batch_size").get<std::size_t>();
@@ -407,7 +424,7 @@ CalibrationSummary run_calibration(store::Database& db, const campaign::Campaign
     const Proposal proposal = propose(history, bounds, batch, seed);
     std::vector<Json> next;
     for (const Point& x : proposal.points) {
-      next.push_back(point_json(setup.parameters, sub.embed(x)));
+      next.push_back(point_json_of_search(setup.parameters, sub.embed(x)));
     }
     write_state(db, setup.campaign_id, campaign.definition_sha256, state,
                 proposal.model ? proposal.model->to_json() : Json(nullptr));
@@ -454,14 +471,30 @@ std::optional<Identifiability> identify(const CalibrationReport& report,
   if (active.empty()) {
     for (const Parameter& p : all) active.push_back(p.name);
   }
-  const Subspace sub = fix_at_mid_range(all, active);
+  const Subspace sub = fix_at_mid_range(search_space(all), active);
   std::vector<Evaluation> history;
   for (const CalibrationPoint& p : report.points) {
     if (p.status == "pending") continue;
-    history.push_back({sub.project(point_of(all, p.parameters)), p.objective});
+    history.push_back({sub.project(search_point_of(all, p.parameters)), p.objective});
   }
-  return identifiability(history, sub.active_parameters(),
-                         campaign.kind_settings.at("seed").get<std::uint64_t>());
+  std::optional<Identifiability> id = identifiability(
+      history, sub.active_parameters(), campaign.kind_settings.at("seed").get<std::uint64_t>());
+  // The intervals back in natural units (a log-scaled one's span is judged in its search space:
+  // identified when it spans at most half of its decades).
+  if (id) {
+    for (ParameterInterval& interval : id->parameters) {
+      const auto p = std::find_if(all.begin(), all.end(),
+                                  [&](const Parameter& q) { return q.name == interval.name; });
+      if (p == all.end() || !p->log_scale) continue;
+      interval.log_scale = true;
+      interval.min = p->min;
+      interval.max = p->max;
+      for (double* v : {&interval.best, &interval.lo, &interval.hi}) {
+        if (std::isfinite(*v)) *v = from_search(*v, *p);
+      }
+    }
+  }
+  return id;
 }
 
 }  // namespace tetragel::calibrate

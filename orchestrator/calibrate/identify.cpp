@@ -86,7 +86,8 @@ void to_json(nlohmann::json& j, const Identifiability& id) {
                       {"bounds", {p.min, p.max}},
                       {"best", p.best},
                       {"interval", {p.lo, p.hi}},
-                      {"identified", p.identified}});
+                      {"identified", p.identified},
+                      {"scale", p.log_scale ? "log" : "linear"}});
   }
   j = {{"evaluations", id.evaluations},
        {"noise_sd", id.noise_sd},

@@ -40,6 +40,7 @@ struct ParameterInterval {
   double best = 0.0;            // at the best evaluation
   double lo = 0.0, hi = 0.0;    // the profile interval
   bool identified = false;
+  bool log_scale = false;  // searched in log10 (design.h): identified is judged in decades
 };
 
 struct Identifiability {

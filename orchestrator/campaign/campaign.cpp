@@ -253,6 +253,22 @@ Campaign load_campaign(const json::Document& document,
                               " must be below the upper bound " + range.at(1).dump()});
         }
       }
+      const Json log_scale = c.kind_settings.value("log_scale", Json::array());
+      for (std::size_t i = 0; i < log_scale.size(); ++i) {
+        const std::string name = log_scale.at(i).get<std::string>();
+        const std::string pointer = "/calibration/log_scale/" + std::to_string(i);
+        if (!c.kind_settings.at("parameters").contains(name)) {
+          fail(c.source, {pointer, "log_scale",
+                          "'" + name + "' is not a calibrated parameter (calibration.parameters)"});
+        }
+        const Json& range = c.kind_settings.at("parameters").at(name);
+        if (!(range.at(0).get<double>() > 0.0)) {
+          fail(c.source,
+               {pointer, "log_scale",
+                "'" + name + "' is searched in log10 and needs a positive lower bound, not " +
+                    range.at(0).dump()});
+        }
+      }
       if (const auto d = c.kind_settings.at("target").find("diameter_mm");
           d != c.kind_settings.at("target").end()) {
         if (!c.kind_settings.at("target").contains("recordings")) {

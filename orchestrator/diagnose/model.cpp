@@ -186,8 +186,8 @@ ModelSetting rate_stiffening(const Evidence& e, const NameResult& r, const Model
         "on coarse DEM beads the fluid drains over a few sphere spacings, not over the bead's "
         "radius L: on the paper's lambda = 2 bead the loading stiffened with rate at ~30 x "
         "lower k than this formula gives (1e-16 against 3.3e-15 m^2 for t_d = 1.3 s; "
-        "docs/diagnosis-proof.md, \"The paper's reconstruction\"), below the range the "
-        "solver fit searches around it: try lower k when the fit finds no stiffening");
+        "docs/diagnosis-proof.md, \"The paper's reconstruction\"); the solver fit "
+        "searches k on a log scale, from well below this one");
   }
   if (baseline_is_fast_limit) {
     s.settings["cohesion_scale"] = 1.0 + amplitude;

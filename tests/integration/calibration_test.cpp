@@ -10,6 +10,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -245,7 +246,8 @@ TEST_F(CalibrationCampaign, CalibratesAMechanismParameterOnTheSolver) {
       "m", {"recordings", "import", (dir_ / "recordings-maxwell").string(), "--name", "maxwell"});
   ASSERT_EQ(e.code, 0) << e.out << e.err;
   const fs::path file = dir_ / "calibration-maxwell.json";
-  // The other members of the element as the truth has them; the ratio starts elsewhere.
+  // The other members of the element as the truth has them; the ratio starts elsewhere, and is
+  // searched in log10 over its range of 1.6 decades.
   std::ofstream(file) << R"({
   "name": "calib-maxwell", "kind": "calibration",
   "run": {"preset": "small", "lambda": 2, "diameter_ratio": 0.6,
@@ -254,7 +256,8 @@ TEST_F(CalibrationCampaign, CalibratesAMechanismParameterOnTheSolver) {
                                      "pairs": ["water-water"]}}},
   "seeds": {"count": 1},
   "calibration": {
-    "parameters": {"maxwell.stiffness_ratio": [0, 10]},
+    "parameters": {"maxwell.stiffness_ratio": [0.5, 20]},
+    "log_scale": ["maxwell.stiffness_ratio"],
     "target": {"recordings": "maxwell", "rate_mm_s": 100, "diameter_mm": [1.0, 1.6]},
     "objective": {"form": "log1p", "window": [0.10, 0.50]},
     "screening": "none", "initial_points": 3,
@@ -289,10 +292,22 @@ TEST_F(CalibrationCampaign, CalibratesAMechanismParameterOnTheSolver) {
                      "AND value = 0"),
             5);
   std::set<double> objectives;
+  std::vector<double> start;
   for (const Json& p : q.at("points")) {
     ASSERT_EQ(p.at("status"), "evaluated") << p.dump();
     objectives.insert(p.at("objective").get<double>());
+    const double ratio = p.at("parameters").at("maxwell.stiffness_ratio").get<double>();
+    EXPECT_GE(ratio, 0.5);
+    EXPECT_LE(ratio, 20.0);
+    if (p.at("stage") == "initial") start.push_back(ratio);
   }
+  // The start design in log10: the three strata's log-centres, 0.5 x 40^(1/6, 1/2, 5/6) (on the
+  // linear scale they would be 3.75, 10.25 and 16.75).
+  std::sort(start.begin(), start.end());
+  ASSERT_EQ(start.size(), 3u);
+  for (std::size_t i = 0; i < 3; ++i)
+    EXPECT_NEAR(start[i], 0.5 * std::pow(40.0, (2.0 * static_cast<double>(i) + 1.0) / 6.0), 1e-9)
+        << i;
   EXPECT_EQ(objectives.size(), 5u);  // the ratio changes the curve
   // The best point is ready to paste: its mechanisms with the calibrated ratio.
   const Json& best = q.at("best");
@@ -302,6 +317,8 @@ TEST_F(CalibrationCampaign, CalibratesAMechanismParameterOnTheSolver) {
   EXPECT_EQ(best.at("mechanisms").at("maxwell").at("pairs"), Json::parse(R"(["water-water"])"));
   ASSERT_FALSE(q.at("identifiability").is_null()) << q.dump();
   const Json& ratio = q.at("identifiability").at("parameters").at(0);
+  EXPECT_EQ(ratio.at("scale"), "log");
+  EXPECT_EQ(ratio.at("bounds"), Json::parse("[0.5, 20]"));  // natural units, not log10
   EXPECT_LE(ratio.at("interval").at(0).get<double>(), 5.0) << ratio.dump();
   EXPECT_GE(ratio.at("interval").at(1).get<double>(), 5.0) << ratio.dump();
 }

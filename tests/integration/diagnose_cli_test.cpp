@@ -398,6 +398,15 @@ void DiagnoseCli::rate_stiffening_of_two_sizes() {
                     .contains(mechanism == "viscoelastic" ? "maxwell.stiffness_ratio"
                                                           : "drainage.permeability_m2"))
         << c.dump();
+    if (mechanism == "drainage") {
+      // The permeability over 2.5 decades, 100 x below the surrogate's to 3 x above, in log10.
+      const Json& k = c.at("calibration").at("parameters").at("drainage.permeability_m2");
+      EXPECT_NEAR(k.at(1).get<double>() / k.at(0).get<double>(), 300.0, 1e-9) << k.dump();
+      EXPECT_EQ(c.at("calibration").at("log_scale"),
+                Json::parse(R"(["drainage.permeability_m2"])"));
+    } else {
+      EXPECT_FALSE(c.at("calibration").contains("log_scale")) << c.dump();
+    }
     EXPECT_DOUBLE_EQ(c.at("run").at("protocol").at("rate_mm_s").get<double>(), 50.0);
     EXPECT_DOUBLE_EQ(c.at("run").at("diameter_ratio").get<double>(), 0.6);
     EXPECT_EQ(c.at("simulated_rate_mm_s"), 100);

@@ -3,6 +3,7 @@
 // mid-range after screening (paper Table 2, §3.3).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <set>
 #include <stdexcept>
@@ -109,6 +110,62 @@ TEST(Parameter, JsonRoundTrip) {
   EXPECT_EQ(q.name, p.name);
   EXPECT_EQ(q.min, p.min);
   EXPECT_EQ(q.max, p.max);
+  EXPECT_FALSE(q.log_scale);
+  const Parameter k{"drainage.permeability_m2", 1e-17, 1e-14, true};
+  EXPECT_EQ(nlohmann::json(k).at("scale"), "log");
+  EXPECT_TRUE(nlohmann::json(k).get<Parameter>().log_scale);
+}
+
+// A permeability over three decades, searched in log10 beside a linear parameter.
+std::vector<Parameter> log_and_linear() {
+  return {{"k", 1e-17, 1e-14, true}, {"h11", 100.0, 300.0}};
+}
+
+TEST(SearchSpace, IsLog10OfALogScaledParameterAndLeavesTheOthers) {
+  const std::vector<Parameter> s = search_space(log_and_linear());
+  ASSERT_EQ(s.size(), 2u);
+  EXPECT_DOUBLE_EQ(s[0].min, -17.0);
+  EXPECT_DOUBLE_EQ(s[0].max, -14.0);
+  EXPECT_FALSE(s[0].log_scale);  // the search space itself is linear
+  EXPECT_EQ(s[1].min, 100.0);
+  EXPECT_EQ(s[1].max, 300.0);
+  const auto p = log_and_linear();
+  const Point x{3.3e-16, 233.0};
+  const Point back = from_search(to_search(x, p), p);
+  EXPECT_NEAR(back[0], x[0], 1e-12 * x[0]);
+  EXPECT_EQ(back[1], x[1]);
+  EXPECT_NEAR(to_search(1e-16, p[0]), -16.0, 1e-12);
+}
+
+TEST(SearchSpace, TheFactorialRunsAtTheExactBoundsAndTheMidRangeIsTheGeometricMean) {
+  const auto p = log_and_linear();
+  const FactorialDesign d = full_factorial(search_space(p));
+  ASSERT_EQ(d.runs(), 4u);
+  // Not 10^log10(1e-17), which need not round back to 1e-17.
+  EXPECT_EQ(from_search(d.natural[0], p), (Point{1e-17, 100.0}));
+  EXPECT_EQ(from_search(d.natural[3], p), (Point{1e-14, 300.0}));
+  const Subspace sub = fix_at_mid_range(search_space(p), std::vector<std::string>{"h11"});
+  EXPECT_NEAR(from_search(sub.full_values[0], p[0]), std::sqrt(1e-17 * 1e-14), 1e-28);
+}
+
+TEST(SearchSpace, ALatinHypercubeInItSpreadsOverTheDecades) {
+  // Three strata of one decade each: one point per decade, at each decade's log-centre. On the
+  // linear scale all three would lie above 1.6e-15.
+  const auto p = log_and_linear();
+  std::set<long> decades;
+  for (const Point& u : latin_hypercube(search_space(p), 3, 1)) {
+    const double k = from_search(u, p)[0];
+    EXPECT_NEAR(std::log10(k) - std::floor(std::log10(k)), 0.5, 1e-9) << k;
+    decades.insert(static_cast<long>(std::floor(std::log10(k))));
+  }
+  EXPECT_EQ(decades, (std::set<long>{-17, -16, -15}));
+}
+
+TEST(SearchSpace, ALogScaledParameterNeedsAPositiveLowerBound) {
+  EXPECT_THROW(search_space(std::vector<Parameter>{{"k", 0.0, 1e-14, true}}),
+               std::invalid_argument);
+  EXPECT_THROW(validate(std::vector<Parameter>{{"k", -1.0, 1.0, true}}), std::invalid_argument);
+  EXPECT_NO_THROW(validate(std::vector<Parameter>{{"k", -1.0, 1.0, false}}));
 }
 
 }  // namespace

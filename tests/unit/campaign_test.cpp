@@ -246,6 +246,33 @@ TEST(Kinds, CalibrationOfAMechanismTheRunDoesNotSwitchOnIsRefused) {
   EXPECT_EQ(e.errors()[0].pointer, "/calibration/target/diameter_mm");
 }
 
+TEST(Kinds, ALogScaleNamesCalibratedParametersWithPositiveBounds) {
+  const std::string head = R"({"name": "d", "kind": "calibration",
+      "run": {"preset": "small", "protocol": {"kind": "monotonic", "rate_mm_s": 3},
+              "mechanisms": {"drainage": {"permeability_m2": 1e-15}}},
+      "calibration": {"target": {"exponential": {"a_n": 0.023, "b": 6.551}},)";
+  const Campaign c = from_text(
+      head + R"("parameters": {"drainage.permeability_m2": [1e-17, 1e-14], "h11": [100, 300]},
+                "log_scale": ["drainage.permeability_m2"]}})");
+  EXPECT_EQ(c.kind_settings.at("log_scale"), Json::parse(R"(["drainage.permeability_m2"])"));
+  // Absent, nothing is written in: earlier calibrations keep their definition (and its hash).
+  const Campaign linear =
+      from_text(head + R"("parameters": {"drainage.permeability_m2": [1e-16, 1e-15]}}})");
+  EXPECT_FALSE(linear.kind_settings.contains("log_scale"));
+  CampaignError e = error_of(head + R"("parameters": {"h11": [100, 300]},
+                "log_scale": ["drainage.permeability_m2"]}})");
+  ASSERT_EQ(e.errors().size(), 1u);
+  EXPECT_EQ(e.errors()[0].pointer, "/calibration/log_scale/0");
+  EXPECT_NE(std::string(e.what()).find("not a calibrated parameter"), std::string::npos);
+  e = error_of(head + R"("parameters": {"h12": [0, 5]}, "log_scale": ["h12"]}})");
+  ASSERT_EQ(e.errors().size(), 1u);
+  EXPECT_EQ(e.errors()[0].pointer, "/calibration/log_scale/0");
+  EXPECT_NE(std::string(e.what()).find("positive lower bound"), std::string::npos);
+  e = error_of(head + R"("parameters": {"h11": [100, 300]}, "log_scale": ["h11", "h11"]}})");
+  ASSERT_GE(e.errors().size(), 1u);
+  EXPECT_EQ(e.errors()[0].rule, "uniqueItems");
+}
+
 TEST(Kinds, ValidationRatesComeFromTheRecordingsLessTheCalibrationRate) {
   Campaign c = from_text(R"({"name": "v", "kind": "validation", "seeds": {"count": 2},
       "run": {"preset": "coarse", "lambda": 2, "protocol": {"kind": "monotonic"}},
