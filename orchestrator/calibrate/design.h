@@ -25,8 +25,9 @@ struct Parameter {
   bool log_scale = false;
 };
 void to_json(nlohmann::json& j, const Parameter& p);
-using Point = std::vector<double>;  // one value per parameter, in the parameters' order
 void from_json(const nlohmann::json& j, Parameter& p);
+
+using Point = std::vector<double>;  // one value per parameter, in the parameters' order
 
 // Throws std::invalid_argument unless there is at least one parameter, names are non-empty and
 // unique, and every range is finite with min < max (and min > 0 when log-scaled).
