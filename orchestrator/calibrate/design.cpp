@@ -71,34 +71,35 @@ void check_size(std::size_t n, std::span<const Parameter> parameters) {
     throw std::invalid_argument("calibration: point has " + std::to_string(n) + " values for " +
                                 std::to_string(parameters.size()) + " parameters");
 }
+
+// A point through a per-parameter map: value i through map(value, parameter i).
+template <class Map>
+Point each_parameter(std::span<const double> x, std::span<const Parameter> parameters, Map map) {
+  check_size(x.size(), parameters);
+  Point out(x.size());
+  for (std::size_t i = 0; i < out.size(); ++i) out[i] = map(x[i], parameters[i]);
+  return out;
+}
 }  // namespace
 
 Point to_natural(std::span<const double> coded, std::span<const Parameter> parameters) {
-  check_size(coded.size(), parameters);
-  Point v(coded.size());
-  for (std::size_t i = 0; i < v.size(); ++i) v[i] = to_natural(coded[i], parameters[i]);
-  return v;
+  return each_parameter(coded, parameters,
+                        [](double c, const Parameter& p) { return to_natural(c, p); });
 }
 
 Point to_coded(std::span<const double> natural, std::span<const Parameter> parameters) {
-  check_size(natural.size(), parameters);
-  Point c(natural.size());
-  for (std::size_t i = 0; i < c.size(); ++i) c[i] = to_coded(natural[i], parameters[i]);
-  return c;
+  return each_parameter(natural, parameters,
+                        [](double v, const Parameter& p) { return to_coded(v, p); });
 }
 
 Point to_search(std::span<const double> natural, std::span<const Parameter> parameters) {
-  check_size(natural.size(), parameters);
-  Point s(natural.size());
-  for (std::size_t i = 0; i < s.size(); ++i) s[i] = to_search(natural[i], parameters[i]);
-  return s;
+  return each_parameter(natural, parameters,
+                        [](double v, const Parameter& p) { return to_search(v, p); });
 }
 
 Point from_search(std::span<const double> search, std::span<const Parameter> parameters) {
-  check_size(search.size(), parameters);
-  Point v(search.size());
-  for (std::size_t i = 0; i < v.size(); ++i) v[i] = from_search(search[i], parameters[i]);
-  return v;
+  return each_parameter(search, parameters,
+                        [](double u, const Parameter& p) { return from_search(u, p); });
 }
 
 FactorialDesign full_factorial(std::span<const Parameter> parameters) {
