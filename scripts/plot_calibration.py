@@ -44,12 +44,29 @@ def calibration(doc, out):
     conv.set_ylabel("objective (RMSLE, %s)" % doc["objective"]["form"])
     conv.set_title("calibration '%s': %s" % (doc["campaign"], doc["stage"]))
     conv.legend(loc="upper right")
-    xs, ys = values(doc["strain"], doc.get("target_curve"))
-    fit.plot(xs, ys, "-", color="black", label="target")
-    if doc.get("best_curve"):
-        xs, ys = values(doc["strain"], doc["best_curve"])
-        fit.plot(xs, ys, "-", color="tab:blue",
-                 label="best, RMSLE %.3g" % doc["best"]["objective"])
+    targets = doc.get("target_curves") or []
+    if len(targets) > 1:
+        # A target at several rates: each rate's target and best curve in one colour.
+        best = {b["rate_mm_s"]: b for b in doc.get("best_curves") or []}
+        for i, t in enumerate(targets):
+            colour = "C%d" % i
+            xs, ys = values(doc["strain"], t["force"])
+            fit.plot(xs, ys, "-", color=colour, lw=2.2, alpha=0.45,
+                     label="target %g mm/s" % t["rate_mm_s"])
+            b = best.get(t["rate_mm_s"])
+            if b:
+                xs, ys = values(doc["strain"], b["force"])
+                rmsle = b.get("rmsle")
+                fit.plot(xs, ys, "--", color=colour,
+                         label="best %g mm/s%s" % (t["rate_mm_s"], "" if rmsle is None
+                                                  else ", RMSLE %.3g" % rmsle))
+    else:
+        xs, ys = values(doc["strain"], doc.get("target_curve"))
+        fit.plot(xs, ys, "-", color="black", label="target")
+        if doc.get("best_curve"):
+            xs, ys = values(doc["strain"], doc["best_curve"])
+            fit.plot(xs, ys, "-", color="tab:blue",
+                     label="best, RMSLE %.3g" % doc["best"]["objective"])
     lo, hi = doc["objective"]["window"]
     fit.axvspan(lo, hi, color="0.92", zorder=0)
     fit.set_xlabel("strain")

@@ -2,6 +2,8 @@
 //                                            Table 3b for a validation (or any campaign against
 //                                            a recording set)
 // and the data behind `tetragel plot --kind calibration | validation`.
+#include <spdlog/fmt/fmt.h>
+
 #include <iostream>
 #include <memory>
 
@@ -10,6 +12,7 @@
 #include "orchestrator/calibrate/objective.h"
 #include "orchestrator/campaign/campaign.h"
 #include "orchestrator/stats/aggregate.h"
+#include "solver/json/canonical.h"
 
 namespace tetragel::app {
 
@@ -85,12 +88,20 @@ Json calibration_document(store::Database& db, const store::CampaignInfo& info) 
               {"points", points},
               {"anova", r.anova ? Json(*r.anova) : Json(nullptr)},
               {"strain", strains_json(grid)}};
+  // The target at each rate the points ran at (a one-rate or exponential target stands for the
+  // campaign's rate); target_curve and best_curve are the first rate's.
+  std::vector<calibrate::RateCurve> targets;
   try {
-    doc["target_curve"] =
-        curve_json(calibrate::target_curve(db, c.kind_settings.at("target"), grid));
+    targets = calibrate::target_curves(db, c.kind_settings.at("target"), grid);
+    if (targets.size() == 1) targets.front().rate_mm_s = c.rates_mm_s.front();
   } catch (const std::invalid_argument& e) {
-    doc["target_curve"] = nullptr;
     doc["target_error"] = e.what();
+  }
+  doc["rates_mm_s"] = c.rates_mm_s;
+  doc["target_curve"] = targets.empty() ? Json(nullptr) : curve_json(targets.front().curve);
+  doc["target_curves"] = Json::array();
+  for (const calibrate::RateCurve& t : targets) {
+    doc["target_curves"].push_back({{"rate_mm_s", t.rate_mm_s}, {"force", curve_json(t.curve)}});
   }
   if (r.best) {
     const auto& b = r.points[*r.best];
@@ -102,10 +113,26 @@ Json calibration_document(store::Database& db, const store::CampaignInfo& info) 
                    {"objective", *b.objective}};
     if (best_run.contains("mechanisms")) doc["best"]["mechanisms"] = best_run.at("mechanisms");
     stats::aggregate_campaign(db, info.id, grid);
-    const stats::GroupKey key{b.param_set_id, c.rates_mm_s.front(),
-                              c.run.at("protocol").at("kind").get<std::string>()};
-    if (auto curve = calibrate::simulated_mean_curve(db, info.id, key, grid)) {
-      doc["best_curve"] = curve_json(*curve);
+    const Json& objective = c.kind_settings.at("objective");
+    const recordings::StrainWindow window{objective.at("window").at(0).get<double>(),
+                                          objective.at("window").at(1).get<double>()};
+    doc["best_curves"] = Json::array();
+    for (const double rate : c.rates_mm_s) {
+      const stats::GroupKey key{b.param_set_id, rate,
+                                c.run.at("protocol").at("kind").get<std::string>()};
+      const auto curve = calibrate::simulated_mean_curve(db, info.id, key, grid);
+      if (!curve) continue;
+      if (!doc.contains("best_curve")) doc["best_curve"] = curve_json(*curve);
+      Json entry = {{"rate_mm_s", rate}, {"force", curve_json(*curve)}};
+      // The point's RMSLE at this rate (its objective is their root mean square).
+      for (const calibrate::RateCurve& t : targets) {
+        if (!stats::same_rate(t.rate_mm_s, rate)) continue;
+        const calibrate::Comparison cmp = calibrate::compare(*curve, t.curve, grid, window);
+        const auto& value =
+            objective.at("form") == "relative" ? cmp.rmsle_relative : cmp.rmsle_log1p;
+        entry["rmsle"] = value ? Json(*value) : Json(nullptr);
+      }
+      doc["best_curves"].push_back(std::move(entry));
     }
   } else {
     doc["best"] = nullptr;
@@ -170,7 +197,7 @@ campaign::Campaign resolve_with_database(store::Database& db, const campaign::Ca
       campaign::resolve_validation_rates(c, calibrate::recording_rates(db, set));
     }
     if (c.kind == campaign::Kind::kCalibration) {
-      calibrate::target_curve(db, c.kind_settings.at("target"), stats::StrainGrid{});
+      calibrate::target_curves(db, c.kind_settings.at("target"), stats::StrainGrid{});
     }
   } catch (const campaign::CampaignError& e) {
     throw UsageError(std::string("invalid campaign, nothing was submitted:\n") + e.what());
@@ -272,6 +299,18 @@ int run_calibration_query(const QueryArgs& args, const Context& context) {
     std::cout << "best: objective " << doc.at("best").at("objective").get<double>() << " (point "
               << doc.at("best").at("position") << ", iteration " << doc.at("best").at("iteration")
               << "): " << doc.at("best").at("parameters").dump() << '\n';
+    if (doc.at("rates_mm_s").size() > 1 && doc.contains("best_curves")) {
+      // The objective is the root mean square of these.
+      std::cout << "best per rate (RMSLE, " << doc.at("objective").at("form").get<std::string>()
+                << "):";
+      for (const Json& b : doc.at("best_curves")) {
+        std::cout << ' ' << json::canonical_dump(b.at("rate_mm_s")) << " mm/s "
+                  << (b.contains("rmsle") && !b.at("rmsle").is_null()
+                          ? fmt::format("{:.4g}", b.at("rmsle").get<double>())
+                          : std::string("-"));
+      }
+      std::cout << '\n';
+    }
   }
   if (!doc.at("iterations").empty()) {
     Table conv{{{"iteration"}, {"best_of_iteration"}, {"best_so_far"}}, {}};

@@ -85,27 +85,41 @@ diagnose::Diagnosis name_and_model(const diagnose::LocateResult& located,
   return d;
 }
 
-// The mechanism's member the solver fit calibrates, with its bounds and scale: the Maxwell
-// element's stiffness ratio over its prior (the surrogate's bead-level amplitude maps to it only
-// roughly, docs/diagnose.md); the permeability from 100 x below the surrogate's to 3 x above, in
-// log10. The surrogate's k takes the bead's radius as the drainage length; on coarse DEM beads
-// the fluid drains over a few sphere spacings, and the k that reproduced the paper's rate
-// stiffening on the solver was 33 x lower (docs/diagnosis-proof.md, "The paper's
-// reconstruction").
+// The mechanism's member the solver fit calibrates, with its bounds, scale and training rates:
+// - the Maxwell element's stiffness ratio over its prior (the surrogate's bead-level amplitude
+//   maps to it only roughly, docs/diagnose.md), at one rate: with τ as the surrogate set it, the
+//   ratio sets the level of the stiffening, which one rate measures;
+// - the permeability from 100 x below the surrogate's to 3 x above, in log10, at two rates. The
+//   surrogate's k takes the bead's radius as the drainage length; on coarse DEM beads the fluid
+//   drains over a few sphere spacings, and the k that reproduced the paper's rate stiffening on
+//   the solver was 33 x lower (docs/diagnosis-proof.md, "The paper's reconstruction"). k sets
+//   where the stiffening saturates, which one rate cannot tell from a level: fitted at one rate
+//   the paper's k went to the lower bound.
 struct CalibratedMember {
   std::string name;
   nlohmann::json bounds;
   bool log_scale = false;
+  std::size_t training_rates = 1;
 };
 std::optional<CalibratedMember> calibrated_member(const nlohmann::json& run_fragment) {
   const nlohmann::json& mechanisms = run_fragment.at("mechanisms");
   if (mechanisms.contains("maxwell"))
-    return CalibratedMember{"maxwell.stiffness_ratio", nlohmann::json{0.1, 10.0}, false};
+    return CalibratedMember{"maxwell.stiffness_ratio", nlohmann::json{0.1, 10.0}, false, 1};
   if (mechanisms.contains("drainage")) {
     const double k = mechanisms.at("drainage").at("permeability_m2").get<double>();
-    return CalibratedMember{"drainage.permeability_m2", nlohmann::json{k / 100.0, 3.0 * k}, true};
+    return CalibratedMember{"drainage.permeability_m2", nlohmann::json{k / 100.0, 3.0 * k}, true,
+                            2};
   }
   return std::nullopt;
+}
+
+// The solver fit's training rates among the compared monotonic ones (increasing): the lower
+// middle, and for a two-rate fit the lowest too (when it is another rate). The faster rates stay
+// held out.
+std::vector<double> training_rates(const std::vector<double>& monotonic, std::size_t wanted) {
+  const std::size_t middle = (monotonic.size() - 1) / 2;
+  if (wanted < 2 || middle == 0) return {monotonic[middle]};
+  return {monotonic.front(), monotonic[middle]};
 }
 
 // What the solver fit of a named mechanism needs to know about the model campaigns: each one's
@@ -117,20 +131,31 @@ struct FitContext {
 
 // The calibration campaign of the solver fit: the first monotonic model's run with the
 // mechanism on, its calibrated member searched on the solver (calibrated_member) against the
-// recordings at one training rate (the lower middle of the compared monotonic rates), of that
-// model's bead size when the recordings hold several, with the model's first 8 seeds (paired
-// with the model bead by bead). Null when the mechanism has no calibrated member.
+// recordings at its training rates (training_rates), of that model's bead size when the
+// recordings hold several, with the model's first 8 seeds (paired with the model bead by bead).
+// Null when the mechanism has no calibrated member.
 nlohmann::json calibration_campaign(const diagnose::ModelSetting& m,
                                     const store::CampaignInfo& model, const DiagnoseArgs& args,
                                     const FitContext& fit) {
   const auto member = calibrated_member(m.run_fragment);
   const nlohmann::json& def = model.record.definition;
   if (!member || fit.monotonic_rates_mm_s.empty() || !def.contains("run")) return nullptr;
-  const double rate = fit.monotonic_rates_mm_s[(fit.monotonic_rates_mm_s.size() - 1) / 2];
+  const std::vector<double> rates =
+      training_rates(fit.monotonic_rates_mm_s, member->training_rates);
+  // The run's own rate is the lower middle (a target at several rates runs at each of them).
+  const double rate = rates.back();
   nlohmann::json run = def.at("run");
   run.merge_patch(m.run_fragment);
   run["protocol"]["rate_mm_s"] = rate;
-  nlohmann::json target = {{"recordings", args.recordings}, {"rate_mm_s", rate}};
+  nlohmann::json target = {{"recordings", args.recordings}};
+  if (rates.size() > 1) {
+    target["rates_mm_s"] = rates;
+  } else {
+    target["rate_mm_s"] = rate;
+  }
+  std::string at_rates;
+  for (std::size_t i = 0; i < rates.size(); ++i)
+    at_rates += (i > 0 ? " and " : "") + json::canonical_dump(nlohmann::json(rates[i]));
   if (const auto size = fit.bead_size_mm.find(model.id); size != fit.bead_size_mm.end()) {
     // When the models have other sizes: the recordings within 10 % of this one, and nearer to
     // it than to any other model size (in ln d).
@@ -160,8 +185,8 @@ nlohmann::json calibration_campaign(const diagnose::ModelSetting& m,
       {"kind", "calibration"},
       {"description", "tetragel diagnose: the solver fit of " + diagnose::to_string(m.mechanism) +
                           "'s " + member->name + " against recording set '" + args.recordings +
-                          "' at " + json::canonical_dump(nlohmann::json(rate)) +
-                          " mm/s, on campaign '" + model.record.name + "''s run"},
+                          "' at " + at_rates + " mm/s, on campaign '" + model.record.name +
+                          "''s run"},
       {"run", run},
       {"seeds", {{"list", seeds}}},
       {"calibration",
@@ -177,6 +202,14 @@ nlohmann::json calibration_campaign(const diagnose::ModelSetting& m,
         {"seed", 1}}}};
   if (member->log_scale) c["calibration"]["log_scale"] = nlohmann::json::array({member->name});
   if (def.contains("failure_policy")) c["failure_policy"] = def.at("failure_policy");
+  // The Biot fluid's explicit update is stable below a diffusion number ∝ k x time_scale x dt
+  // (docs/mechanisms.md §2): at the slowest training rate the upper part of a permeability range
+  // can exceed it. Two halvings of the protocol's step cover 4 x beyond it; the jobs that stay
+  // stable do not pay for them.
+  if (member->name == "drainage.permeability_m2") {
+    nlohmann::json& policy = c["failure_policy"];
+    policy["unstable_step_halvings"] = std::max(2, policy.value("unstable_step_halvings", 0));
+  }
   if (args.quasi_static && def.at("run").contains("protocol") &&
       def.at("run").at("protocol").contains("rate_mm_s"))
     c["simulated_rate_mm_s"] = def.at("run").at("protocol").at("rate_mm_s");
@@ -210,12 +243,16 @@ nlohmann::json prepare_verification(const diagnose::Diagnosis& d,
           !c.is_null()) {
         campaign::load_campaign(json::parse_document(c.dump(2), file.string()), args.report);
         diagnose::write_report_file(args.report, file_name, c.dump(2) + "\n");
-        calibrations.push_back({{"mechanism", mechanism},
-                                {"model", models.front()->record.name},
-                                {"file", file.string()},
-                                {"name", c.at("name")},
-                                {"parameter", c["calibration"]["parameters"].begin().key()},
-                                {"rate_mm_s", c["run"]["protocol"]["rate_mm_s"]}});
+        calibrations.push_back(
+            {{"mechanism", mechanism},
+             {"model", models.front()->record.name},
+             {"file", file.string()},
+             {"name", c.at("name")},
+             {"parameter", c["calibration"]["parameters"].begin().key()},
+             {"rate_mm_s", c["run"]["protocol"]["rate_mm_s"]},
+             {"rates_mm_s", c["calibration"]["target"].contains("rates_mm_s")
+                                ? c["calibration"]["target"]["rates_mm_s"]
+                                : nlohmann::json::array({c["run"]["protocol"]["rate_mm_s"]})}});
         commands.push_back("tetragel run " + file.string() + " --db " + context.database);
       }
     } catch (const campaign::CampaignError& e) {

@@ -68,8 +68,8 @@ fs::path in_report(const fs::path& dir, const Json& entry, const std::string& po
 // The solver fit of one mechanism, once its calibration has run.
 struct Fit {
   std::string mechanism, calibration;
-  double rate_mm_s = 0.0;
-  Json diameter_mm;  // [lo, hi] or null: which recordings the fit saw
+  std::vector<double> rates_mm_s;  // the rates the fit saw (its target's)
+  Json diameter_mm;                // [lo, hi] or null: which recordings the fit saw
   Json parameters, mechanisms, identifiability;
   double objective = 0.0;
 };
@@ -118,10 +118,22 @@ std::optional<double> value_of(const Json* row, const char* form) {
   return row->at(form).get<double>();
 }
 
+// "0.3" or "0.1 and 0.3" or "0.1, 0.3 and 1".
+std::string rates_words(const std::vector<double>& rates) {
+  std::string out;
+  for (std::size_t i = 0; i < rates.size(); ++i) {
+    if (i > 0) out += i + 1 == rates.size() ? " and " : ", ";
+    out += json::canonical_dump(Json(rates[i]));
+  }
+  return out;
+}
+
 // The cell is the solver fit's training data: its rate and, when the fit took one bead size,
 // that size.
 bool trained_on(const CellKey& cell, const Fit& fit) {
-  if (!stats::same_rate(cell.rate_mm_s, fit.rate_mm_s)) return false;
+  if (std::none_of(fit.rates_mm_s.begin(), fit.rates_mm_s.end(),
+                   [&](double rate) { return stats::same_rate(cell.rate_mm_s, rate); }))
+    return false;
   if (fit.diameter_mm.is_null() || !cell.diameter_mm) return true;
   return fit.diameter_mm.at(0).get<double>() <= *cell.diameter_mm &&
          *cell.diameter_mm <= fit.diameter_mm.at(1).get<double>();
@@ -266,8 +278,12 @@ int run_verify(const VerifyArgs& args, const Context& context) {
     Fit f;
     f.mechanism = mechanism;
     f.calibration = info.record.name;
-    f.rate_mm_s = c.at("rate_mm_s").get<double>();
-    f.diameter_mm = campaign_file.at("calibration").at("target").value("diameter_mm", Json());
+    const Json& target = campaign_file.at("calibration").at("target");
+    f.rates_mm_s = target.contains("rates_mm_s")
+                       ? target.at("rates_mm_s").get<std::vector<double>>()
+                       : std::vector<double>{c.at("rate_mm_s").get<double>()};
+    std::sort(f.rates_mm_s.begin(), f.rates_mm_s.end());
+    f.diameter_mm = target.value("diameter_mm", Json());
     f.parameters = doc.at("best").at("parameters");
     f.objective = doc.at("best").at("objective").get<double>();
     f.mechanisms = doc.at("best").at("mechanisms");
@@ -369,7 +385,8 @@ int run_verify(const VerifyArgs& args, const Context& context) {
   for (const Fit& f : fits) {
     out["fitted"].push_back({{"mechanism", f.mechanism},
                              {"calibration", f.calibration},
-                             {"rate_mm_s", f.rate_mm_s},
+                             {"rate_mm_s", f.rates_mm_s.front()},
+                             {"rates_mm_s", f.rates_mm_s},
                              {"diameter_mm", f.diameter_mm},
                              {"parameters", f.parameters},
                              {"objective", f.objective},
@@ -384,9 +401,12 @@ int run_verify(const VerifyArgs& args, const Context& context) {
     for (const auto& [p, value] : f.parameters.items())
       values += (values.empty() ? "" : ", ") + p + " = " + json::canonical_dump(value);
     md << "Solver fit of " << f.mechanism << " (calibration `" << f.calibration << "`, at "
-       << json::canonical_dump(Json(f.rate_mm_s)) << " mm/s): " << values << ", objective "
+       << rates_words(f.rates_mm_s) << " mm/s): " << values << ", objective "
        << three(Json(f.objective))
-       << " (relative RMSLE of the mean curve); the verification runs with it.\n\n";
+       << (f.rates_mm_s.size() > 1
+               ? " (root mean square of the per-rate relative RMSLEs of the mean curves)"
+               : " (relative RMSLE of the mean curve)")
+       << "; the verification runs with it.\n\n";
   }
   if (!skipped.empty()) {
     std::string names;
@@ -537,7 +557,7 @@ int run_verify(const VerifyArgs& args, const Context& context) {
     md << "\nRMSLE, relative form, strain 0.10-0.50 (log1p form in verification.json)."
        << (fit == nullptr ? " Without a solver fit the solver runs the surrogate's values: an "
                             "in-sample check of them."
-                          : " (fit): the solver fit's training data (its rate and bead size), in "
+                          : " (fit): the solver fit's training data (its rates and bead size), in "
                             "sample; every other cell is held out from it.")
        << "\n\n"
        << time_scale_words.str();

@@ -1,5 +1,7 @@
 #include "orchestrator/calibrate/driver.h"
 
+#include <spdlog/fmt/fmt.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -8,6 +10,7 @@
 #include "orchestrator/calibrate/bayes_opt.h"
 #include "orchestrator/calibrate/objective.h"
 #include "orchestrator/stats/aggregate.h"
+#include "orchestrator/stats/statistics.h"
 #include "orchestrator/store/jobs.h"
 #include "solver/json/canonical.h"
 #include "solver/version.h"
@@ -27,10 +30,11 @@ struct Setup {
   std::vector<Parameter> search;      // search_space(parameters): what the designs work in
   const Json& settings;
   stats::StrainGrid grid;
-  Curve target;
+  // One target curve per rate the points run at (target_curves, each at one of the campaign's
+  // rates): a point's objective is the root mean square of its per-rate RMSLEs.
+  std::vector<RateCurve> targets;
   recordings::StrainWindow window;
   bool relative = false;
-  double rate_mm_s = 0.0;
   std::string protocol;
 };
 
@@ -127,31 +131,55 @@ void evaluate(store::Database& db, const Setup& setup, spdlog::logger& log) {
       kNow + " WHERE campaign_id = ?1 AND position = ?2");
   for (const CalibrationPoint& p : points) {
     if (p.status != "pending") continue;
-    const auto report = std::find_if(reports.begin(), reports.end(), [&](const auto& r) {
-      return r.key.param_set_id == p.param_set_id && r.key.protocol == setup.protocol &&
-             std::abs(r.key.rate_mm_s - setup.rate_mm_s) <= 1e-9;
-    });
-    if (report == reports.end() || report->n_pending > 0) continue;
-    std::optional<double> objective;
-    if (report->n_done > 0) {
-      const stats::GroupKey key{p.param_set_id, setup.rate_mm_s, setup.protocol};
-      if (const auto curve = simulated_mean_curve(db, setup.campaign_id, key, setup.grid)) {
-        const Comparison c = compare(*curve, setup.target, setup.grid, setup.window);
-        objective = setup.relative ? c.rmsle_relative : c.rmsle_log1p;
-      }
+    // The point's group at each target rate; it is evaluated once every one has ended.
+    std::vector<const stats::GroupReport*> groups;
+    for (const RateCurve& target : setup.targets) {
+      const auto report = std::find_if(reports.begin(), reports.end(), [&](const auto& r) {
+        return r.key.param_set_id == p.param_set_id && r.key.protocol == setup.protocol &&
+               stats::same_rate(r.key.rate_mm_s, target.rate_mm_s);
+      });
+      if (report == reports.end() || report->n_pending > 0) break;
+      groups.push_back(&*report);
     }
+    if (groups.size() != setup.targets.size()) continue;
+    std::optional<double> objective;
+    std::size_t n_done = 0, n_failed = 0, n_jobs = 0;
+    double sum_of_squares = 0.0;
+    std::string per_rate;
+    bool every_rate = true;
+    for (std::size_t r = 0; r < groups.size(); ++r) {
+      const RateCurve& target = setup.targets[r];
+      n_done += groups[r]->n_done;
+      n_failed += groups[r]->n_failed;
+      n_jobs += groups[r]->n_jobs;
+      std::optional<double> rmsle;
+      if (groups[r]->n_done > 0) {
+        const stats::GroupKey key{p.param_set_id, target.rate_mm_s, setup.protocol};
+        if (const auto curve = simulated_mean_curve(db, setup.campaign_id, key, setup.grid)) {
+          const Comparison c = compare(*curve, target.curve, setup.grid, setup.window);
+          rmsle = setup.relative ? c.rmsle_relative : c.rmsle_log1p;
+        }
+      }
+      every_rate = every_rate && rmsle.has_value();
+      if (rmsle) sum_of_squares += *rmsle * *rmsle;
+      per_rate += fmt::format("{}{} mm/s {}", per_rate.empty() ? "" : ", ",
+                              json::canonical_dump(Json(target.rate_mm_s)),
+                              rmsle ? fmt::format("{:.6g}", *rmsle) : std::string("failed"));
+    }
+    if (every_rate) objective = std::sqrt(sum_of_squares / static_cast<double>(groups.size()));
     update.reset();
     update.bind(1, setup.campaign_id).bind(2, static_cast<std::int64_t>(p.position));
     update.bind(3, objective ? "evaluated" : "failed").bind(4, objective);
-    update.bind(5, static_cast<std::int64_t>(report->n_done));
-    update.bind(6, static_cast<std::int64_t>(report->n_failed)).run();
+    update.bind(5, static_cast<std::int64_t>(n_done));
+    update.bind(6, static_cast<std::int64_t>(n_failed)).run();
+    const std::string rates = groups.size() > 1 ? " (" + per_rate + ")" : "";
     if (objective) {
-      log.info("calibration point {} ({}): objective {:.6g}", p.position,
-               json::canonical_dump(p.parameters), *objective);
+      log.info("calibration point {} ({}): objective {:.6g}{}", p.position,
+               json::canonical_dump(p.parameters), *objective, rates);
     } else {
-      log.warn("calibration point {} ({}): failed ({} of {} realisations done{})", p.position,
-               json::canonical_dump(p.parameters), report->n_done, report->n_jobs,
-               report->n_done > 0 ? ", curve does not reach the objective window" : "");
+      log.warn("calibration point {} ({}): failed ({} of {} realisations done{}){}", p.position,
+               json::canonical_dump(p.parameters), n_done, n_jobs,
+               n_done > 0 ? ", a curve does not reach the objective window" : "", rates);
     }
   }
   transaction.commit();
@@ -278,10 +306,11 @@ CalibrationSummary run_calibration(store::Database& db, const campaign::Campaign
               {},
               {},
               false,
-              campaign.rates_mm_s.front(),
               campaign.run.at("protocol").at("kind").get<std::string>()};
   setup.search = search_space(setup.parameters);
-  setup.target = target_curve(db, settings.at("target"), setup.grid);
+  setup.targets = target_curves(db, settings.at("target"), setup.grid);
+  // A one-rate or exponential target is compared at the campaign's one rate.
+  if (setup.targets.size() == 1) setup.targets.front().rate_mm_s = campaign.rates_mm_s.front();
   setup.window = {settings.at("objective").at("window").at(0).get<double>(),
                   settings.at("objective").at("window").at(1).get<double>()};
   setup.relative = settings.at("objective").at("form") == "relative";

@@ -84,17 +84,23 @@ std::vector<double> recording_rates(store::Database& db, const std::string& set)
   return rates;
 }
 
-Curve target_curve(store::Database& db, const nlohmann::json& target,
-                   const stats::StrainGrid& grid) {
+std::vector<RateCurve> target_curves(store::Database& db, const nlohmann::json& target,
+                                     const stats::StrainGrid& grid) {
   if (const auto e = target.find("exponential"); e != target.end()) {
     const double a = e->at("a_n").get<double>(), b = e->at("b").get<double>();
-    Curve c;
+    RateCurve c;
     for (std::size_t i = 0; i < grid.points; ++i)
-      c.force_n.push_back(a * std::exp(b * grid.strain(i)));
-    return c;
+      c.curve.force_n.push_back(a * std::exp(b * grid.strain(i)));
+    return {c};
   }
   const std::string set = target.at("recordings").get<std::string>();
-  const double rate = target.at("rate_mm_s").get<double>();
+  std::vector<double> wanted;
+  if (const auto r = target.find("rates_mm_s"); r != target.end()) {
+    wanted = r->get<std::vector<double>>();
+    std::sort(wanted.begin(), wanted.end());
+  } else {
+    wanted = {target.at("rate_mm_s").get<double>()};
+  }
   std::optional<DiameterRange> diameter;
   std::string within;
   if (const auto d = target.find("diameter_mm"); d != target.end()) {
@@ -102,15 +108,31 @@ Curve target_curve(store::Database& db, const nlohmann::json& target,
     within = " with a diameter in [" + d->at(0).dump() + ", " + d->at(1).dump() + "] mm";
   }
   const std::vector<RateCurve> curves = recording_mean_curves(db, set, grid, diameter);
-  if (const Curve* c = curve_at(curves, rate)) return *c;
-  std::string rates;
-  for (const RateCurve& r : curves) {
-    rates += (rates.empty() ? "" : ", ") + nlohmann::json(r.rate_mm_s).dump();
+  std::vector<RateCurve> out;
+  for (const double rate : wanted) {
+    if (const Curve* c = curve_at(curves, rate)) {
+      out.push_back({rate, *c});
+      continue;
+    }
+    std::string rates;
+    for (const RateCurve& r : curves) {
+      rates += (rates.empty() ? "" : ", ") + nlohmann::json(r.rate_mm_s).dump();
+    }
+    throw std::invalid_argument("recording set '" + set + "' has no analysed monotonic replicate" +
+                                within + " at " + nlohmann::json(rate).dump() +
+                                " mm/s (its monotonic rates" + (within.empty() ? "" : " so") +
+                                ": " + (rates.empty() ? "none" : rates) + ")");
   }
-  throw std::invalid_argument("recording set '" + set + "' has no analysed monotonic replicate" +
-                              within + " at " + nlohmann::json(rate).dump() +
-                              " mm/s (its monotonic rates" + (within.empty() ? "" : " so") + ": " +
-                              (rates.empty() ? "none" : rates) + ")");
+  return out;
+}
+
+Curve target_curve(store::Database& db, const nlohmann::json& target,
+                   const stats::StrainGrid& grid) {
+  if (target.contains("rates_mm_s")) {
+    throw std::invalid_argument(
+        "the target has several rates (rates_mm_s); it has no single curve");
+  }
+  return target_curves(db, target, grid).front().curve;
 }
 
 std::optional<Curve> simulated_mean_curve(store::Database& db, std::int64_t campaign_id,

@@ -23,17 +23,24 @@ struct Curve {
 // The aggregation grid as the recordings pipeline spells it.
 recordings::StrainGrid recordings_grid(const stats::StrainGrid& grid);
 
-// The target of a calibration (`target` of schemas/campaign.schema.json). Throws
-// std::invalid_argument when the recording set is unknown or has no monotonic replicate at the
-// rate (within the target's diameter_mm range, if it gives one; the message names them).
-Curve target_curve(store::Database& db, const nlohmann::json& target,
-                   const stats::StrainGrid& grid);
-// The replicate-mean monotonic curve of a recording set at each rate that has analysed
-// replicates, by increasing rate (the set is loaded and analysed once).
 struct RateCurve {
   double rate_mm_s = 0.0;
   Curve curve;
 };
+
+// The target of a calibration (`target` of schemas/campaign.schema.json), one curve per rate it
+// names, by increasing rate: one for `rate_mm_s`, one per rate of `rates_mm_s`, and one for an
+// exponential (its rate 0: it stands for the campaign's rate). Throws std::invalid_argument when
+// the recording set is unknown or has no monotonic replicate at a rate (within the target's
+// diameter_mm range, if it gives one; the message names them).
+std::vector<RateCurve> target_curves(store::Database& db, const nlohmann::json& target,
+                                     const stats::StrainGrid& grid);
+// The single curve of a one-rate or exponential target (std::invalid_argument for a target at
+// several rates, or as target_curves).
+Curve target_curve(store::Database& db, const nlohmann::json& target,
+                   const stats::StrainGrid& grid);
+// The replicate-mean monotonic curve of a recording set at each rate that has analysed
+// replicates, by increasing rate (the set is loaded and analysed once).
 // `diameter_mm` [lo, hi] keeps only the replicates whose analysed diameter lies in it (a set of
 // two bead batches, one size calibrated); a rate with none left is left out.
 struct DiameterRange {

@@ -236,7 +236,15 @@ Campaign load_campaign(const json::Document& document,
       break;
     case Kind::kCalibration: {
       c.kind_settings = resolved.at("calibration");
-      c.rates_mm_s = {c.run.at("protocol").at("rate_mm_s").get<double>()};
+      // A target at several rates runs every point at each of them (increasing); otherwise the
+      // run's own rate.
+      if (const auto r = c.kind_settings.at("target").find("rates_mm_s");
+          r != c.kind_settings.at("target").end()) {
+        c.rates_mm_s = r->get<std::vector<double>>();
+        std::sort(c.rates_mm_s.begin(), c.rates_mm_s.end());
+      } else {
+        c.rates_mm_s = {c.run.at("protocol").at("rate_mm_s").get<double>()};
+      }
       for (const auto& [name, range] : c.kind_settings.at("parameters").items()) {
         if (const std::size_t dot = name.find('.'); dot != std::string::npos) {
           const std::string mechanism = name.substr(0, dot);

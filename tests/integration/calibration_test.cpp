@@ -22,6 +22,7 @@
 #include <sstream>
 #include <thread>
 #include <utility>
+#include <vector>
 
 #include "tests/support/process.h"
 #include "tests/support/sqlite_query.h"
@@ -64,12 +65,18 @@ class CalibrationCampaign : public ::testing::Test {
   // One solver run of `truth` (seed 1) as 3 synthetic recordings at 100 mm/s in `out`.
   static void make_recordings(const std::string& name, const Json& truth, const fs::path& out) {
     std::ofstream(dir_ / (name + ".json")) << truth.dump(2);
-    const fs::path h5 = dir_ / (name + ".h5"), csv_file = dir_ / (name + ".csv");
+    const fs::path h5 = dir_ / (name + ".h5");
     ASSERT_EQ(
         run({(kBin / "tetragel-solver").string(), "run", "--config",
              (dir_ / (name + ".json")).string(), "--seed", "1", "--out", h5.string(), "--quiet"})
             .code,
         0);
+    synthesise(name, out, {"100"});
+  }
+  // The run `name` (dir_/name.h5) as 3 synthetic recordings at each of `rates` [mm/s] in `out`.
+  static void synthesise(const std::string& name, const fs::path& out,
+                         const std::vector<std::string>& rates) {
+    const fs::path h5 = dir_ / (name + ".h5"), csv_file = dir_ / (name + ".csv");
     const Exit csv = test::write_truth_curve(dir_, h5, csv_file);
     ASSERT_EQ(csv.code, 0) << csv.err;
     const std::string height = csv.out.substr(0, csv.out.find('\n'));
@@ -83,7 +90,6 @@ class CalibrationCampaign : public ::testing::Test {
         {"--truth-diameter", height},
         {"--diameter", height},
         {"--diameter-sd", "0"},
-        {"--rates", "100"},
         {"--replicates", "3"},
         {"--max-strain", "0.5"},
         {"--seed", "7"},
@@ -93,6 +99,8 @@ class CalibrationCampaign : public ::testing::Test {
         {"--force-offset-sd", "0.0002"},
         {"--force-noise", "0.00003"}};
     for (const auto& [flag, value] : options) argv.insert(argv.end(), {flag, value});
+    argv.push_back("--rates");
+    argv.insert(argv.end(), rates.begin(), rates.end());
     const Exit synth = run(argv);
     ASSERT_EQ(synth.code, 0) << synth.out << synth.err;
   }
@@ -321,6 +329,72 @@ TEST_F(CalibrationCampaign, CalibratesAMechanismParameterOnTheSolver) {
   EXPECT_EQ(ratio.at("bounds"), Json::parse("[0.5, 20]"));  // natural units, not log10
   EXPECT_LE(ratio.at("interval").at(0).get<double>(), 5.0) << ratio.dump();
   EXPECT_GE(ratio.at("interval").at(1).get<double>(), 5.0) << ratio.dump();
+}
+
+// A target at two rates: every point runs at both, its objective is the root mean square of its
+// two RMSLEs, and the query gives each rate's target, best curve and RMSLE. The recordings are
+// the truth's curve at 100 and 200 mm/s (the same curve: the fit sees the two rates' noise).
+TEST_F(CalibrationCampaign, FitsSeveralRatesAtOnce) {
+  synthesise("truth", dir_ / "recordings-two-rates", {"100", "200"});
+  if (HasFatalFailure()) return;
+  fs::create_directories(dir_ / "r");
+  Exit e = tetragel(
+      "r", {"recordings", "import", (dir_ / "recordings-two-rates").string(), "--name", "two"});
+  ASSERT_EQ(e.code, 0) << e.out << e.err;
+  const auto write = [&](const fs::path& path, const std::string& rates) {
+    std::ofstream(path) << R"({
+  "name": "calib-two-rates", "kind": "calibration",
+  "run": {"preset": "small", "lambda": 2, "diameter_ratio": 0.6,
+          "protocol": {"kind": "monotonic", "rate_mm_s": 100, "max_strain": 0.5}},
+  "seeds": {"count": 1},
+  "calibration": {
+    "parameters": {"h11": [150, 350]},
+    "target": {"recordings": "two", "rates_mm_s": )" +
+                               rates + R"(},
+    "objective": {"form": "log1p", "window": [0.10, 0.50]},
+    "screening": "none", "initial_points": 2,
+    "batch_size": 1, "min_iterations": 1, "max_iterations": 1, "seed": 1
+  }
+})";
+  };
+  // A rate the recordings do not hold: named, and nothing is submitted.
+  const fs::path wrong = dir_ / "calibration-wrong-rate.json";
+  write(wrong, "[100, 300]");
+  e = tetragel("r", {"submit", wrong.string()});
+  EXPECT_EQ(e.code, 2) << e.out << e.err;
+  EXPECT_NE(e.err.find("/calibration/target"), std::string::npos) << e.err;
+  EXPECT_NE(e.err.find("no analysed monotonic replicate at 300"), std::string::npos) << e.err;
+  EXPECT_EQ(count_in(db("r"), "SELECT count(*) FROM campaigns"), 0);
+
+  const fs::path file = dir_ / "calibration-two-rates.json";
+  write(file, "[200, 100]");
+  e = tetragel("r", {"run", file.string(), "--workers", "1", "--quiet"});
+  ASSERT_EQ(e.code, 0) << e.out << e.err;
+  // Three points, each at both rates.
+  EXPECT_EQ(count_in(db("r"), "SELECT count(*) FROM jobs WHERE rate_mm_s = 100"), 3);
+  EXPECT_EQ(count_in(db("r"), "SELECT count(*) FROM jobs WHERE rate_mm_s = 200"), 3);
+  e = tetragel("r", {"query", "calibration", "--campaign", "calib-two-rates", "--format", "json"});
+  ASSERT_EQ(e.code, 0) << e.err;
+  const Json q = Json::parse(e.out);
+  EXPECT_EQ(q.at("rates_mm_s"), Json::parse("[100, 200]"));
+  ASSERT_EQ(q.at("points").size(), 3u) << q.dump();
+  for (const Json& p : q.at("points")) {
+    EXPECT_EQ(p.at("status"), "evaluated") << p.dump();
+    EXPECT_EQ(p.at("done"), 2) << p.dump();  // one realisation per rate
+  }
+  ASSERT_EQ(q.at("target_curves").size(), 2u);
+  EXPECT_EQ(q.at("target_curves").at(0).at("rate_mm_s"), 100);
+  EXPECT_EQ(q.at("target_curves").at(1).at("rate_mm_s"), 200);
+  ASSERT_FALSE(q.at("best").is_null());
+  const Json& curves = q.at("best_curves");
+  ASSERT_EQ(curves.size(), 2u) << q.dump();
+  const double a = curves.at(0).at("rmsle").get<double>();
+  const double b = curves.at(1).at("rmsle").get<double>();
+  EXPECT_NE(a, b);  // two solver runs, two comparisons
+  EXPECT_NEAR(q.at("best").at("objective").get<double>(), std::sqrt(0.5 * (a * a + b * b)), 1e-12);
+  e = tetragel("r", {"query", "calibration", "--campaign", "calib-two-rates"});
+  ASSERT_EQ(e.code, 0) << e.err;
+  EXPECT_NE(e.out.find("best per rate (RMSLE, log1p): 100 mm/s"), std::string::npos) << e.out;
 }
 
 TEST_F(CalibrationCampaign, ValidationReportsRmslePerRateOfItsRecordingSet) {

@@ -25,6 +25,7 @@
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
+#include <vector>
 
 #include "tests/support/process.h"
 #include "tests/support/truth_curve.h"
@@ -387,8 +388,9 @@ void DiagnoseCli::rate_stiffening_of_two_sizes() {
       }
     }
     // The solver fit: a calibration of the mechanism's parameter on the first model's run, at
-    // the lower middle of the recorded rates (25, 50, 100: 50), against the recordings of that
-    // model's size only (1.26 mm, not the 1.11 mm beads), its time scaled to that rate.
+    // the lower middle of the recorded rates (25, 50, 100: 50) and for drainage at the lowest
+    // too, against the recordings of that model's size only (1.26 mm, not the 1.11 mm beads),
+    // its time scaled to the model's rate.
     SCOPED_TRACE("calibrate-" + mechanism + ".json");
     ASSERT_TRUE(fs::exists(report / ("calibrate-" + mechanism + ".json")));
     const Json c = Json::parse(read_text(report / ("calibrate-" + mechanism + ".json")));
@@ -404,8 +406,15 @@ void DiagnoseCli::rate_stiffening_of_two_sizes() {
       EXPECT_NEAR(k.at(1).get<double>() / k.at(0).get<double>(), 300.0, 1e-9) << k.dump();
       EXPECT_EQ(c.at("calibration").at("log_scale"),
                 Json::parse(R"(["drainage.permeability_m2"])"));
+      // Two rates: k sets where the stiffening saturates, which one rate cannot tell.
+      EXPECT_EQ(c.at("calibration").at("target").at("rates_mm_s"), Json::parse("[25, 50]"));
+      EXPECT_FALSE(c.at("calibration").at("target").contains("rate_mm_s"));
+      // The Biot fluid's step limit at the slow rate's time scale: unstable jobs run again at a
+      // smaller step.
+      EXPECT_GE(c.at("failure_policy").at("unstable_step_halvings").get<int>(), 2) << c.dump();
     } else {
       EXPECT_FALSE(c.at("calibration").contains("log_scale")) << c.dump();
+      EXPECT_EQ(c.at("calibration").at("target").at("rate_mm_s"), 50);
     }
     EXPECT_DOUBLE_EQ(c.at("run").at("protocol").at("rate_mm_s").get<double>(), 50.0);
     EXPECT_DOUBLE_EQ(c.at("run").at("diameter_ratio").get<double>(), 0.6);
@@ -439,6 +448,9 @@ void DiagnoseCli::rate_stiffening_of_two_sizes() {
   const bool drainage_named = named.find("drainage") != std::string::npos;
   const bool viscoelastic_named = named.find("viscoelastic") != std::string::npos;
   const std::string pick = viscoelastic_named ? "viscoelastic" : "drainage";
+  // The fit's training rates: the lower middle, and the lowest too for drainage.
+  const std::vector<double> trained =
+      pick == "viscoelastic" ? std::vector<double>{50.0} : std::vector<double>{25.0, 50.0};
   const Exit unknown = tetragel({"verify", report.string(), "--mechanism", "aging"});
   EXPECT_EQ(unknown.code, 2) << unknown.err;
   EXPECT_NE(unknown.err.find("/verification: no verification of 'aging' was prepared"),
@@ -462,7 +474,8 @@ void DiagnoseCli::rate_stiffening_of_two_sizes() {
   ASSERT_GE(out.at("fitted").size(), 1u) << out.dump();
   for (const Json& f : out.at("fitted")) {
     EXPECT_EQ(f.at("mechanism"), pick);
-    EXPECT_DOUBLE_EQ(f.at("rate_mm_s").get<double>(), 50.0);
+    EXPECT_DOUBLE_EQ(f.at("rate_mm_s").get<double>(), trained.front());
+    EXPECT_EQ(f.at("rates_mm_s").get<std::vector<double>>(), trained) << f.dump();
     EXPECT_EQ(f.at("parameters").size(), 1u) << f.dump();
     EXPECT_TRUE(f.at("objective").is_number()) << f.dump();
   }
@@ -470,8 +483,8 @@ void DiagnoseCli::rate_stiffening_of_two_sizes() {
   ASSERT_EQ(out.at("verified").size(), verified_settings) << out.dump();
   for (const Json& verified : out.at("verified")) {
     ASSERT_TRUE(fs::exists(verified.at("report").get<std::string>()));
-    // Three rates of two sizes: one cell the fit's own (50 mm/s, the larger bead), five held out,
-    // each with the model's before and the solver's after.
+    // Three rates of two sizes: the fit's own cells (its rates, the larger bead), the others
+    // held out, each with the model's before and the solver's after.
     ASSERT_EQ(verified.at("rows").size(), 6u) << verified.dump();
     // The solver's time-scale check over the runs with the mechanism on (every one carries it).
     const Json& ts = verified.at("time_scale");
@@ -487,11 +500,12 @@ void DiagnoseCli::rate_stiffening_of_two_sizes() {
       EXPECT_TRUE(r.at("solver_after").at("relative").is_number());
       if (r.at("training").get<bool>()) {
         ++training;
-        EXPECT_DOUBLE_EQ(r.at("rate").get<double>(), 50.0);
+        EXPECT_NE(std::find(trained.begin(), trained.end(), r.at("rate").get<double>()),
+                  trained.end());
         EXPECT_GT(r.at("diameter_mm").get<double>(), std::stod(small_height_) * 1.05);
       }
     }
-    EXPECT_EQ(training, 1u);
+    EXPECT_EQ(training, trained.size());
     EXPECT_EQ(cells.size(), 6u);
     EXPECT_TRUE(verified.at("mean_held_out").at("solver_after").is_number());
   }
@@ -501,7 +515,7 @@ void DiagnoseCli::rate_stiffening_of_two_sizes() {
   ASSERT_EQ(after.at("rmsle_after_solver").size(), 6 * verified_settings);
   std::size_t in_sample = 0;
   for (const Json& r : after.at("rmsle_after_solver")) in_sample += !r.at("held_out").get<bool>();
-  EXPECT_EQ(in_sample, verified_settings);  // the one fitted cell of each mechanism
+  EXPECT_EQ(in_sample, verified_settings * trained.size());  // the fitted cells
   EXPECT_TRUE(after.at("model").at("stored_in_database").get<bool>());
   const std::string md = read_text(report / "report.md");
   EXPECT_NE(md.find("\n## Solver verification (tetragel verify)\n"), std::string::npos) << md;

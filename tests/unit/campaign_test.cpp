@@ -9,6 +9,7 @@
 #include <fstream>
 #include <set>
 #include <string>
+#include <vector>
 
 #include "solver/json/canonical.h"
 #include "solver/json/sha256.h"
@@ -271,6 +272,43 @@ TEST(Kinds, ALogScaleNamesCalibratedParametersWithPositiveBounds) {
   e = error_of(head + R"("parameters": {"h11": [100, 300]}, "log_scale": ["h11", "h11"]}})");
   ASSERT_GE(e.errors().size(), 1u);
   EXPECT_EQ(e.errors()[0].rule, "uniqueItems");
+}
+
+TEST(Kinds, ACalibrationTargetAtSeveralRatesRunsEveryPointAtEach) {
+  const std::string head = R"({"name": "d", "kind": "calibration", "seeds": {"count": 2},
+      "run": {"preset": "small", "protocol": {"kind": "monotonic", "rate_mm_s": 0.3},
+              "mechanisms": {"drainage": {"permeability_m2": 1e-15}}},
+      "calibration": {"parameters": {"drainage.permeability_m2": [1e-17, 1e-14]},
+                      "target": )";
+  const Campaign c = from_text(head + R"({"recordings": "set", "rates_mm_s": [0.3, 0.1]}}})");
+  EXPECT_EQ(c.rates_mm_s, (std::vector<double>{0.1, 0.3}));  // increasing
+  const std::vector<JobSpec> jobs =
+      expand_point(c, Json::parse(R"({"drainage.permeability_m2": 1e-16})"));
+  ASSERT_EQ(jobs.size(), 4u);  // 2 rates x 2 seeds, one parameter set
+  EXPECT_EQ(jobs[0].rate_mm_s, 0.1);
+  EXPECT_EQ(jobs[3].rate_mm_s, 0.3);
+  EXPECT_EQ(jobs[0].param_set_id, jobs[3].param_set_id);
+  EXPECT_EQ(jobs[0].run_config.at("protocol").at("rate_mm_s"), 0.1);
+  EXPECT_EQ(jobs[0].run_config.at("mechanisms").at("drainage").at("permeability_m2"), 1e-16);
+  // One rate: the run's (as before).
+  EXPECT_EQ(from_text(head + R"({"recordings": "set", "rate_mm_s": 0.3}}})").rates_mm_s,
+            (std::vector<double>{0.3}));
+  // Both forms at once, one rate in the list, a repeated rate: refused at the target.
+  for (const char* target : {R"({"recordings": "set", "rate_mm_s": 0.3, "rates_mm_s": [0.1, 0.3]})",
+                             R"({"recordings": "set", "rates_mm_s": [0.3]})",
+                             R"({"recordings": "set", "rates_mm_s": [0.3, 0.3]})"}) {
+    const CampaignError e = error_of(head + target + "}}");
+    ASSERT_GE(e.errors().size(), 1u) << target;
+    EXPECT_EQ(e.errors()[0].pointer.rfind("/calibration/target", 0), 0u)
+        << target << ": " << e.what();
+  }
+  // A rate above simulated_rate_mm_s is refused as for the run's own rate.
+  const CampaignError fast =
+      error_of(R"({"name": "d", "kind": "calibration", "simulated_rate_mm_s": 1,
+      "run": {"preset": "small", "protocol": {"kind": "monotonic", "rate_mm_s": 0.3}},
+      "calibration": {"parameters": {"h11": [100, 300]},
+                      "target": {"recordings": "set", "rates_mm_s": [0.3, 3]}}})");
+  EXPECT_EQ(fast.errors()[0].pointer, "/simulated_rate_mm_s");
 }
 
 TEST(Kinds, ValidationRatesComeFromTheRecordingsLessTheCalibrationRate) {
