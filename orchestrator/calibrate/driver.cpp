@@ -164,7 +164,9 @@ void evaluate(store::Database& db, const Setup& setup, spdlog::logger& log) {
       if (rmsle) sum_of_squares += *rmsle * *rmsle;
       per_rate += fmt::format("{}{} mm/s {}", per_rate.empty() ? "" : ", ",
                               json::canonical_dump(Json(target.rate_mm_s)),
-                              rmsle ? fmt::format("{:.6g}", *rmsle) : std::string("failed"));
+                              rmsle                    ? fmt::format("{:.6g}", *rmsle)
+                              : groups[r]->n_done == 0 ? std::string("no realisation done")
+                                                       : std::string("short of the window"));
     }
     if (every_rate) objective = std::sqrt(sum_of_squares / static_cast<double>(groups.size()));
     update.reset();
@@ -177,9 +179,11 @@ void evaluate(store::Database& db, const Setup& setup, spdlog::logger& log) {
       log.info("calibration point {} ({}): objective {:.6g}{}", p.position,
                json::canonical_dump(p.parameters), *objective, rates);
     } else {
-      log.warn("calibration point {} ({}): failed ({} of {} realisations done{}){}", p.position,
-               json::canonical_dump(p.parameters), n_done, n_jobs,
-               n_done > 0 ? ", a curve does not reach the objective window" : "", rates);
+      log.warn(
+          "calibration point {} ({}): failed ({} of {} realisations done{}){}", p.position,
+          json::canonical_dump(p.parameters), n_done, n_jobs,
+          n_done > 0 && groups.size() == 1 ? ", curve does not reach the objective window" : "",
+          rates);
     }
   }
   transaction.commit();
