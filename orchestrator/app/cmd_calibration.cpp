@@ -326,15 +326,23 @@ int run_calibration_query(const QueryArgs& args, const Context& context) {
   }
   if (!doc.at("identifiability").is_null()) {
     const Json& id = doc.at("identifiability");
-    Table t{{{"parameter"}, {"best"}, {"indistinguishable_from"}, {"to"}, {"identified"}}, {}};
+    Table t{{{"parameter"},
+             {"best"},
+             {"gp_minimum"},
+             {"indistinguishable_from"},
+             {"to"},
+             {"identified"}},
+            {}};
     for (const Json& p : id.at("parameters")) {
-      t.rows.push_back(row_of(p.at("name").get<std::string>(), num(p.at("best"), args.format),
-                              num(p.at("interval").at(0), args.format),
-                              num(p.at("interval").at(1), args.format),
-                              p.at("identified").get<bool>() ? "yes" : "no"));
+      t.rows.push_back(row_of(
+          p.at("name").get<std::string>(), num(p.at("best"), args.format),
+          num(p.at("model_best"), args.format), num(p.at("interval").at(0), args.format),
+          num(p.at("interval").at(1), args.format), p.at("identified").get<bool>() ? "yes" : "no"));
     }
     std::cout << "\nidentifiability (GP over " << id.at("evaluations")
               << " evaluations; objective noise sd " << id.at("noise_sd").get<double>()
+              << "; gp_minimum: where the GP's mean is lowest, "
+              << id.at("model_minimum").get<double>()
               << "; parameters the evaluations cannot tell from the best, docs/calibration.md):\n";
     print(std::cout, t, args.format);
   }

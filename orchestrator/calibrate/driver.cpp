@@ -522,7 +522,7 @@ std::optional<Identifiability> identify(const CalibrationReport& report,
       interval.log_scale = true;
       interval.min = p->min;
       interval.max = p->max;
-      for (double* v : {&interval.best, &interval.lo, &interval.hi}) {
+      for (double* v : {&interval.best, &interval.model_best, &interval.lo, &interval.hi}) {
         if (std::isfinite(*v)) *v = from_search(*v, *p);
       }
     }

@@ -42,9 +42,13 @@ std::optional<Identifiability> identifiability(std::span<const Evaluation> histo
   std::vector<GpPrediction> predicted;
   predicted.reserve(sample.size());
   double mu_min = std::numeric_limits<double>::infinity();
+  std::size_t at_min = 0;
   for (const Point& p : sample) {
     predicted.push_back(gp.predict(Eigen::Map<const Eigen::VectorXd>(p.data(), d)));
-    mu_min = std::min(mu_min, predicted.back().mean);
+    if (predicted.back().mean < mu_min) {
+      mu_min = predicted.back().mean;
+      at_min = predicted.size() - 1;
+    }
   }
   const double scale = gp.output_scale();
   const double noise_var = gp.hyperparameters().noise_variance * scale * scale;
@@ -60,6 +64,7 @@ std::optional<Identifiability> identifiability(std::span<const Evaluation> histo
     p.min = bounds[i].min;
     p.max = bounds[i].max;
     p.best = ok[best]->x[i];
+    p.model_best = sample[at_min][i];
     p.lo = std::numeric_limits<double>::infinity();
     p.hi = -std::numeric_limits<double>::infinity();
     out.parameters.push_back(p);
@@ -85,6 +90,7 @@ void to_json(nlohmann::json& j, const Identifiability& id) {
     params.push_back({{"name", p.name},
                       {"bounds", {p.min, p.max}},
                       {"best", p.best},
+                      {"model_best", p.model_best},
                       {"interval", {p.lo, p.hi}},
                       {"identified", p.identified},
                       {"scale", p.log_scale ? "log" : "linear"}});

@@ -38,7 +38,10 @@ struct ParameterInterval {
   std::string name;
   double min = 0.0, max = 0.0;  // the calibration bounds
   double best = 0.0;            // at the best evaluation
-  double lo = 0.0, hi = 0.0;    // the profile interval
+  // Where the GP's mean is lowest (mu_min): the estimate that pools every evaluation, steadier
+  // than the best single one when the objective is noisy.
+  double model_best = 0.0;
+  double lo = 0.0, hi = 0.0;  // the profile interval
   bool identified = false;
   bool log_scale = false;  // searched in log10 (design.h): identified is judged in decades
 };
@@ -46,7 +49,7 @@ struct ParameterInterval {
 struct Identifiability {
   std::size_t evaluations = 0;  // successful ones the GP was fitted to
   double noise_sd = 0.0;        // sigma_n, in the objective's units
-  double model_minimum = 0.0;   // mu_min
+  double model_minimum = 0.0;   // mu_min (at each parameter's model_best)
   std::size_t region_samples = 0, samples = 0;
   std::vector<ParameterInterval> parameters;
 };

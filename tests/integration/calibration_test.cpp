@@ -327,6 +327,9 @@ TEST_F(CalibrationCampaign, CalibratesAMechanismParameterOnTheSolver) {
   const Json& ratio = q.at("identifiability").at("parameters").at(0);
   EXPECT_EQ(ratio.at("scale"), "log");
   EXPECT_EQ(ratio.at("bounds"), Json::parse("[0.5, 20]"));  // natural units, not log10
+  // The GP's minimum too, inside the interval (log10 of it would lie in [-0.3, 1.3]).
+  EXPECT_GE(ratio.at("model_best").get<double>(), ratio.at("interval").at(0).get<double>());
+  EXPECT_LE(ratio.at("model_best").get<double>(), ratio.at("interval").at(1).get<double>());
   EXPECT_LE(ratio.at("interval").at(0).get<double>(), 5.0) << ratio.dump();
   EXPECT_GE(ratio.at("interval").at(1).get<double>(), 5.0) << ratio.dump();
 }

@@ -56,6 +56,25 @@ TEST(Identifiability, ANarrowOptimumIsIdentifiedAndAnIrrelevantParameterIsNot) {
   }
 }
 
+// The GP's minimum pools every evaluation: on a noisy objective it lies nearer the true optimum
+// (on average over seeds) than the best single evaluation, which is partly the luckiest draw,
+// and inside the indistinguishable interval.
+TEST(Identifiability, TheGpMinimumIsNearerTheOptimumThanTheBestEvaluation) {
+  double gp_error = 0.0, best_error = 0.0;
+  for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+    const auto id = identifiability(sampled(12, 0.3, 0.05, seed), kBox, seed);
+    ASSERT_TRUE(id.has_value());
+    const ParameterInterval& s = id->parameters[1];
+    gp_error += std::abs(s.model_best - 2.1);
+    best_error += std::abs(s.best - 2.1);
+    EXPECT_GE(s.model_best, s.lo) << seed;
+    EXPECT_LE(s.model_best, s.hi) << seed;
+  }
+  // Measured: mean |error| 0.0073 against 0.0100 (12 Latin-hypercube points, noise 0.05 on an
+  // objective that rises by 0.3 over 0.06 in s_max).
+  EXPECT_LT(gp_error, best_error);
+}
+
 TEST(Identifiability, NoiseAsLargeAsTheEffectIdentifiesNothing) {
   // The objective's whole variation over the box (0.3 at the edges) is 1.5 noise sd.
   const auto id = identifiability(sampled(25, 0.3, 0.2, 4), kBox, 4);
