@@ -337,6 +337,8 @@ TEST_F(CalibrationCampaign, CalibratesAMechanismParameterOnTheSolver) {
 // A target at two rates: every point runs at both, its objective is the root mean square of its
 // two RMSLEs, and the query gives each rate's target, best curve and RMSLE. The recordings are
 // the truth's curve at 100 and 200 mm/s (the same curve: the fit sees the two rates' noise).
+// To save the suite's time the runs go to 40 % strain, and the 100 mm/s ones at 200 mm/s
+// (time_scale 2: no mechanism, so it only changes the wall speed; still two jobs per point).
 TEST_F(CalibrationCampaign, FitsSeveralRatesAtOnce) {
   synthesise("truth", dir_ / "recordings-two-rates", {"100", "200"});
   if (HasFatalFailure()) return;
@@ -346,15 +348,15 @@ TEST_F(CalibrationCampaign, FitsSeveralRatesAtOnce) {
   ASSERT_EQ(e.code, 0) << e.out << e.err;
   const auto write = [&](const fs::path& path, const std::string& rates) {
     std::ofstream(path) << R"({
-  "name": "calib-two-rates", "kind": "calibration",
+  "name": "calib-two-rates", "kind": "calibration", "simulated_rate_mm_s": 200,
   "run": {"preset": "small", "lambda": 2, "diameter_ratio": 0.6,
-          "protocol": {"kind": "monotonic", "rate_mm_s": 100, "max_strain": 0.5}},
+          "protocol": {"kind": "monotonic", "rate_mm_s": 100, "max_strain": 0.4}},
   "seeds": {"count": 1},
   "calibration": {
     "parameters": {"h11": [150, 350]},
     "target": {"recordings": "two", "rates_mm_s": )" +
                                rates + R"(},
-    "objective": {"form": "log1p", "window": [0.10, 0.50]},
+    "objective": {"form": "log1p", "window": [0.10, 0.40]},
     "screening": "none", "initial_points": 2,
     "batch_size": 1, "min_iterations": 1, "max_iterations": 1, "seed": 1
   }
@@ -362,11 +364,11 @@ TEST_F(CalibrationCampaign, FitsSeveralRatesAtOnce) {
   };
   // A rate the recordings do not hold: named, and nothing is submitted.
   const fs::path wrong = dir_ / "calibration-wrong-rate.json";
-  write(wrong, "[100, 300]");
+  write(wrong, "[100, 150]");
   e = tetragel("r", {"submit", wrong.string()});
   EXPECT_EQ(e.code, 2) << e.out << e.err;
   EXPECT_NE(e.err.find("/calibration/target"), std::string::npos) << e.err;
-  EXPECT_NE(e.err.find("no analysed monotonic replicate at 300"), std::string::npos) << e.err;
+  EXPECT_NE(e.err.find("no analysed monotonic replicate at 150"), std::string::npos) << e.err;
   EXPECT_EQ(count_in(db("r"), "SELECT count(*) FROM campaigns"), 0);
 
   const fs::path file = dir_ / "calibration-two-rates.json";
