@@ -361,6 +361,7 @@ int run_validation_query(const QueryArgs& args, const Context& context) {
   const store::CampaignInfo info = resolve_campaign(store, args.campaign);
   const Json doc = validation_document(db, info, args.recordings);
   Table t{{{"rate_mm_s"},
+           {"param_set_id"},
            {"realisations"},
            {"rmsle_log1p"},
            {"rmsle_relative"},
@@ -370,8 +371,12 @@ int run_validation_query(const QueryArgs& args, const Context& context) {
           {}};
   for (const Json& r : doc.at("rows")) {
     auto get = [&](const char* k) { return r.contains(k) ? r.at(k) : Json(nullptr); };
+    // A calibration's points differ only by their parameter set: the table shows its id's first
+    // 12 characters (as `status` does), the JSON the whole id, for joins with `query calibration`.
+    const std::string set_id = r.at("param_set_id").get<std::string>();
     t.rows.push_back(
         row_of(number(r.at("rate_mm_s").get<double>(), args.format),
+               args.format == Format::kTable ? set_id.substr(0, 12) : set_id,
                r.at("realisations").get<std::int64_t>(), num(get("rmsle_log1p"), args.format),
                num(get("rmsle_relative"), args.format), num(get("worst_strain"), args.format),
                num(get("worst_ratio"), args.format), r.value("note", std::string())));

@@ -153,9 +153,6 @@ nlohmann::json calibration_campaign(const diagnose::ModelSetting& m,
   } else {
     target["rate_mm_s"] = rate;
   }
-  std::string at_rates;
-  for (std::size_t i = 0; i < rates.size(); ++i)
-    at_rates += (i > 0 ? " and " : "") + json::canonical_dump(nlohmann::json(rates[i]));
   if (const auto size = fit.bead_size_mm.find(model.id); size != fit.bead_size_mm.end()) {
     // When the models have other sizes: the recordings within 10 % of this one, and nearer to
     // it than to any other model size (in ln d).
@@ -185,8 +182,8 @@ nlohmann::json calibration_campaign(const diagnose::ModelSetting& m,
       {"kind", "calibration"},
       {"description", "tetragel diagnose: the solver fit of " + diagnose::to_string(m.mechanism) +
                           "'s " + member->name + " against recording set '" + args.recordings +
-                          "' at " + at_rates + " mm/s, on campaign '" + model.record.name +
-                          "''s run"},
+                          "' at " + rates_words(rates) + " mm/s, on campaign '" +
+                          model.record.name + "''s run"},
       {"run", run},
       {"seeds", {{"list", seeds}}},
       {"calibration",

@@ -118,16 +118,6 @@ std::optional<double> value_of(const Json* row, const char* form) {
   return row->at(form).get<double>();
 }
 
-// "0.3" or "0.1 and 0.3" or "0.1, 0.3 and 1".
-std::string rates_words(const std::vector<double>& rates) {
-  std::string out;
-  for (std::size_t i = 0; i < rates.size(); ++i) {
-    if (i > 0) out += i + 1 == rates.size() ? " and " : ", ";
-    out += json::canonical_dump(Json(rates[i]));
-  }
-  return out;
-}
-
 // The cell is the solver fit's training data: its rate and, when the fit took one bead size,
 // that size.
 bool trained_on(const CellKey& cell, const Fit& fit) {

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include "solver/json/canonical.h"
+
 namespace tetragel::app {
 namespace {
 
@@ -122,6 +124,15 @@ void print(std::ostream& out, const Table& table, Format format, const nlohmann:
   for (const auto& column : table.columns) header.push_back(column.name);
   line(header);
   for (const auto& texts : cells) line(texts);
+}
+
+std::string rates_words(const std::vector<double>& rates) {
+  std::string out;
+  for (std::size_t i = 0; i < rates.size(); ++i) {
+    if (i > 0) out += i + 1 == rates.size() ? " and " : ", ";
+    out += json::canonical_dump(nlohmann::json(rates[i]));
+  }
+  return out;
 }
 
 }  // namespace tetragel::app

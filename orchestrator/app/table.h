@@ -41,6 +41,9 @@ std::vector<Cell> row_of(T&&... values) {
   return row;
 }
 
+// Rates for a sentence, as the JSON writes them: "0.3", "0.1 and 0.3", "0.1, 0.3 and 1".
+std::string rates_words(const std::vector<double>& rates);
+
 // An optional value as a cell.
 template <typename T>
 Cell cell(const std::optional<T>& value) {

@@ -122,17 +122,20 @@ class CalibrationCampaign : public ::testing::Test {
         tetragel(name, {"recordings", "import", (dir_ / "recordings").string(), "--name", "truth"});
     ASSERT_EQ(e.code, 0) << e.out << e.err;
   }
+  // h11 and s_max against the 100 mm/s recordings. The runs go to 40 % strain and at 200 mm/s
+  // (time_scale 2: no mechanism, so only the wall speed changes), to save the suite's time: the
+  // calibration runs twice, uninterrupted and killed.
   static fs::path calibration_file() {
     const fs::path path = dir_ / "calibration.json";
     std::ofstream(path) << R"({
-  "name": "calib", "kind": "calibration",
+  "name": "calib", "kind": "calibration", "simulated_rate_mm_s": 200,
   "run": {"preset": "small", "lambda": 2, "diameter_ratio": 0.6,
-          "protocol": {"kind": "monotonic", "rate_mm_s": 100, "max_strain": 0.5}},
+          "protocol": {"kind": "monotonic", "rate_mm_s": 100, "max_strain": 0.4}},
   "seeds": {"count": 1},
   "calibration": {
     "parameters": {"h11": [100, 500], "s_max": [2.04, 2.16]},
     "target": {"recordings": "truth", "rate_mm_s": 100},
-    "objective": {"form": "log1p", "window": [0.10, 0.50]},
+    "objective": {"form": "log1p", "window": [0.10, 0.40]},
     "screening": "none", "initial_points": 4,
     "batch_size": 3, "min_iterations": 2, "max_iterations": 2, "seed": 1
   }
@@ -255,11 +258,12 @@ TEST_F(CalibrationCampaign, CalibratesAMechanismParameterOnTheSolver) {
   ASSERT_EQ(e.code, 0) << e.out << e.err;
   const fs::path file = dir_ / "calibration-maxwell.json";
   // The other members of the element as the truth has them; the ratio starts elsewhere, and is
-  // searched in log10 over its range of 1.6 decades.
+  // searched in log10 over its range of 1.6 decades. The runs go to 40 % strain at 200 mm/s
+  // (time_scale 2: tau is halved with the loading time, so the element acts as the truth's).
   std::ofstream(file) << R"({
-  "name": "calib-maxwell", "kind": "calibration",
+  "name": "calib-maxwell", "kind": "calibration", "simulated_rate_mm_s": 200,
   "run": {"preset": "small", "lambda": 2, "diameter_ratio": 0.6,
-          "protocol": {"kind": "monotonic", "rate_mm_s": 100, "max_strain": 0.5},
+          "protocol": {"kind": "monotonic", "rate_mm_s": 100, "max_strain": 0.4},
           "mechanisms": {"maxwell": {"stiffness_ratio": 1, "relaxation_time_s": 1,
                                      "pairs": ["water-water"]}}},
   "seeds": {"count": 1},
@@ -267,7 +271,7 @@ TEST_F(CalibrationCampaign, CalibratesAMechanismParameterOnTheSolver) {
     "parameters": {"maxwell.stiffness_ratio": [0.5, 20]},
     "log_scale": ["maxwell.stiffness_ratio"],
     "target": {"recordings": "maxwell", "rate_mm_s": 100, "diameter_mm": [1.0, 1.6]},
-    "objective": {"form": "log1p", "window": [0.10, 0.50]},
+    "objective": {"form": "log1p", "window": [0.10, 0.40]},
     "screening": "none", "initial_points": 3,
     "batch_size": 2, "min_iterations": 1, "max_iterations": 1, "seed": 1
   }
@@ -289,8 +293,8 @@ TEST_F(CalibrationCampaign, CalibratesAMechanismParameterOnTheSolver) {
                      "json_extract(p.parameters_json, '$.\"maxwell.stiffness_ratio\"') AND "
                      "json_extract(j.config_json, '$.mechanisms.maxwell.relaxation_time_s') = 1"),
             5);
-  // The solver's time-scale check reached the store for every point: tau ln 2 = 0.69 s against
-  // a wave time of ~0.1 ms, resolved by far (docs/mechanisms.md §3).
+  // The solver's time-scale check reached the store for every point: tau ln 2 / 2 = 0.35 s at
+  // time_scale 2 against a wave time of ~0.1 ms, resolved by far (docs/mechanisms.md §3).
   EXPECT_EQ(count_in(m_db,
                      "SELECT count(*) FROM result_scalars WHERE name = 'time_scale_wave_times' "
                      "AND value > 1000"),
@@ -400,6 +404,17 @@ TEST_F(CalibrationCampaign, FitsSeveralRatesAtOnce) {
   e = tetragel("r", {"query", "calibration", "--campaign", "calib-two-rates"});
   ASSERT_EQ(e.code, 0) << e.err;
   EXPECT_NE(e.out.find("best per rate (RMSLE, log1p): 100 mm/s"), std::string::npos) << e.out;
+  // The validation table of the calibration: a row per point and rate, each naming its point.
+  e = tetragel("r", {"query", "validation", "--campaign", "calib-two-rates", "--recordings", "two",
+                     "--format", "json"});
+  ASSERT_EQ(e.code, 0) << e.err;
+  const Json rows = Json::parse(e.out).at("rows");
+  ASSERT_EQ(rows.size(), 6u) << rows.dump();
+  std::set<std::string> row_sets, point_sets;
+  for (const Json& r : rows) row_sets.insert(r.at("param_set_id").get<std::string>());
+  for (const Json& p : q.at("points")) point_sets.insert(p.at("param_set_id").get<std::string>());
+  EXPECT_EQ(row_sets, point_sets);
+  EXPECT_EQ(row_sets.size(), 3u);
 }
 
 TEST_F(CalibrationCampaign, ValidationReportsRmslePerRateOfItsRecordingSet) {
@@ -427,6 +442,16 @@ TEST_F(CalibrationCampaign, ValidationReportsRmslePerRateOfItsRecordingSet) {
   EXPECT_DOUBLE_EQ(rows.at(0).at("rate_mm_s").get<double>(), 100.0);
   EXPECT_LT(rows.at(0).at("rmsle_relative").get<double>(), 0.15) << rows.dump();
   EXPECT_LT(rows.at(0).at("rmsle_log1p").get<double>(), 0.015) << rows.dump();
+  // The row names its parameter set: the whole id in JSON, its first 12 characters in the table.
+  const std::string set_id = rows.at(0).at("param_set_id").get<std::string>();
+  ASSERT_EQ(set_id.size(), 64u);
+  EXPECT_EQ(count_in(db("v"), "SELECT count(*) FROM jobs WHERE param_set_id = '" + set_id + "'"),
+            1);
+  e = tetragel("v", {"query", "validation", "--campaign", "valid"});
+  ASSERT_EQ(e.code, 0) << e.err;
+  const std::string short_id(set_id, 0, 12);
+  EXPECT_NE(e.out.find(short_id), std::string::npos) << e.out;
+  EXPECT_EQ(e.out.find(set_id), std::string::npos) << e.out;
 
   // A validation against a set that is not there: exit 2, nothing submitted.
   std::string text = read_text(file);
