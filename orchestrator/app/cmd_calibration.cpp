@@ -192,7 +192,7 @@ Json validation_document(store::Database& db, const store::CampaignInfo& info,
 campaign::Campaign resolve_with_database(store::Database& db, const campaign::Campaign& loaded) {
   campaign::Campaign c = loaded;
   try {
-    if (c.kind == campaign::Kind::kValidation && c.rates_mm_s.empty()) {
+    if (c.kind == campaign::Kind::kValidation) {
       const std::string set = c.kind_settings.at("recordings").get<std::string>();
       campaign::resolve_validation_rates(c, calibrate::recording_rates(db, set));
     }

@@ -361,7 +361,34 @@ std::string param_set_id_with_mechanisms(const std::string& model_id,
 }
 
 void resolve_validation_rates(Campaign& campaign, const std::vector<double>& set_rates) {
-  if (campaign.kind != Kind::kValidation || !campaign.rates_mm_s.empty()) return;
+  if (campaign.kind != Kind::kValidation) return;
+  const auto recorded = [&](double rate) {
+    return std::any_of(set_rates.begin(), set_rates.end(),
+                       [&](double r) { return std::abs(r - rate) <= 1e-9; });
+  };
+  if (!campaign.rates_mm_s.empty()) {
+    // Named rates: each must be one the set has, or its realisations would have nothing to be
+    // compared with.
+    std::vector<double> have = set_rates;
+    std::sort(have.begin(), have.end());
+    std::string listed;
+    for (const double r : have)
+      listed += (listed.empty() ? "" : ", ") + json::canonical_dump(Json(r));
+    std::vector<json::SchemaError> errors;
+    for (std::size_t i = 0; i < campaign.rates_mm_s.size(); ++i) {
+      if (recorded(campaign.rates_mm_s[i])) continue;
+      errors.push_back({"/rates_mm_s/" + std::to_string(i), "rates",
+                        "recording set \"" +
+                            campaign.kind_settings.at("recordings").get<std::string>() +
+                            "\" has no monotonic recordings at " +
+                            json::canonical_dump(Json(campaign.rates_mm_s[i])) +
+                            " mm/s (its rates: " + (listed.empty() ? "none" : listed) + ")"});
+    }
+    if (!errors.empty()) {
+      throw CampaignError(join_lines(json::format_errors(campaign.source, errors)), errors);
+    }
+    return;
+  }
   const auto calibration = campaign.kind_settings.find("calibration_rate_mm_s");
   std::vector<double> rates;
   for (const double rate : set_rates) {

@@ -99,7 +99,8 @@ struct Campaign {
 
 // A validation campaign that names no rates: every monotonic rate of its recording set
 // (`set_rates`) except the calibration rate, in increasing order. Throws CampaignError when
-// none is left.
+// none is left. One that names its rates keeps them, and each must be one of `set_rates`
+// (CampaignError at /rates_mm_s/i otherwise).
 void resolve_validation_rates(Campaign& campaign, const std::vector<double>& set_rates);
 
 // The campaign schema and the solver's run schema (schemas/ under TETRAGEL_SCHEMA_DIR), loaded

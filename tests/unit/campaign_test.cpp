@@ -323,6 +323,25 @@ TEST(Kinds, ValidationRatesComeFromTheRecordingsLessTheCalibrationRate) {
       "run": {"preset": "coarse", "lambda": 2, "protocol": {"kind": "monotonic"}},
       "validation": {"recordings": "set", "calibration_rate_mm_s": 3.0}})");
   EXPECT_THROW(resolve_validation_rates(only, {3.0}), CampaignError);
+  // Rates the file names are kept as written, and each must be one the set has.
+  const std::string named = R"({"name": "v", "kind": "validation",
+      "run": {"preset": "coarse", "lambda": 2, "protocol": {"kind": "monotonic"}},
+      "validation": {"recordings": "set"}, "rates_mm_s": )";
+  Campaign kept = from_text(named + "[3.0, 0.5]}");
+  resolve_validation_rates(kept, {0.1, 0.5, 3.0});
+  EXPECT_EQ(kept.rates_mm_s, (std::vector<double>{3.0, 0.5}));
+  Campaign typo = from_text(named + "[0.5, 2.0, 1.0]}");
+  try {
+    resolve_validation_rates(typo, {3.0, 0.1, 0.5, 1.0});
+    ADD_FAILURE() << "a rate the set lacks was accepted";
+  } catch (const CampaignError& e) {
+    ASSERT_EQ(e.errors().size(), 1u) << e.what();
+    EXPECT_EQ(e.errors()[0].pointer, "/rates_mm_s/1");
+    EXPECT_NE(std::string(e.what()).find("no monotonic recordings at 2 mm/s (its rates: 0.1, "
+                                         "0.5, 1, 3)"),
+              std::string::npos)
+        << e.what();
+  }
 }
 
 TEST(Defaults, EnsembleGetsTwentySeedsFromOneAndTheDocumentedPolicy) {
