@@ -461,6 +461,20 @@ TEST_F(CalibrationCampaign, ValidationReportsRmslePerRateOfItsRecordingSet) {
   e = tetragel("v", {"submit", (dir_ / "bad.json").string()});
   EXPECT_EQ(e.code, 2) << e.out << e.err;
   EXPECT_NE(e.err.find("/validation/recordings"), std::string::npos) << e.err;
+
+  // A named rate the set has no recordings at: exit 2, named, and the campaign is not changed.
+  text = read_text(file);
+  const std::string name = "\"name\": \"valid\"";
+  text.replace(text.find(name), name.size(), "\"name\": \"valid\", \"rates_mm_s\": [100, 30]");
+  std::ofstream(dir_ / "bad-rate.json") << text;
+  const std::int64_t jobs = count_in(db("v"), "SELECT count(*) FROM campaign_jobs");
+  e = tetragel("v", {"submit", (dir_ / "bad-rate.json").string()});
+  EXPECT_EQ(e.code, 2) << e.out << e.err;
+  EXPECT_NE(e.err.find("/rates_mm_s/1: recording set \"truth\" has no monotonic recordings at "
+                       "30 mm/s (its rates: 100)"),
+            std::string::npos)
+      << e.err;
+  EXPECT_EQ(count_in(db("v"), "SELECT count(*) FROM campaign_jobs"), jobs);
 }
 
 }  // namespace

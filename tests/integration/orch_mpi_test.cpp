@@ -30,6 +30,7 @@
 #include "solver/json/parse.h"
 #include "solver/json/sha256.h"
 #include "solver/version.h"
+#include "tests/support/process.h"
 
 namespace tetragel {
 namespace {
@@ -41,26 +42,10 @@ using namespace std::chrono_literals;
 const fs::path kBin = fs::path(TETRAGEL_BINARY_DIR) / "bin";
 const fs::path kMpirun = "/usr/bin/mpirun";
 
-struct Exit {
-  int code = -1;
-  std::string out, err;
-};
-
-pid_t spawn(const std::vector<std::string>& argv, const fs::path& out, const fs::path& err) {
-  std::vector<char*> args;
-  for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-  args.push_back(nullptr);
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    const int o = ::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    const int e = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    ::dup2(o, 1);
-    ::dup2(e, 2);
-    ::execv(args[0], args.data());
-    ::_exit(127);
-  }
-  return pid;
-}
+using test::Exit;
+using test::read_text;
+using test::spawn;
+using test::wait_for;
 
 int exit_code_of(int status) {
   if (WIFEXITED(status)) return WEXITSTATUS(status);
@@ -82,13 +67,6 @@ int wait_for(pid_t pid, std::chrono::seconds limit) {
     std::this_thread::sleep_for(20ms);
   }
   return exit_code_of(status);
-}
-
-std::string read_text(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
 }
 
 std::size_t occurrences(const std::string& text, const std::string& what) {
@@ -299,29 +277,11 @@ class OrchestratorMpi : public ::testing::Test {
   }
 
   fs::path script(const std::string& name, const std::string& body) {
-    const fs::path path = dir_ / name;
-    std::ofstream(path) << "#!/bin/sh\n" << body << "\n";
-    fs::permissions(path, fs::perms::owner_all);
-    return path;
+    return test::shell_script(dir_, name, body);
   }
 
-  // Processes whose command line or environment names this test's folder.
-  std::vector<int> processes_of_this_test() {
-    std::vector<int> out;
-    for (const auto& e : fs::directory_iterator("/proc")) {
-      const std::string name = e.path().filename().string();
-      if (name.find_first_not_of("0123456789") != std::string::npos) continue;
-      if (std::stoi(name) == ::getpid()) continue;
-      std::string cmdline = read_text(e.path() / "cmdline");
-      std::replace(cmdline.begin(), cmdline.end(), '\0', ' ');
-      const std::string stat = read_text(e.path() / "stat");
-      const bool zombie = stat.size() > stat.rfind(')') + 2 && stat[stat.rfind(')') + 2] == 'Z';
-      if (!zombie && cmdline.find(dir_.string()) != std::string::npos) {
-        out.push_back(std::stoi(name));
-      }
-    }
-    return out;
-  }
+  // Processes whose command line mentions this test's folder (ranks and solvers left behind).
+  std::vector<int> processes_of_this_test() { return test::processes_mentioning(dir_.string()); }
 
   // The pid of the process of MPI rank `rank` of this test's tetragel run, if it runs.
   std::optional<int> rank_process(int rank) {

@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -53,6 +54,32 @@ inline Exit run_in(const std::filesystem::path& dir, std::vector<std::string> ar
   const std::filesystem::path out = dir / "out.txt", err = dir / "err.txt";
   const int code = wait_for(spawn(std::move(argv), out, err));
   return {code, read_text(out), read_text(err)};
+}
+
+// An executable shell script dir/name running `body` (a stand-in for the solver).
+inline std::filesystem::path shell_script(const std::filesystem::path& dir, const std::string& name,
+                                          const std::string& body) {
+  const std::filesystem::path path = dir / name;
+  std::ofstream(path) << "#!/bin/sh\n" << body << "\n";
+  std::filesystem::permissions(path, std::filesystem::perms::owner_all);
+  return path;
+}
+
+// The live processes (not zombies, not this one) whose command line contains `text`, such as
+// a test's own folder: what a run left behind.
+inline std::vector<int> processes_mentioning(const std::string& text) {
+  std::vector<int> out;
+  for (const auto& e : std::filesystem::directory_iterator("/proc")) {
+    const std::string name = e.path().filename().string();
+    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+    if (std::stoi(name) == ::getpid()) continue;
+    std::string cmdline = read_text(e.path() / "cmdline");
+    std::replace(cmdline.begin(), cmdline.end(), '\0', ' ');
+    const std::string stat = read_text(e.path() / "stat");
+    const bool zombie = stat.size() > stat.rfind(')') + 2 && stat[stat.rfind(')') + 2] == 'Z';
+    if (!zombie && cmdline.find(text) != std::string::npos) out.push_back(std::stoi(name));
+  }
+  return out;
 }
 
 }  // namespace tetragel::test
