@@ -1022,9 +1022,27 @@ std::vector<RmsleRow> before_after(const std::vector<NameGroup>& groups,
       }
       std::optional<double> floor;
       if (n > 0) floor = std::sqrt(se2 / static_cast<double>(n));
+      // The residual by halves of the window: a level, or a shape over strain.
+      const double middle = 0.5 * (o.rmsle_lo + o.rmsle_hi);
+      double sum[2] = {0.0, 0.0};
+      std::size_t count[2] = {0, 0};
+      for (std::size_t i = 0; i < grid.points; ++i) {
+        const double strain = grid.strain(i);
+        if (strain < o.rmsle_lo - 1e-9 || strain > o.rmsle_hi + 1e-9) continue;
+        const auto& p = predicted.force_n[i];
+        const auto& r = recorded.force_n[i];
+        if (!p || !r || *p <= 0.0 || *r <= 0.0) continue;
+        const int half = strain < middle - 1e-9 ? 0 : 1;
+        sum[half] += std::log(*r / *p);
+        ++count[half];
+      }
+      const auto mean = [&](int half) -> std::optional<double> {
+        if (count[half] == 0) return std::nullopt;
+        return sum[half] / static_cast<double>(count[half]);
+      };
       rows.push_back({c.protocol, c.rate_mm_s, c.batch, before.rmsle_log1p, before.rmsle_relative,
                       after.rmsle_log1p, after.rmsle_relative, floor, after.points,
-                      c.mean_diameter_mm});
+                      c.mean_diameter_mm, mean(0), mean(1)});
     }
   }
   std::sort(rows.begin(), rows.end(), [](const RmsleRow& a, const RmsleRow& b) {

@@ -202,6 +202,10 @@ struct RmsleRow {
   std::optional<double> floor_relative;
   std::size_t points = 0;
   double diameter_mm = 0.0;  // the cell's recordings' mean diameter
+  // What the shown candidate leaves in the cell: the mean of ln(F_rec / F_predicted) over the
+  // lower and the upper half of the window (0.10-0.30 and 0.30-0.50 by default). For `none`
+  // it is the baseline's mismatch.
+  std::optional<double> left_low, left_high;
 };
 
 struct NameResult {

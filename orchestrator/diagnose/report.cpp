@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -126,6 +127,117 @@ std::optional<double> mean_of(const std::vector<RmsleRow>& rows,
   return sum / static_cast<double>(n);
 }
 
+// What the named mechanism's fit leaves: the held-out cells whose RMSLE after stays above
+// kLeftFactor times their scatter floor. The floor is the RMS standard error of the cell's
+// comparison, so an exact model exceeds 3 x it in about 0.3 % of its cells (2 x: 5 %, one of
+// a six-rate set's cells in four such sets). Each such cell's residual ln(F_rec / F_fit) is
+// read by halves of the window: its shape (lower half minus upper half) and its level (their
+// mean). A shape over strain is reported when every such cell has one of the same sign and
+// larger than its floor; the level's range is reported with the rates at its ends.
+constexpr double kLeftFactor = 3.0;
+
+struct Left {
+  std::vector<const RmsleRow*> cells;
+  bool shape = false;                     // one sign, every |shape| above its cell's floor
+  double shape_lo = 0.0, shape_hi = 0.0;  // the smallest and largest |shape|, signed as the cells
+  const RmsleRow* level_lo = nullptr;     // the cells at the ends of the level's range
+  const RmsleRow* level_hi = nullptr;
+};
+
+double shape_of(const RmsleRow& r) { return *r.left_low - *r.left_high; }
+double level_of(const RmsleRow& r) { return 0.5 * (*r.left_low + *r.left_high); }
+
+std::optional<Left> left_by_fit(const NameResult& n) {
+  if (!n.possible || n.mechanism == Mechanism::kNone) return std::nullopt;
+  Left l;
+  for (const RmsleRow& r : n.rmsle) {
+    if (!r.after_relative || !r.floor_relative || !r.left_low || !r.left_high) continue;
+    if (*r.after_relative > kLeftFactor * *r.floor_relative) l.cells.push_back(&r);
+  }
+  if (l.cells.empty()) return std::nullopt;
+  const double sign = shape_of(*l.cells.front()) >= 0.0 ? 1.0 : -1.0;
+  l.shape = true;
+  l.shape_lo = l.shape_hi = shape_of(*l.cells.front());
+  l.level_lo = l.level_hi = l.cells.front();
+  for (const RmsleRow* r : l.cells) {
+    const double shape = shape_of(*r);
+    l.shape = l.shape && sign * shape > *r->floor_relative;
+    if (std::abs(shape) < std::abs(l.shape_lo)) l.shape_lo = shape;
+    if (std::abs(shape) > std::abs(l.shape_hi)) l.shape_hi = shape;
+    if (level_of(*r) < level_of(*l.level_lo)) l.level_lo = r;
+    if (level_of(*r) > level_of(*l.level_hi)) l.level_hi = r;
+  }
+  return l;
+}
+
+// "35 % stiffer" or "20 % softer" for a mean ln(F_rec / F_fit).
+std::string stiffer_by(double log_ratio) {
+  const double pct = (std::exp(log_ratio) - 1.0) * 100.0;
+  return fmt(std::abs(pct), 2) + (pct >= 0.0 ? " % stiffer" : " % softer");
+}
+
+// e.g. "the fit leaves more than 2 × the scatter floor in 6 of 6 held-out cells (0.1, 0.3 …
+// mm/s): in each, relative to the fit, the recordings are 35–58 % stiffer at ε 0.1–0.3 than at
+// 0.3–0.5, a shape over strain that no candidate of the registry was fitted to; their level
+// against the fit goes from 37 % softer (0.1 mm/s) to 47 % stiffer (0.3 mm/s)".
+std::string left_in_words(const NameResult& n, const Left& l) {
+  std::vector<double> rates;
+  for (const RmsleRow* r : l.cells) {
+    if (std::none_of(rates.begin(), rates.end(),
+                     [&](double x) { return stats::same_rate(x, r->rate_mm_s); }))
+      rates.push_back(r->rate_mm_s);
+  }
+  std::sort(rates.begin(), rates.end());
+  std::string at;
+  for (const double r : rates) at += (at.empty() ? "" : ", ") + fmt(r);
+  const double middle = 0.5 * (n.options.rmsle_lo + n.options.rmsle_hi);
+  std::string s = "the fit leaves more than " + fmt(kLeftFactor) + " × the scatter floor in " +
+                  std::to_string(l.cells.size()) + " of " + std::to_string(n.rmsle.size()) +
+                  " held-out cells (" + at + " mm/s)";
+  if (l.shape) {
+    const auto pct = [](double x) { return fmt(std::abs(std::exp(x) - 1.0) * 100.0, 2); };
+    s += ": in each, relative to the fit, the recordings are " + pct(l.shape_lo) +
+         (std::abs(l.shape_hi - l.shape_lo) > 0.01 ? "–" + pct(l.shape_hi) : std::string()) +
+         (l.shape_lo > 0.0 ? " % stiffer" : " % softer") + " at ε " + fmt(n.options.rmsle_lo) +
+         "–" + fmt(middle) + " than at " + fmt(middle) + "–" + fmt(n.options.rmsle_hi) +
+         ", a shape over strain that no candidate of the registry was fitted to; their level";
+  } else {
+    s += ", with no shape over strain common to them; their level";
+  }
+  s += " against the fit ";
+  if (l.level_lo == l.level_hi) return s + "is " + stiffer_by(level_of(*l.level_lo));
+  return s + "goes from " + stiffer_by(level_of(*l.level_lo)) + " (" + fmt(l.level_lo->rate_mm_s) +
+         " mm/s) to " + stiffer_by(level_of(*l.level_hi)) + " (" + fmt(l.level_hi->rate_mm_s) +
+         " mm/s)";
+}
+
+Json left_json(const NameResult& n) {
+  const std::optional<Left> l = left_by_fit(n);
+  if (!l) return nullptr;
+  const double middle = 0.5 * (n.options.rmsle_lo + n.options.rmsle_hi);
+  Json cells = Json::array();
+  for (const RmsleRow* r : l->cells) {
+    Json c = {{"protocol", r->protocol},
+              {"rate", r->rate_mm_s},
+              {"relative", opt(r->after_relative)},
+              {"floor_relative", opt(r->floor_relative)},
+              {"low", opt(r->left_low)},
+              {"high", opt(r->left_high)},
+              {"shape", shape_of(*r)},
+              {"level", level_of(*r)}};
+    if (!r->batch.empty()) c["batch"] = r->batch;
+    cells.push_back(c);
+  }
+  return {{"rule", "held-out cells whose relative RMSLE after exceeds " + fmt(kLeftFactor) +
+                       " x their scatter floor; low / high: mean ln(F_rec / F_fit) over each "
+                       "half of the window; shape = low - high, level = (low + high) / 2; a "
+                       "shape over strain when every cell's has one sign and exceeds its floor"},
+          {"halves", {{n.options.rmsle_lo, middle}, {middle, n.options.rmsle_hi}}},
+          {"shape_over_strain", l->shape},
+          {"cells", cells},
+          {"words", left_in_words(n, *l)}};
+}
+
 Json rmsle_json(const std::vector<RmsleRow>& rows, bool after) {
   Json out = Json::array();
   for (const RmsleRow& r : rows) {
@@ -137,6 +249,7 @@ Json rmsle_json(const std::vector<RmsleRow>& rows, bool after) {
                 {"points", r.points}};
     if (!r.batch.empty()) row["batch"] = r.batch;
     if (r.diameter_mm > 0.0) row["diameter_mm"] = r.diameter_mm;
+    if (after) row["left"] = {opt(r.left_low), opt(r.left_high)};
     out.push_back(row);
   }
   return out;
@@ -209,6 +322,7 @@ std::string verdict_in_words(const LocateResult& result, const Diagnosis& d) {
       s += "; the scatter alone would leave " + fmt(*floor, 2);
     s += ")";
   }
+  if (const std::optional<Left> l = left_by_fit(n)) s += "; " + left_in_words(n, *l);
   s += "; confidence " + fmt(n.confidence, 2) + " (screening level: surrogate, no solver run).";
   return s;
 }
@@ -612,6 +726,7 @@ Json report_json(const LocateResult& r, const ReportContext& c, const Diagnosis*
           {"parameters", parameters},
           {"rmsle_before", before},
           {"rmsle_after", after},
+          {"left_by_fit", d && d->name.possible ? left_json(d->name) : Json(nullptr)},
           {"after_source", "surrogate"},
           {"after_note", kAfterNote},
           {"verification", d && !d->verification.is_null() ? d->verification : Json(kVerification)},
@@ -693,9 +808,12 @@ void diagnosis_sections(std::ostringstream& out, const LocateResult& r, const Di
       << "–" << fmt(n.options.rmsle_hi) << " strain, before (baseline) and after ("
       << to_string(n.mechanism) << " surrogate; " << kAfterNote << ")\n";
   if (markdown) {
+    const double middle = 0.5 * (n.options.rmsle_lo + n.options.rmsle_hi);
     out << "\n| protocol | rate [mm/s] | batch | before (log ratio) | after (log ratio) | scatter "
-           "floor (log ratio) | before (log1p) | after (log1p) |\n|---|---|---|---|---|---|---|---|"
-           "\n";
+           "floor (log ratio) | before (log1p) | after (log1p) | left at ε "
+        << fmt(n.options.rmsle_lo) << "–" << fmt(middle) << " / " << fmt(middle) << "–"
+        << fmt(n.options.rmsle_hi)
+        << " (mean ln F_rec/F_after) |\n|---|---|---|---|---|---|---|---|---|\n";
   } else {
     out << "protocol    rate[mm/s]  batch     before  after   floor (log ratio)   before  after "
            "(log1p)\n";
@@ -706,7 +824,8 @@ void diagnosis_sections(std::ostringstream& out, const LocateResult& r, const Di
       out << "| " << row.protocol << " | " << fmt(row.rate_mm_s, 4) << " | "
           << (row.batch.empty() ? "–" : row.batch) << " | " << cell(row.before_relative) << " | "
           << cell(row.after_relative) << " | " << cell(row.floor_relative) << " | "
-          << cell(row.before_log1p) << " | " << cell(row.after_log1p) << " |\n";
+          << cell(row.before_log1p) << " | " << cell(row.after_log1p) << " | " << cell(row.left_low)
+          << " / " << cell(row.left_high) << " |\n";
     } else {
       char line[160];
       std::snprintf(line, sizeof line, "%-11s %10.4g  %-8s %7s %7s %7s             %7s %7s\n",
@@ -716,6 +835,11 @@ void diagnosis_sections(std::ostringstream& out, const LocateResult& r, const Di
                     cell(row.before_log1p).c_str(), cell(row.after_log1p).c_str());
       out << line;
     }
+  }
+  if (const std::optional<Left> l = left_by_fit(n)) {
+    std::string words = left_in_words(n, *l);
+    words[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(words[0])));
+    out << (markdown ? "\n" : "") << words << ".\n";
   }
   out << (markdown ? "\n## Model\n\n"
                    : "\nmodel (in report.json; with --report, a verification campaign that "

@@ -852,5 +852,60 @@ TEST(DiagnoseReport, LocateThenNameFillsTheIssueFields) {
       << verdict_in_words(blind, aging);
 }
 
+// The recordings of `set` with a shape over strain the registry has no candidate for: every
+// force times exp(c (0.3 - eps)), stiffer below eps = 0.3 and softer above for c > 0.
+std::vector<NameGroup> with_strain_shape(std::vector<NameGroup> set, double c) {
+  for (NameGroup& g : set) {
+    for (ReplicateCurve& r : g.replicates) {
+      for (std::size_t i = 0; i < r.force_n.size(); ++i) {
+        if (r.force_n[i]) *r.force_n[i] *= std::exp(c * (0.3 - strain(i)));
+      }
+    }
+  }
+  return set;
+}
+
+TEST(DiagnoseReport, WhatTheFitLeavesIsReadByHalvesOfTheWindow) {
+  // A Maxwell-like rate stiffening the surrogate has exactly: the fit leaves the scatter, and
+  // the report says nothing is left.
+  const std::vector<NameGroup> clean =
+      make_set(hidden(Mechanism::kViscoelastic, 1), one_size(), 21);
+  Diagnosis d;
+  d.param_set_id = "p";
+  d.name = name_mechanism(clean);
+  ASSERT_NE(d.name.mechanism, Mechanism::kNone) << evidence_table(d.name);
+  const LocateResult located = locate(locate_inputs(clean));
+  EXPECT_TRUE(report_json(located, {"sim", "rec", {}}, &d).at("left_by_fit").is_null())
+      << report_json(located, {"sim", "rec", {}}, &d).at("rmsle_after").dump();
+  EXPECT_EQ(verdict_in_words(located, d).find("the fit leaves"), std::string::npos);
+
+  // The same with a shape over strain on top (x 1.49 at eps = 0.1, x 0.67 at 0.5): whatever is
+  // named, the report reads the shape the fit leaves, with its sign, in every cell it lists.
+  const std::vector<NameGroup> shaped = with_strain_shape(clean, 2.0);
+  Diagnosis e = d;
+  e.name = name_mechanism(shaped);
+  ASSERT_NE(e.name.mechanism, Mechanism::kNone) << evidence_table(e.name);
+  const LocateResult shaped_located = locate(locate_inputs(shaped));
+  const nlohmann::json left = report_json(shaped_located, {"sim", "rec", {}}, &e).at("left_by_fit");
+  ASSERT_FALSE(left.is_null()) << evidence_table(e.name);
+  EXPECT_TRUE(left.at("shape_over_strain").get<bool>()) << left.dump();
+  EXPECT_EQ(left.at("halves"), nlohmann::json::parse("[[0.1, 0.3], [0.3, 0.5]]"));
+  ASSERT_GE(left.at("cells").size(), 3u) << left.dump();
+  for (const nlohmann::json& c : left.at("cells")) {
+    // The factor's own shape over the halves is 2 x 0.2 = 0.4 in ln; the fit takes up some.
+    EXPECT_GT(c.at("shape").get<double>(), 0.1) << c.dump();
+    EXPECT_LT(c.at("shape").get<double>(), 0.45) << c.dump();
+    EXPECT_GT(c.at("relative").get<double>(), 3.0 * c.at("floor_relative").get<double>());
+  }
+  const std::string words = verdict_in_words(shaped_located, e);
+  EXPECT_NE(words.find("% stiffer at ε 0.1–0.3 than at 0.3–0.5, a shape over strain that no "
+                       "candidate of the registry was fitted to"),
+            std::string::npos)
+      << words;
+  EXPECT_NE(
+      report_markdown(shaped_located, {"sim", "rec", {}}, &e).find("The fit leaves more than 3"),
+      std::string::npos);
+}
+
 }  // namespace
 }  // namespace tetragel::diagnose
