@@ -176,8 +176,8 @@ std::string stiffer_by(double log_ratio) {
   return fmt(std::abs(pct), 2) + (pct >= 0.0 ? " % stiffer" : " % softer");
 }
 
-// e.g. "the fit leaves more than 2 × the scatter floor in 6 of 6 held-out cells (0.1, 0.3 …
-// mm/s): in each, relative to the fit, the recordings are 35–58 % stiffer at ε 0.1–0.3 than at
+// e.g. "the fit leaves more than 3 × the scatter floor in 6 of 6 held-out cells (0.1, 0.3 …
+// mm/s): in each, relative to the fit, the recordings are 35–59 % stiffer at ε 0.1–0.3 than at
 // 0.3–0.5, a shape over strain that no candidate of the registry was fitted to; their level
 // against the fit goes from 37 % softer (0.1 mm/s) to 47 % stiffer (0.3 mm/s)".
 std::string left_in_words(const NameResult& n, const Left& l) {
