@@ -415,8 +415,9 @@ void add_calibration_queries(CLI::App& query, Context& context) {
   auto validation = std::make_shared<QueryArgs>();
   CLI::App* v = query.add_subcommand(
       "validation",
-      "RMSLE per rate between a campaign's mean curves and a recording set's replicate means "
-      "(the paper's Table 3b), and where in strain they differ most");
+      "RMSLE per rate and parameter set (a calibration's points are rows of their own) between a "
+      "campaign's mean curves and a recording set's replicate means (the paper's Table 3b), and "
+      "where in strain they differ most");
   v->add_option("--campaign", validation->campaign, "Campaign name");
   v->add_option("--recordings", validation->recordings,
                 "Recording set (default: the validation campaign's own)");
