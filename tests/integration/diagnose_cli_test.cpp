@@ -263,6 +263,11 @@ TEST_F(DiagnoseCli, HoldoutNoneNamesInSample) {
   // Before: the model against recordings 1.3 x its force, |ln 1.3| = 0.26 on average.
   EXPECT_NEAR(j.at("rmsle_before").at(0).at("relative").get<double>(), std::log(1.3), 0.08);
   EXPECT_EQ(j.at("after_source"), "surrogate");
+  // What the fit leaves: in sample the fit takes the uniform factor up (RMSLE after ~0.017
+  // against a floor of ~0.027), so nothing is left above 3 x the floor.
+  ASSERT_TRUE(j.contains("left_by_fit"));
+  EXPECT_TRUE(j.at("left_by_fit").is_null()) << j.at("left_by_fit") << j.at("rmsle_after");
+  ASSERT_TRUE(j.at("rmsle_after").at(0).contains("left"));
   EXPECT_EQ(j.at("name_rule").at("holdout"), "none");
   const Exit bad =
       tetragel({"diagnose", "--campaign", "sim", "--recordings", "scaled", "--holdout", "batch"});
