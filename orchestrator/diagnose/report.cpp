@@ -151,7 +151,9 @@ std::optional<Left> left_by_fit(const NameResult& n) {
   if (!n.possible || n.mechanism == Mechanism::kNone) return std::nullopt;
   Left l;
   for (const RmsleRow& r : n.rmsle) {
+    // A cell without a scatter to compare with (a floor of 0) cannot be judged.
     if (!r.after_relative || !r.floor_relative || !r.left_low || !r.left_high) continue;
+    if (*r.floor_relative <= 0.0) continue;
     if (*r.after_relative > kLeftFactor * *r.floor_relative) l.cells.push_back(&r);
   }
   if (l.cells.empty()) return std::nullopt;
