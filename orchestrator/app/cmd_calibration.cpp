@@ -376,7 +376,7 @@ int run_validation_query(const QueryArgs& args, const Context& context) {
     const std::string set_id = r.at("param_set_id").get<std::string>();
     t.rows.push_back(
         row_of(number(r.at("rate_mm_s").get<double>(), args.format),
-               args.format == Format::kTable ? set_id.substr(0, 12) : set_id,
+               args.format == Format::kTable ? short_id(set_id) : set_id,
                r.at("realisations").get<std::int64_t>(), num(get("rmsle_log1p"), args.format),
                num(get("rmsle_relative"), args.format), num(get("worst_strain"), args.format),
                num(get("worst_ratio"), args.format), r.value("note", std::string())));

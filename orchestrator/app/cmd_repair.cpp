@@ -104,7 +104,7 @@ int run_repair(const RepairArgs& args, const Context& context) {
       if (recorded.count(fs::absolute(e.path()).lexically_normal().string()) > 0) continue;
       if (known.count(job) > 0) {
         add("unrecorded", e.path().string(), "kept",
-            "job " + job.substr(0, 12) + " is not done; its next attempt replaces the file");
+            "job " + short_id(job) + " is not done; its next attempt replaces the file");
       } else {
         add("orphan", e.path().string(), "kept",
             "no job of campaign '" + c.record.name + "' has this id");

@@ -15,8 +15,6 @@ struct StatusArgs {
   bool all_jobs = false;
 };
 
-std::string short_id(const std::string& id) { return id.substr(0, 12); }
-
 Cell seed_cell(const std::optional<std::uint64_t>& seed) {
   if (!seed) return std::monostate{};
   return static_cast<std::int64_t>(store::seed_to_sql(*seed));

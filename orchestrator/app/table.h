@@ -41,6 +41,9 @@ std::vector<Cell> row_of(T&&... values) {
   return row;
 }
 
+// An id (job, parameter set) as tables show it: its first 12 characters.
+inline std::string short_id(const std::string& id) { return id.substr(0, 12); }
+
 // Rates for a sentence, as the JSON writes them: "0.3", "0.1 and 0.3", "0.1, 0.3 and 1".
 std::string rates_words(const std::vector<double>& rates);
 

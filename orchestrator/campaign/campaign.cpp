@@ -362,13 +362,13 @@ std::string param_set_id_with_mechanisms(const std::string& model_id,
 
 void resolve_validation_rates(Campaign& campaign, const std::vector<double>& set_rates) {
   if (campaign.kind != Kind::kValidation) return;
-  const auto recorded = [&](double rate) {
-    return std::any_of(set_rates.begin(), set_rates.end(),
-                       [&](double r) { return std::abs(r - rate) <= 1e-9; });
-  };
   if (!campaign.rates_mm_s.empty()) {
     // Named rates: each must be one the set has, or its realisations would have nothing to be
     // compared with.
+    const auto recorded = [&](double rate) {
+      return std::any_of(set_rates.begin(), set_rates.end(),
+                         [&](double r) { return std::abs(r - rate) <= 1e-9; });
+    };
     std::vector<double> have = set_rates;
     std::sort(have.begin(), have.end());
     std::string listed;

@@ -1023,7 +1023,7 @@ std::vector<RmsleRow> before_after(const std::vector<NameGroup>& groups,
       std::optional<double> floor;
       if (n > 0) floor = std::sqrt(se2 / static_cast<double>(n));
       // The residual by halves of the window: a level, or a shape over strain.
-      const double middle = 0.5 * (o.rmsle_lo + o.rmsle_hi);
+      const double middle = o.rmsle_middle();
       double sum[2] = {0.0, 0.0};
       std::size_t count[2] = {0, 0};
       for (std::size_t i = 0; i < grid.points; ++i) {

@@ -166,6 +166,8 @@ struct NameOptions {
   double tie = 2.0;                         // candidates within this of the best are tied with it
   int max_evaluations = 200;                // per start
   double rmsle_lo = 0.10, rmsle_hi = 0.50;  // the validation table's window
+  // Where the window is cut in two for what a fit leaves (RmsleRow::left_low, left_high).
+  double rmsle_middle() const { return 0.5 * (rmsle_lo + rmsle_hi); }
 };
 
 struct FittedParameter {

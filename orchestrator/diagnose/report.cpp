@@ -192,7 +192,7 @@ std::string left_in_words(const NameResult& n, const Left& l) {
   std::sort(rates.begin(), rates.end());
   std::string at;
   for (const double r : rates) at += (at.empty() ? "" : ", ") + fmt(r);
-  const double middle = 0.5 * (n.options.rmsle_lo + n.options.rmsle_hi);
+  const double middle = n.options.rmsle_middle();
   std::string s = "the fit leaves more than " + fmt(kLeftFactor) + " × the scatter floor in " +
                   std::to_string(l.cells.size()) + " of " + std::to_string(n.rmsle.size()) +
                   " held-out cells (" + at + " mm/s)";
@@ -216,7 +216,7 @@ std::string left_in_words(const NameResult& n, const Left& l) {
 Json left_json(const NameResult& n) {
   const std::optional<Left> l = left_by_fit(n);
   if (!l) return nullptr;
-  const double middle = 0.5 * (n.options.rmsle_lo + n.options.rmsle_hi);
+  const double middle = n.options.rmsle_middle();
   Json cells = Json::array();
   for (const RmsleRow* r : l->cells) {
     Json c = {{"protocol", r->protocol},
@@ -810,7 +810,7 @@ void diagnosis_sections(std::ostringstream& out, const LocateResult& r, const Di
       << "–" << fmt(n.options.rmsle_hi) << " strain, before (baseline) and after ("
       << to_string(n.mechanism) << " surrogate; " << kAfterNote << ")\n";
   if (markdown) {
-    const double middle = 0.5 * (n.options.rmsle_lo + n.options.rmsle_hi);
+    const double middle = n.options.rmsle_middle();
     out << "\n| protocol | rate [mm/s] | batch | before (log ratio) | after (log ratio) | scatter "
            "floor (log ratio) | before (log1p) | after (log1p) | left at ε "
         << fmt(n.options.rmsle_lo) << "–" << fmt(middle) << " / " << fmt(middle) << "–"
