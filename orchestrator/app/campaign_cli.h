@@ -55,6 +55,13 @@ nlohmann::json diagnose_into_report(const std::vector<std::string>& campaigns,
                                     const std::string& recordings,
                                     const std::filesystem::path& report, const Context& context);
 
+// A script shipped in the source tree's scripts/ (next to schemas/, whose path the build
+// records): the plot scripts.
+std::filesystem::path shipped_script(const std::string& file_name);
+// Runs argv[0] with its arguments (no shell) and waits: its exit status, 127 when it cannot be
+// executed, 128 + the signal when it was killed.
+int run_program(const std::vector<std::string>& argv);
+
 // --results DIR; empty means the folder of the database (results/ for the default database).
 std::filesystem::path results_root(const Context& context, const std::string& results_option);
 void add_results_option(CLI::App& command, std::string& results);

@@ -4,6 +4,8 @@
 // scatter, and with what pattern), then Name / Model / Show at the screening level (which candidate
 // explains it on held-out recordings, its settings, the held-out RMSLE before and after by the
 // surrogate). orchestrator/diagnose, docs/diagnose.md.
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -37,7 +39,47 @@ struct DiagnoseArgs {
   std::size_t min_run = 10;
   double alpha = 0.05;
   bool quasi_static = false;
+  // The report's overlays: drawn with this interpreter unless no_plot.
+  std::string python = "/usr/bin/python3";
+  bool no_plot = false;
 };
+
+// The report's overlays (docs/diagnose.md, Step 4): overlays.json, drawn by the shipped
+// scripts/plot_diagnosis.py into overlays.png under a temporary name that is renamed when the
+// script succeeds. Files of an earlier diagnosis in the folder are removed when nothing is drawn,
+// so that a figure never belongs to another report. Returns what went wrong, or "".
+std::string draw_overlays(const DiagnoseArgs& args, const diagnose::ReportContext& context,
+                          diagnose::Diagnosis& diagnosis) {
+  namespace fs = std::filesystem;
+  const fs::path dir = args.report;
+  const fs::path data_path = dir / "overlays.json", figure = dir / "overlays.png";
+  const nlohmann::json data =
+      args.no_plot ? nlohmann::json() : diagnose::overlays_json(context, diagnosis);
+  std::error_code ignored;
+  if (data.is_null()) {
+    fs::remove(data_path, ignored);
+    fs::remove(figure, ignored);
+    return "";
+  }
+  diagnose::write_report_file(dir, data_path.filename().string(), data.dump() + "\n");
+  const fs::path script = shipped_script("plot_diagnosis.py");
+  if (!fs::exists(script)) {
+    fs::remove(figure, ignored);
+    return "the plot script " + script.string() + " is not there";
+  }
+  const fs::path temp = dir / (".overlays.tmp." + std::to_string(::getpid()) + ".png");
+  const int code = run_program(
+      {args.python, script.string(), "--data", data_path.string(), "--out", temp.string()});
+  if (code != 0 || !fs::exists(temp)) {
+    fs::remove(temp, ignored);
+    fs::remove(figure, ignored);
+    return args.python + " " + script.string() + " exited with status " + std::to_string(code) +
+           (code == 127 ? " (the interpreter cannot be run; give --python or --no-plot)" : "");
+  }
+  fs::rename(temp, figure);
+  diagnosis.overlays_figure = figure.filename().string();
+  return "";
+}
 
 diagnose::Holdout holdout_from(const std::string& text) {
   if (text == "protocol") return diagnose::Holdout::kProtocol;
@@ -456,14 +498,27 @@ nlohmann::json diagnose_campaigns(const DiagnoseArgs& args, const Context& conte
   }
   std::sort(fit.monotonic_rates_mm_s.begin(), fit.monotonic_rates_mm_s.end());
   diagnosis.verification = prepare_verification(diagnosis, monotonic_models, args, context, fit);
-  if (!args.report.empty()) diagnose::write_report(args.report, result, rc, &diagnosis);
+  std::string plot_error;
+  if (!args.report.empty()) {
+    plot_error = draw_overlays(args, rc, diagnosis);
+    diagnose::write_report(args.report, result, rc, &diagnosis);
+  }
   nlohmann::json document = diagnose::report_json(result, rc, &diagnosis);
-  if (out == nullptr) return document;
-  if (args.format == "json") {
-    *out << document.dump(2) << '\n';
-  } else {
-    *out << diagnose::report_text(result, rc, &diagnosis);
-    if (!args.report.empty()) *out << "report: " << args.report << "/report.{md,json}\n";
+  if (out != nullptr) {
+    if (args.format == "json") {
+      *out << document.dump(2) << '\n';
+    } else {
+      *out << diagnose::report_text(result, rc, &diagnosis);
+      if (!args.report.empty()) {
+        *out << "report: " << args.report << "/report.{md,json}"
+             << (diagnosis.overlays_figure.empty() ? "" : ", overlays.png") << '\n';
+      }
+    }
+  }
+  // The figure is part of the report: its failure fails the command, after the rest is written.
+  if (!plot_error.empty()) {
+    throw std::runtime_error("overlays.png was not drawn: " + plot_error + "; report.json, " +
+                             "report.md and overlays.json are written in " + args.report);
   }
   return document;
 }
@@ -499,7 +554,12 @@ void add_diagnose_command(CLI::App& app, Context& context) {
                   "campaign per protocol (monotonic, cyclic, relaxation) of the same model")
       ->take_all();
   cmd->add_option("--recordings", args->recordings, "Recording set to compare with")->required();
-  cmd->add_option("--report", args->report, "Folder for report.json and report.md");
+  cmd->add_option("--report", args->report,
+                  "Folder for report.json, report.md and the held-out cells' overlays "
+                  "(overlays.png, drawn from overlays.json by scripts/plot_diagnosis.py)");
+  cmd->add_option("--python", args->python,
+                  "Python with matplotlib for the overlays (default /usr/bin/python3)");
+  cmd->add_flag("--no-plot", args->no_plot, "Write the report without the overlays figure");
   cmd->add_option("--format", args->format, "table (default) or json")
       ->check(CLI::IsMember({"table", "json"}));
   cmd->add_option("--window", args->window, "Strain range compared, LO HI (default 0.02 0.60)")

@@ -34,32 +34,13 @@ struct PlotArgs {
   std::string recordings;
 };
 
-// The script ships in the source tree's scripts/, next to schemas/ (whose path the build
-// records); TETRAGEL_PLOT_SCRIPT overrides it for installed copies.
+// TETRAGEL_PLOT_SCRIPT overrides the shipped script for installed copies.
 fs::path default_script(const std::string& kind) {
   if (const char* env = std::getenv("TETRAGEL_PLOT_SCRIPT"); env != nullptr && *env != '\0') {
     return env;
   }
   const bool data = kind == "calibration" || kind == "validation";
-  return fs::path(TETRAGEL_SCHEMA_DIR).parent_path() / "scripts" /
-         (data ? "plot_calibration.py" : "plot_envelope.py");
-}
-
-int run_program(const std::vector<std::string>& argv) {
-  std::vector<char*> args;
-  for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-  args.push_back(nullptr);
-  const pid_t pid = ::fork();
-  if (pid < 0) throw std::runtime_error(std::string("fork: ") + std::strerror(errno));
-  if (pid == 0) {
-    ::execv(args[0], args.data());
-    ::_exit(127);
-  }
-  int status = 0;
-  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-  }
-  if (WIFEXITED(status)) return WEXITSTATUS(status);
-  return 128 + (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
+  return shipped_script(data ? "plot_calibration.py" : "plot_envelope.py");
 }
 
 // Runs the plot script (argv[0] the interpreter, argv[1] the script) and names the figure.
@@ -116,6 +97,27 @@ int run_plot(const PlotArgs& args, const Context& context) {
 }
 
 }  // namespace
+
+fs::path shipped_script(const std::string& file_name) {
+  return fs::path(TETRAGEL_SCHEMA_DIR).parent_path() / "scripts" / file_name;
+}
+
+int run_program(const std::vector<std::string>& argv) {
+  std::vector<char*> args;
+  for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
+  const pid_t pid = ::fork();
+  if (pid < 0) throw std::runtime_error(std::string("fork: ") + std::strerror(errno));
+  if (pid == 0) {
+    ::execv(args[0], args.data());
+    ::_exit(127);
+  }
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (WIFEXITED(status)) return WEXITSTATUS(status);
+  return 128 + (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
+}
 
 void add_plot_command(CLI::App& app, Context& context) {
   auto args = std::make_shared<PlotArgs>();

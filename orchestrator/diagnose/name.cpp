@@ -994,6 +994,36 @@ void decide(NameResult& out, const NameOptions& o, bool one_size) {
 }
 
 // The before/after table: every held-out cell under its fold's fit of the winner.
+// A held-out cell's curves over the scored window, for the report's overlays: the recordings'
+// mean (as the RMSLE compares it) and range over the cell's members, the baseline's mean and
+// standard deviation (its cv times the mean), and the shown candidate's prediction.
+std::vector<OverlayPoint> overlay(const NameGroup& g, const std::vector<std::size_t>& members,
+                                  const calibrate::Curve& predicted,
+                                  const calibrate::Curve& recorded, const NameOptions& o) {
+  std::vector<OverlayPoint> curve;
+  for (std::size_t i = 0; i < g.simulated.size(); ++i) {
+    const double strain = o.grid.strain(i);
+    if (strain < o.window_lo - 1e-9 || strain > o.window_hi + 1e-9) continue;
+    OverlayPoint p;
+    p.strain = strain;
+    p.recorded_n = recorded.force_n[i];
+    for (const std::size_t k : members) {
+      const ReplicateCurve& r = g.replicates[k];
+      if (i >= r.force_n.size() || !r.force_n[i]) continue;
+      const double f = *r.force_n[i];
+      p.recorded_min_n = p.recorded_min_n ? std::min(*p.recorded_min_n, f) : f;
+      p.recorded_max_n = p.recorded_max_n ? std::max(*p.recorded_max_n, f) : f;
+    }
+    if (g.simulated[i]) {
+      p.before_n = g.simulated[i]->mean_n;
+      if (g.simulated[i]->cv) p.before_sd_n = *g.simulated[i]->cv * g.simulated[i]->mean_n;
+    }
+    p.after_n = predicted.force_n[i];
+    if (p.recorded_n || p.before_n || p.after_n) curve.push_back(p);
+  }
+  return curve;
+}
+
 std::vector<RmsleRow> before_after(const std::vector<NameGroup>& groups,
                                    const std::vector<Cell>& cells,
                                    const std::vector<std::vector<bool>>& held, Mechanism shown,
@@ -1042,7 +1072,8 @@ std::vector<RmsleRow> before_after(const std::vector<NameGroup>& groups,
       };
       rows.push_back({c.protocol, c.rate_mm_s, c.batch, before.rmsle_log1p, before.rmsle_relative,
                       after.rmsle_log1p, after.rmsle_relative, floor, after.points,
-                      c.mean_diameter_mm, mean(0), mean(1)});
+                      c.mean_diameter_mm, mean(0), mean(1),
+                      overlay(g, c.members, predicted, recorded, o), c.members.size()});
     }
   }
   std::sort(rows.begin(), rows.end(), [](const RmsleRow& a, const RmsleRow& b) {

@@ -190,6 +190,14 @@ struct Evidence {
   double weight = 0.0;
 };
 
+// One grid point of a held-out cell's overlay (the report's overlays.png): the recordings' mean
+// and range, the baseline's ensemble mean and standard deviation, and the shown candidate's
+// held-out prediction [N]; nullopt where a side has no value.
+struct OverlayPoint {
+  double strain = 0.0;
+  std::optional<double> recorded_n, recorded_min_n, recorded_max_n, before_n, before_sd_n, after_n;
+};
+
 // Before and after on one held-out cell (protocol x rate, and batch where the set has batches):
 // RMSLE (calibrate/objective.h) of the baseline and of the surrogate's held-out prediction
 // against the cell's mean recorded curve.
@@ -208,6 +216,10 @@ struct RmsleRow {
   // lower and the upper half of the window (0.10-0.30 and 0.30-0.50 by default). For `none`
   // it is the baseline's mismatch.
   std::optional<double> left_low, left_high;
+  // The curves behind the row over the scored window (NameOptions::window_lo-window_hi), and
+  // the number of recordings they average.
+  std::vector<OverlayPoint> curve;
+  std::size_t replicates = 0;
 };
 
 struct NameResult {

@@ -732,6 +732,9 @@ Json report_json(const LocateResult& r, const ReportContext& c, const Diagnosis*
           {"after_source", "surrogate"},
           {"after_note", kAfterNote},
           {"verification", d && !d->verification.is_null() ? d->verification : Json(kVerification)},
+          {"overlays", d && !d->overlays_figure.empty()
+                           ? Json{{"figure", d->overlays_figure}, {"data", "overlays.json"}}
+                           : Json(nullptr)},
           {"evidence", evidence},
           {"model", model},
           {"name_rule", name_rule},
@@ -842,6 +845,14 @@ void diagnosis_sections(std::ostringstream& out, const LocateResult& r, const Di
     std::string words = left_in_words(n, *l);
     words[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(words[0])));
     out << (markdown ? "\n" : "") << words << ".\n";
+  }
+  if (markdown && !d.overlays_figure.empty()) {
+    out << "\n![Held-out cells: the recordings (mean and range), the model without a mechanism "
+           "(mean ± s)"
+        << (n.mechanism == Mechanism::kNone
+                ? std::string()
+                : " and the " + to_string(n.mechanism) + " surrogate's held-out prediction")
+        << "](" << d.overlays_figure << ")\n";
   }
   out << (markdown ? "\n## Model\n\n"
                    : "\nmodel (in report.json; with --report, a verification campaign that "
@@ -1022,6 +1033,45 @@ std::string report_markdown(const LocateResult& r, const ReportContext& c, const
       << " consecutive grid points of the strain range " << r.options.window_lo << "–"
       << r.options.window_hi << " (docs/diagnose.md).\n";
   return out.str();
+}
+
+Json overlays_json(const ReportContext& context, const Diagnosis& d) {
+  const NameResult& n = d.name;
+  if (!n.possible || n.rmsle.empty()) return nullptr;
+  Json tied = Json::array();
+  for (const Mechanism m : n.tied) tied.push_back(to_string(m));
+  Json cells = Json::array();
+  for (const RmsleRow& row : n.rmsle) {
+    Json curve = Json::array();
+    for (const OverlayPoint& p : row.curve) {
+      curve.push_back({{"strain", p.strain},
+                       {"recorded_n", opt(p.recorded_n)},
+                       {"recorded_min_n", opt(p.recorded_min_n)},
+                       {"recorded_max_n", opt(p.recorded_max_n)},
+                       {"before_n", opt(p.before_n)},
+                       {"before_sd_n", opt(p.before_sd_n)},
+                       {"after_n", opt(p.after_n)}});
+    }
+    Json cell = {{"protocol", row.protocol},
+                 {"rate_mm_s", row.rate_mm_s},
+                 {"replicates", row.replicates},
+                 {"before_relative", opt(row.before_relative)},
+                 {"after_relative", opt(row.after_relative)},
+                 {"floor_relative", opt(row.floor_relative)},
+                 {"curve", curve}};
+    if (!row.batch.empty()) cell["batch"] = row.batch;
+    if (row.diameter_mm > 0.0) cell["diameter_mm"] = row.diameter_mm;
+    cells.push_back(cell);
+  }
+  return {{"campaign", context.campaign},
+          {"recordings", context.recordings},
+          {"mechanism", to_string(n.mechanism)},
+          {"tied", tied},
+          {"holdout", to_string(n.options.holdout)},
+          {"after_source", "surrogate"},
+          {"rmsle_window", {n.options.rmsle_lo, n.options.rmsle_hi}},
+          {"force_unit", "N"},
+          {"cells", cells}};
 }
 
 void write_report_file(const std::filesystem::path& dir, const std::string& name,

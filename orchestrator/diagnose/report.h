@@ -32,6 +32,9 @@ struct Diagnosis {
   // "status"} when the command wrote verification campaigns; null: not prepared (the report
   // says what would be done).
   nlohmann::json verification;
+  // The overlays figure's file name in the report folder ("overlays.png"); empty when none was
+  // drawn (no report folder, nothing held out, or --no-plot).
+  std::string overlays_figure;
 };
 
 // {"campaign", "recordings", "step": "locate" | "name", "mechanism": "none" | null | a name
@@ -43,6 +46,12 @@ struct Diagnosis {
 //  why there is none.
 nlohmann::json report_json(const LocateResult& result, const ReportContext& context,
                            const Diagnosis* diagnosis = nullptr);
+// The data of the report's overlays (overlays.json, drawn by scripts/plot_diagnosis.py): the
+// shown candidate (the named one, or none), its ties, the validation table's window and per
+// held-out cell {protocol, rate_mm_s, batch, diameter_mm, replicates, before_relative,
+// after_relative, floor_relative, curve: [{strain, recorded_n, recorded_min_n, recorded_max_n,
+// before_n, before_sd_n, after_n}]}. Null when Name held nothing out.
+nlohmann::json overlays_json(const ReportContext& context, const Diagnosis& diagnosis);
 // The plain-words verdict of a diagnosis: the first finding, then what is missing, the
 // screening fit and the held-out RMSLE before and after.
 std::string verdict_in_words(const LocateResult& result, const Diagnosis& diagnosis);

@@ -444,6 +444,47 @@ void DiagnoseCli::rate_stiffening_of_two_sizes() {
   EXPECT_NE(last.find("--campaign sim-small-verify-"), std::string::npos) << last;
   EXPECT_NE(last.find("--recordings stiffening"), std::string::npos) << last;
 
+  // The overlays: one panel per held-out cell, drawn from overlays.json into a real PNG by the
+  // shipped script; report.json and report.md point at it.
+  {
+    const std::string png = read_text(report / "overlays.png");
+    ASSERT_GT(png.size(), 1000u);
+    EXPECT_EQ(png.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
+    const Json o = Json::parse(read_text(report / "overlays.json"));
+    EXPECT_EQ(o.at("cells").size(), j.at("rmsle_after").size());
+    EXPECT_EQ(j.at("overlays"),
+              Json::parse(R"({"figure": "overlays.png", "data": "overlays.json"})"));
+    EXPECT_NE(read_text(report / "report.md").find("](overlays.png)"), std::string::npos);
+    for (const auto& f : fs::directory_iterator(report))
+      EXPECT_EQ(f.path().filename().string().find(".tmp"), std::string::npos) << f.path();
+  }
+  // A figure that cannot be drawn fails the command, naming why, after report.json and
+  // report.md are written; --no-plot writes the report without it.
+  {
+    const fs::path unplotted = dir_ / "unplotted-report";
+    const Exit bad = tetragel({"diagnose", "--campaign", "sim", "--campaign", "sim-small",
+                               "--recordings", "stiffening", "--quasi-static", "--report",
+                               unplotted.string(), "--python", "/nonexistent/python3"});
+    EXPECT_EQ(bad.code, 1) << bad.out << bad.err;
+    EXPECT_NE(bad.err.find("overlays.png was not drawn: /nonexistent/python3"), std::string::npos)
+        << bad.err;
+    EXPECT_NE(bad.err.find("give --python or --no-plot"), std::string::npos) << bad.err;
+    EXPECT_NE(bad.out.find("held-out RMSLE"), std::string::npos) << bad.out;
+    EXPECT_TRUE(fs::exists(unplotted / "report.json"));
+    EXPECT_TRUE(fs::exists(unplotted / "report.md"));
+    EXPECT_TRUE(fs::exists(unplotted / "overlays.json"));
+    EXPECT_FALSE(fs::exists(unplotted / "overlays.png"));
+    EXPECT_TRUE(Json::parse(read_text(unplotted / "report.json")).at("overlays").is_null());
+    for (const auto& f : fs::directory_iterator(unplotted))
+      EXPECT_EQ(f.path().filename().string().find(".tmp"), std::string::npos) << f.path();
+    const Exit quiet =
+        tetragel({"diagnose", "--campaign", "sim", "--campaign", "sim-small", "--recordings",
+                  "stiffening", "--quasi-static", "--report", unplotted.string(), "--no-plot"});
+    EXPECT_EQ(quiet.code, 0) << quiet.err;
+    EXPECT_FALSE(fs::exists(unplotted / "overlays.json"));
+    EXPECT_FALSE(fs::exists(unplotted / "overlays.png"));
+  }
+
   // tetragel verify: the fit on the solver, its best value in the validation campaigns of both
   // sizes, those run at every recorded rate and the recordings diagnosed against them. A tie is
   // verified one mechanism at a time (--mechanism), viscoelastic here: drainage's solver fit on

@@ -907,5 +907,110 @@ TEST(DiagnoseReport, WhatTheFitLeavesIsReadByHalvesOfTheWindow) {
       std::string::npos);
 }
 
+// The relative RMSLE of `key` against the recordings' mean over 0.10-0.50, from an overlay's
+// curve alone.
+double curve_rmsle(const nlohmann::json& curve, const char* key) {
+  double sum = 0.0;
+  std::size_t n = 0;
+  for (const nlohmann::json& p : curve) {
+    const double eps = p.at("strain").get<double>();
+    if (eps < 0.10 - 1e-9 || eps > 0.50 + 1e-9) continue;
+    if (p.at(key).is_null() || p.at("recorded_n").is_null()) continue;
+    const double r = std::log(p.at(key).get<double>() / p.at("recorded_n").get<double>());
+    sum += r * r;
+    ++n;
+  }
+  return n == 0 ? -1.0 : std::sqrt(sum / static_cast<double>(n));
+}
+
+TEST(DiagnoseReport, OverlaysCarryTheCurvesTheTableMeasures) {
+  // Compliance hidden in three batches: 18 held-out cells (six rates x three batches).
+  const std::vector<NameGroup> set =
+      make_set(hidden(Mechanism::kCompliance, 0), three_batches(), 1000 + 101 * 3);
+  Diagnosis d;
+  d.param_set_id = "p";
+  d.name = name_mechanism(set);
+  ASSERT_EQ(d.name.mechanism, Mechanism::kCompliance) << evidence_table(d.name);
+  const ReportContext context{"sim", "rec", {}};
+  const nlohmann::json o = overlays_json(context, d);
+  ASSERT_FALSE(o.is_null());
+  EXPECT_EQ(o.at("mechanism"), "compliance");
+  EXPECT_EQ(o.at("rmsle_window"), nlohmann::json::parse("[0.1, 0.5]"));
+  ASSERT_EQ(o.at("cells").size(), d.name.rmsle.size());
+  ASSERT_EQ(o.at("cells").size(), 18u);
+  for (std::size_t c = 0; c < d.name.rmsle.size(); ++c) {
+    const RmsleRow& row = d.name.rmsle[c];
+    const nlohmann::json& cell = o.at("cells")[c];
+    EXPECT_EQ(cell.at("protocol"), row.protocol);
+    EXPECT_EQ(cell.at("batch"), row.batch);
+    EXPECT_EQ(cell.at("replicates"), 3u);
+    // The scored window 0.02-0.60 by 0.005.
+    const nlohmann::json& curve = cell.at("curve");
+    ASSERT_EQ(curve.size(), 117u);
+    EXPECT_NEAR(curve.front().at("strain").get<double>(), 0.02, 1e-12);
+    EXPECT_NEAR(curve.back().at("strain").get<double>(), 0.60, 1e-12);
+    // The group and its members, to recompute the curves from the set itself.
+    const NameGroup* group = nullptr;
+    for (const NameGroup& g : set) {
+      if (std::abs(g.rate_mm_s - row.rate_mm_s) < 1e-12) group = &g;
+    }
+    ASSERT_NE(group, nullptr);
+    for (const nlohmann::json& p : curve) {
+      const std::size_t i =
+          static_cast<std::size_t>(std::lround(p.at("strain").get<double>() / 0.005));
+      double sum = 0.0, lo = 1e300, hi = -1e300;
+      std::size_t n = 0;
+      for (const ReplicateCurve& r : group->replicates) {
+        if (r.batch != row.batch) continue;
+        sum += *r.force_n[i];
+        lo = std::min(lo, *r.force_n[i]);
+        hi = std::max(hi, *r.force_n[i]);
+        ++n;
+      }
+      ASSERT_EQ(n, 3u);
+      EXPECT_NEAR(p.at("recorded_n").get<double>(), sum / 3.0, 1e-12);
+      EXPECT_DOUBLE_EQ(p.at("recorded_min_n").get<double>(), lo);
+      EXPECT_DOUBLE_EQ(p.at("recorded_max_n").get<double>(), hi);
+      EXPECT_DOUBLE_EQ(p.at("before_n").get<double>(), group->simulated[i]->mean_n);
+      EXPECT_NEAR(p.at("before_sd_n").get<double>(), 0.08 * group->simulated[i]->mean_n, 1e-15);
+      ASSERT_FALSE(p.at("after_n").is_null());
+    }
+    // The figure shows what the table measures: the RMSLE from the curves is the row's.
+    EXPECT_NEAR(curve_rmsle(curve, "before_n"), *row.before_relative, 1e-9);
+    EXPECT_NEAR(curve_rmsle(curve, "after_n"), *row.after_relative, 1e-9);
+  }
+  // report.json points at the figure only when one was drawn, and report.md shows it.
+  const LocateResult located = locate(locate_inputs(set));
+  EXPECT_TRUE(report_json(located, context, &d).at("overlays").is_null());
+  EXPECT_EQ(report_markdown(located, context, &d).find("overlays.png"), std::string::npos);
+  d.overlays_figure = "overlays.png";
+  EXPECT_EQ(report_json(located, context, &d).at("overlays"),
+            nlohmann::json::parse(R"({"figure": "overlays.png", "data": "overlays.json"})"));
+  EXPECT_NE(report_markdown(located, context, &d)
+                .find("compliance surrogate's held-out "
+                      "prediction](overlays.png)"),
+            std::string::npos);
+
+  // Nothing named: the overlays show the model against the recordings, after = before.
+  Diagnosis none = d;
+  none.name = name_mechanism(make_set(hidden(Mechanism::kNone, 0), three_batches(), 1000));
+  ASSERT_EQ(none.name.mechanism, Mechanism::kNone) << evidence_table(none.name);
+  const nlohmann::json n = overlays_json(context, none);
+  ASSERT_FALSE(n.is_null());
+  EXPECT_EQ(n.at("mechanism"), "none");
+  for (const nlohmann::json& cell : n.at("cells")) {
+    for (const nlohmann::json& p : cell.at("curve")) {
+      // exp(ln F) averaged over the replicates: equal to the last bits.
+      const double before = p.at("before_n").get<double>();
+      EXPECT_NEAR(p.at("after_n").get<double>(), before, 1e-13 * before);
+    }
+  }
+  // Nothing held out (one rate): no overlays.
+  Diagnosis one = d;
+  one.name = name_mechanism({set.front()});
+  ASSERT_FALSE(one.name.possible);
+  EXPECT_TRUE(overlays_json(context, one).is_null());
+}
+
 }  // namespace
 }  // namespace tetragel::diagnose

@@ -1,0 +1,130 @@
+#!/usr/bin/python3
+"""The overlays of a diagnosis report (issue 8 §3, Show): one panel per held-out cell
+(protocol x rate, and batch where the set has batches), from the overlays.json that
+`tetragel diagnose --report DIR` writes beside report.json.
+
+Each panel: the recordings' mean force-strain curve with the range of its replicates (grey), the
+model without a mechanism (the baseline: ensemble mean +- one standard deviation, blue) and the
+named mechanism's held-out prediction (red: fitted without this cell). The validation table's
+strain window is shaded; the title gives the cell's RMSLE (log ratio) before -> after and the
+scatter floor an exact model would still show.
+
+  /usr/bin/python3 scripts/plot_diagnosis.py --data REPORT/overlays.json --out REPORT/overlays.png
+"""
+import argparse
+import json
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+def series(curve, key):
+    xs, ys = [], []
+    for p in curve:
+        y = p.get(key)
+        if y is not None and y > 0.0:
+            xs.append(p["strain"])
+            ys.append(y)
+    return xs, ys
+
+
+def band(curve, lo_key, hi_key, mean_key=None, sd_key=None):
+    xs, lo, hi = [], [], []
+    for p in curve:
+        if mean_key:
+            m, s = p.get(mean_key), p.get(sd_key)
+            if m is None or s is None:
+                continue
+            a, b = m - s, m + s
+        else:
+            a, b = p.get(lo_key), p.get(hi_key)
+            if a is None or b is None:
+                continue
+        if b <= 0.0:
+            continue
+        xs.append(p["strain"])
+        lo.append(max(a, 1e-3 * b))
+        hi.append(b)
+    return xs, lo, hi
+
+
+def number(x, digits=3):
+    return "–" if x is None else "%.*g" % (digits, x)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--data", required=True, help="overlays.json of a diagnosis report")
+    parser.add_argument("--out", required=True, help="PNG to write")
+    args = parser.parse_args()
+    with open(args.data) as f:
+        doc = json.load(f)
+    cells = doc["cells"]
+    if not cells:
+        raise SystemExit("%s: no held-out cell to draw" % args.data)
+    rows = []
+    for c in cells:
+        key = (c["protocol"], c.get("batch") or "")
+        if key not in rows:
+            rows.append(key)
+    rates = sorted({c["rate_mm_s"] for c in cells})
+    ncols = len(rates)
+    nrows = len(rows)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(3.1 * ncols + 0.6, 2.7 * nrows + 0.9),
+                             squeeze=False, sharex=True)
+    for ax in axes.flat:
+        ax.set_visible(False)
+    shown = doc["mechanism"]
+    after_label = "%s (held out)" % shown if shown != "none" else None
+    lo, hi = doc["rmsle_window"]
+    for c in cells:
+        r = rows.index((c["protocol"], c.get("batch") or ""))
+        k = rates.index(c["rate_mm_s"])
+        ax = axes[r][k]
+        ax.set_visible(True)
+        curve = c["curve"]
+        ax.axvspan(lo, hi, color="0.93", zorder=0)
+        xs, a, b = band(curve, "recorded_min_n", "recorded_max_n")
+        if xs:
+            ax.fill_between(xs, [1e3 * v for v in a], [1e3 * v for v in b], color="0.75",
+                            alpha=0.7, lw=0, label="recordings, range (n = %d)" % c["replicates"])
+        xs, a, b = band(curve, None, None, "before_n", "before_sd_n")
+        if xs:
+            ax.fill_between(xs, [1e3 * v for v in a], [1e3 * v for v in b], color="tab:blue",
+                            alpha=0.15, lw=0, label="model ± s")
+        xs, ys = series(curve, "recorded_n")
+        ax.plot(xs, [1e3 * v for v in ys], "-", color="black", lw=1.6, label="recordings, mean")
+        xs, ys = series(curve, "before_n")
+        ax.plot(xs, [1e3 * v for v in ys], "--", color="tab:blue", lw=1.3,
+                label="model, no mechanism")
+        if after_label:
+            xs, ys = series(curve, "after_n")
+            ax.plot(xs, [1e3 * v for v in ys], "-", color="tab:red", lw=1.3, label=after_label)
+        ax.set_yscale("log")
+        title = "%s %g mm/s" % (c["protocol"], c["rate_mm_s"])
+        if c.get("batch"):
+            title += ", %s" % c["batch"]
+        title += "\nRMSLE %s → %s (floor %s)" % (number(c.get("before_relative")),
+                                                 number(c.get("after_relative")),
+                                                 number(c.get("floor_relative")))
+        ax.set_title(title, fontsize=8.5)
+        ax.tick_params(labelsize=7.5)
+        if k == 0:
+            ax.set_ylabel("force [mN]", fontsize=8.5)
+        if r == nrows - 1:
+            ax.set_xlabel("strain", fontsize=8.5)
+    first = next(ax for ax in axes.flat if ax.get_visible())
+    handles, labels = first.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=min(5, len(labels)), fontsize=8,
+               frameon=False)
+    named = doc["mechanism"] + ("" if not doc.get("tied") else " (tied: %s)" % ", ".join(doc["tied"]))
+    fig.suptitle("%s against %s: %s; held-out RMSLE over ε %g–%g (shaded)" %
+                 (doc["campaign"], doc["recordings"], named, lo, hi), fontsize=9.5)
+    fig.tight_layout(rect=(0, 0.06 if nrows > 1 else 0.1, 1, 0.95))
+    fig.savefig(args.out, dpi=110)
+
+
+if __name__ == "__main__":
+    main()
