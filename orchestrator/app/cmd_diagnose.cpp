@@ -241,6 +241,9 @@ nlohmann::json calibration_campaign(const diagnose::ModelSetting& m,
         {"seed", 1}}}};
   if (member->log_scale) c["calibration"]["log_scale"] = nlohmann::json::array({member->name});
   if (def.contains("failure_policy")) c["failure_policy"] = def.at("failure_policy");
+  // A model over bead sizes is fitted over the same sizes.
+  if (def.contains("diameter_ratio_distribution"))
+    c["diameter_ratio_distribution"] = def.at("diameter_ratio_distribution");
   // The Biot fluid's explicit update is stable below a diffusion number ∝ k x time_scale x dt
   // (docs/mechanisms.md §2): at the slowest training rate the upper part of a permeability range
   // can exceed it. Two halvings of the protocol's step cover 4 x beyond it; the jobs that stay
@@ -262,6 +265,52 @@ nlohmann::json calibration_campaign(const diagnose::ModelSetting& m,
 // every rate of the recording set, written to the report folder (checked by the campaign loader
 // first). Running them puts the new parameter set in the database; `diagnose` with them as the
 // model campaigns then compares the solver's "after" with the recordings, size by size.
+// Size scatter's verification: the model's bead drawn from the recordings' diameter
+// distribution (the campaign's diameter_ratio_distribution), mapped onto the model's
+// diameter_ratio by the model bead's measured size. Null with `why` when the model cannot.
+nlohmann::json diameter_distribution_for(const diagnose::ModelSetting& m,
+                                         const store::CampaignInfo& model, std::size_t models,
+                                         const FitContext& fit, std::string& why) {
+  const nlohmann::json& run = model.record.definition.at("run");
+  if (models > 1) {
+    why =
+        "the model has several bead sizes (one campaign each): the recordings' diameters are "
+        "not one distribution";
+    return nullptr;
+  }
+  if (run.value("preset", std::string()) != "small") {
+    why = "the model's preset " + run.value("preset", nlohmann::json()).dump() +
+          " has no bead-size setting (run.diameter_ratio is the small preset's)";
+    return nullptr;
+  }
+  const auto size = fit.bead_size_mm.find(model.id);
+  const double mean_mm = m.settings.value("diameter_mean_mm", 0.0);
+  const double sd_mm = m.settings.value("diameter_sd_mm", 0.0);
+  if (size == fit.bead_size_mm.end() || !(size->second > 0.0) || !(mean_mm > 0.0) ||
+      !(sd_mm > 0.0)) {
+    why = "the model bead's size or the recordings' diameter mean and sd are not known";
+    return nullptr;
+  }
+  // The ratio per millimetre of the model's bead: its diameter_ratio over its measured size.
+  const nlohmann::json& def = model.record.definition;
+  const double ratio = def.contains("diameter_ratio_distribution")
+                           ? def.at("diameter_ratio_distribution").at("mean").get<double>()
+                           : run.value("diameter_ratio", 0.5);
+  const double per_mm = ratio / size->second;
+  const auto round4 = [](double x) { return std::round(x * 1e4) / 1e4; };
+  const double mean = round4(mean_mm * per_mm), sd = round4(sd_mm * per_mm);
+  // At lambda = 2 the small preset needs a ratio of 0.51 or more (schemas/run.schema.json).
+  const double floor = run.value("lambda", 1.0) >= 2.0 ? 0.51 : 0.01;
+  const double lo = round4(std::max(mean - 3.0 * sd, floor));
+  const double hi = round4(std::min(mean + 3.0 * sd, 1.0));
+  if (!(lo < mean && mean < hi) || !(sd > 0.0)) {
+    why = "the recordings' diameters (mean " + std::to_string(mean_mm) + " mm) map to a ratio of " +
+          std::to_string(mean) + ", outside what the small preset runs";
+    return nullptr;
+  }
+  return {{"mean", mean}, {"sd", sd}, {"min", lo}, {"max", hi}};
+}
+
 nlohmann::json prepare_verification(const diagnose::Diagnosis& d,
                                     const std::vector<const store::CampaignInfo*>& models,
                                     const DiagnoseArgs& args, const Context& context,
@@ -271,31 +320,35 @@ nlohmann::json prepare_verification(const diagnose::Diagnosis& d,
   nlohmann::json campaigns = nlohmann::json::array(), commands = nlohmann::json::array();
   nlohmann::json calibrations = nlohmann::json::array();
   for (const diagnose::ModelSetting& m : d.model) {
-    if (m.run_fragment.is_null()) continue;
+    // Size scatter is an ensemble over the recordings' diameters, with nothing to fit.
+    const bool ensemble = m.mechanism == diagnose::Mechanism::kSizeScatter;
+    if (m.run_fragment.is_null() && !ensemble) continue;
     const std::string mechanism = diagnose::to_string(m.mechanism);
     // The solver fit first: its best value replaces the surrogate's in the verification
     // campaigns (tetragel verify, cmd_verify.cpp).
     const std::string file_name = "calibrate-" + mechanism + ".json";
     const std::filesystem::path file = std::filesystem::path(args.report) / file_name;
-    try {
-      if (const nlohmann::json c = calibration_campaign(m, *models.front(), args, fit);
-          !c.is_null()) {
-        campaign::load_campaign(json::parse_document(c.dump(2), file.string()), args.report);
-        diagnose::write_report_file(args.report, file_name, c.dump(2) + "\n");
-        calibrations.push_back(
-            {{"mechanism", mechanism},
-             {"model", models.front()->record.name},
-             {"file", file.string()},
-             {"name", c.at("name")},
-             {"parameter", c["calibration"]["parameters"].begin().key()},
-             {"rate_mm_s", c["run"]["protocol"]["rate_mm_s"]},
-             {"rates_mm_s", c["calibration"]["target"].contains("rates_mm_s")
-                                ? c["calibration"]["target"]["rates_mm_s"]
-                                : nlohmann::json::array({c["run"]["protocol"]["rate_mm_s"]})}});
-        commands.push_back("tetragel run " + file.string() + " --db " + context.database);
+    if (!ensemble) {
+      try {
+        if (const nlohmann::json c = calibration_campaign(m, *models.front(), args, fit);
+            !c.is_null()) {
+          campaign::load_campaign(json::parse_document(c.dump(2), file.string()), args.report);
+          diagnose::write_report_file(args.report, file_name, c.dump(2) + "\n");
+          calibrations.push_back(
+              {{"mechanism", mechanism},
+               {"model", models.front()->record.name},
+               {"file", file.string()},
+               {"name", c.at("name")},
+               {"parameter", c["calibration"]["parameters"].begin().key()},
+               {"rate_mm_s", c["run"]["protocol"]["rate_mm_s"]},
+               {"rates_mm_s", c["calibration"]["target"].contains("rates_mm_s")
+                                  ? c["calibration"]["target"]["rates_mm_s"]
+                                  : nlohmann::json::array({c["run"]["protocol"]["rate_mm_s"]})}});
+          commands.push_back("tetragel run " + file.string() + " --db " + context.database);
+        }
+      } catch (const campaign::CampaignError& e) {
+        calibrations.push_back({{"mechanism", mechanism}, {"error", e.what()}});
       }
-    } catch (const campaign::CampaignError& e) {
-      calibrations.push_back({{"mechanism", mechanism}, {"error", e.what()}});
     }
     std::string rediagnose;
     for (const store::CampaignInfo* info : models) {
@@ -305,7 +358,18 @@ nlohmann::json prepare_verification(const diagnose::Diagnosis& d,
       if (name.size() > 100) name.resize(100);
       nlohmann::json run = model.at("run");
       if (run.contains("protocol")) run["protocol"].erase("rate_mm_s");
-      run.merge_patch(m.run_fragment);
+      nlohmann::json sizes;
+      if (ensemble) {
+        std::string why;
+        sizes = diameter_distribution_for(m, *info, models.size(), fit, why);
+        if (sizes.is_null()) {
+          campaigns.push_back(
+              {{"mechanism", mechanism}, {"model", info->record.name}, {"error", why}});
+          continue;
+        }
+        run.erase("diameter_ratio");
+      }
+      if (!m.run_fragment.is_null()) run.merge_patch(m.run_fragment);
       if (const auto scale = m.settings.find("cohesion_scale"); scale != m.settings.end()) {
         for (const char* h : {"h11", "h22", "h12"}) {
           auto& cohesion = run["overrides"]["cohesion"];
@@ -322,6 +386,18 @@ nlohmann::json prepare_verification(const diagnose::Diagnosis& d,
                               "model.settings), at every monotonic rate of the set"},
           {"run", run},
           {"validation", {{"recordings", args.recordings}}}};
+      if (ensemble) {
+        v["description"] =
+            "tetragel diagnose: the solver verification of size_scatter named "
+            "against recording set '" +
+            args.recordings + "': campaign '" + info->record.name +
+            "''s run over the recordings' bead diameters (diameter_ratio_"
+            "distribution: their mean and sd mapped by the model bead's size), at "
+            "every monotonic rate of the set";
+        v["diameter_ratio_distribution"] = sizes;
+      } else if (model.contains("diameter_ratio_distribution")) {
+        v["diameter_ratio_distribution"] = model.at("diameter_ratio_distribution");
+      }
       if (model.contains("seeds")) v["seeds"] = model.at("seeds");
       if (model.contains("failure_policy")) v["failure_policy"] = model.at("failure_policy");
       // The model was compared as quasi-static at its one rate: run the mechanism at that speed,

@@ -1,6 +1,7 @@
 #include "orchestrator/campaign/campaign.h"
 
 #include <algorithm>
+#include <boost/math/distributions/normal.hpp>
 #include <cmath>
 #include <limits>
 #include <utility>
@@ -102,6 +103,17 @@ void check_run_configs(const Campaign& c, const json::Document& document) {
       }
       configs.push_back(run_with_point(at_bound, values));
     }
+  }
+  // Under a diameter distribution the extreme sizes it can draw.
+  if (c.diameter_ratios) {
+    std::vector<Json> sized;
+    for (const Json& run_config : configs) {
+      for (const double ratio : {c.diameter_ratios->min, c.diameter_ratios->max}) {
+        sized.push_back(run_config);
+        sized.back()["diameter_ratio"] = ratio;
+      }
+    }
+    configs = std::move(sized);
   }
   for (const Json& run_config : configs) {
     for (json::SchemaError& e : run_schema().validate(run_config)) {
@@ -212,6 +224,32 @@ Campaign load_campaign(const json::Document& document,
   if (resolved.at("seeds").value("distinct_per_rate", false)) {
     const auto [lo, hi] = std::minmax_element(c.seeds.begin(), c.seeds.end());
     c.seed_stride = *hi - *lo + 1;
+  }
+  if (const auto d = resolved.find("diameter_ratio_distribution"); d != resolved.end()) {
+    const std::string pointer = "/diameter_ratio_distribution";
+    if (c.run.value("preset", std::string()) != "small") {
+      fail(c.source, {pointer, "preset",
+                      "a distribution of bead diameters needs run.preset \"small\", the preset "
+                      "whose bead size is run.diameter_ratio (this run has preset " +
+                          c.run.value("preset", Json()).dump() + ")"});
+    }
+    if (c.run.contains("diameter_ratio")) {
+      fail(c.source, {"/run/diameter_ratio", "diameter_ratio_distribution",
+                      "give either run.diameter_ratio or diameter_ratio_distribution (which "
+                      "sets every realisation's), not both"});
+    }
+    DiameterDistribution dist;
+    dist.mean = d->at("mean").get<double>();
+    dist.sd = d->at("sd").get<double>();
+    dist.min = d->value("min", std::max(0.01, dist.mean - 3.0 * dist.sd));
+    dist.max = d->value("max", std::min(1.0, dist.mean + 3.0 * dist.sd));
+    if (!(dist.min < dist.mean && dist.mean < dist.max)) {
+      fail(c.source, {pointer, "bounds",
+                      "the mean " + json::canonical_dump(Json(dist.mean)) +
+                          " must lie strictly between min " + json::canonical_dump(Json(dist.min)) +
+                          " and max " + json::canonical_dump(Json(dist.max))});
+    }
+    c.diameter_ratios = dist;
   }
   if (const auto v = resolved.find("simulated_rate_mm_s"); v != resolved.end()) {
     c.simulated_rate_mm_s = v->get<double>();
@@ -440,6 +478,29 @@ nlohmann::json run_config_at(const Campaign& campaign, double rate) {
   return run_config;
 }
 
+double diameter_ratio_for_seed(const DiameterDistribution& d, std::uint64_t seed) {
+  // splitmix64 of the seed: a fixed, well-mixed 64-bit value, so that neighbouring seeds get
+  // unrelated sizes; its top 53 bits give u in (0, 1).
+  std::uint64_t z = seed + 0x9e3779b97f4a7c15ULL;
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  z ^= z >> 31;
+  const double u = (static_cast<double>(z >> 11) + 0.5) * 0x1.0p-53;
+  const boost::math::normal normal;
+  const double lo = boost::math::cdf(normal, (d.min - d.mean) / d.sd);
+  const double hi = boost::math::cdf(normal, (d.max - d.mean) / d.sd);
+  const double ratio = d.mean + d.sd * boost::math::quantile(normal, lo + u * (hi - lo));
+  return std::clamp(std::round(ratio * 1e6) / 1e6, d.min, d.max);
+}
+
+nlohmann::json run_config_for_seed(const Campaign& campaign, const nlohmann::json& run_config,
+                                   std::uint64_t seed) {
+  if (!campaign.diameter_ratios) return run_config;
+  Json sized = run_config;
+  sized["diameter_ratio"] = diameter_ratio_for_seed(*campaign.diameter_ratios, seed);
+  return sized;
+}
+
 std::vector<std::uint64_t> seeds_at(const Campaign& campaign, std::size_t rate_index) {
   std::vector<std::uint64_t> seeds = campaign.seeds;
   for (std::uint64_t& seed : seeds) seed += rate_index * campaign.seed_stride;
@@ -462,9 +523,9 @@ std::vector<JobSpec> expand(const Campaign& campaign, const ExpandOptions& optio
     const Json run_config = run_config_at(campaign, rate);
     for (const std::uint64_t seed : seeds_at(campaign, r)) {
       JobSpec job;
-      job.job_id = job_id(run_config, seed, campaign.inputs, version);
+      job.run_config = run_config_for_seed(campaign, run_config, seed);
+      job.job_id = job_id(job.run_config, seed, campaign.inputs, version);
       job.campaign = campaign.name;
-      job.run_config = run_config;
       job.seed = seed;
       job.rate_mm_s = rate;
       job.protocol = protocol;

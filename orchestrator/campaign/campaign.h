@@ -27,6 +27,7 @@
 #include <filesystem>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -69,6 +70,19 @@ struct InputFile {
   std::string sha256;
 };
 
+// diameter_ratio_distribution: an ensemble over bead sizes. Each realisation's
+// run.diameter_ratio is a normal of this mean and sd truncated to [min, max], drawn as a fixed
+// function of its seed (diameter_ratio_for_seed).
+struct DiameterDistribution {
+  double mean = 0.0, sd = 0.0, min = 0.0, max = 0.0;
+};
+
+// The diameter ratio of the realisation with this seed: mean + sd Phi^-1(p), with p uniform on
+// [Phi((min - mean) / sd), Phi((max - mean) / sd)] from a hash of the seed (splitmix64), rounded
+// to 1e-6 so that the job's config, and with it its id, does not depend on the last bits of the
+// quantile function.
+double diameter_ratio_for_seed(const DiameterDistribution& distribution, std::uint64_t seed);
+
 struct Campaign {
   std::string source;  // the file it came from (or the name given for in-memory text)
   std::string name;
@@ -79,6 +93,8 @@ struct Campaign {
   // seeds.distinct_per_rate: the i-th rate takes seeds + i * seed_stride (0: every rate the
   // same seeds).
   std::uint64_t seed_stride = 0;
+  // diameter_ratio_distribution, when given: every job's run.diameter_ratio comes from it.
+  std::optional<DiameterDistribution> diameter_ratios;
   // Rate-time similarity: the walls move at this speed [mm/s] and each rate's run gets
   // time_scale = simulated_rate_mm_s / rate (0: off, every run at its own rate).
   double simulated_rate_mm_s = 0.0;
@@ -135,6 +151,11 @@ struct ExpandOptions {
 nlohmann::json run_config_at(const Campaign& campaign, double rate);
 // The seeds of the rate at `rate_index` (seeds.distinct_per_rate shifts them per rate).
 std::vector<std::uint64_t> seeds_at(const Campaign& campaign, std::size_t rate_index);
+
+// The run config of the job with this seed: `run_config` with, under a diameter distribution,
+// the seed's diameter_ratio.
+nlohmann::json run_config_for_seed(const Campaign& campaign, const nlohmann::json& run_config,
+                                   std::uint64_t seed);
 
 // All jobs of a campaign, rate by rate (in the campaign's order) and seed by seed within a rate.
 // Deterministic: the same campaign gives the same jobs in the same order. A calibration has no

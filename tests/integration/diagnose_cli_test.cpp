@@ -94,33 +94,41 @@ class DiagnoseCli : public ::testing::Test {
     return test::write_truth_curve(dir_, result, dir_ / csv, scale);
   }
 
-  // Recordings of the curve in `truth`.csv at `rates` (5 replicates) in the folder `set`.
+  // Recordings of the curve in `truth`.csv at `rates` (5 replicates) in the folder `set`;
+  // `extra` holds option-value pairs, which replace the defaults below where they name one.
   static Exit synth(const std::string& set, const std::string& truth, const std::string& height,
                     const std::vector<std::string>& rates,
                     const std::vector<std::string>& extra = {}) {
-    std::vector<std::string> argv = {(kBin / "tetragel").string(),
-                                     "synth",
-                                     "--out",
-                                     (dir_ / set).string(),
-                                     "--truth",
-                                     "csv",
-                                     "--truth-file",
-                                     (dir_ / (truth + ".csv")).string(),
-                                     "--truth-diameter",
-                                     height,
-                                     "--diameter",
-                                     height,
-                                     "--diameter-sd",
-                                     "0",
-                                     "--rates"};
+    std::vector<std::pair<std::string, std::string>> options = {
+        {"--out", (dir_ / set).string()},
+        {"--truth", "csv"},
+        {"--truth-file", (dir_ / (truth + ".csv")).string()},
+        {"--truth-diameter", height},
+        {"--diameter", height},
+        {"--diameter-sd", "0"},
+        {"--replicates", "5"},
+        {"--cv", "0.05"},
+        {"--max-strain", "0.5"},
+        {"--seed", "7"},
+        // As in calibration_test: 100 mm/s needs a fast sample rate, the small bead's mN
+        // forces a finer load cell than the paper's.
+        {"--sample-rate", "50000"},
+        {"--start-height", "1.4"},
+        {"--force-resolution", "0.0001"},
+        {"--force-offset-sd", "0.0002"},
+        {"--force-noise", "0.00003"}};
+    for (std::size_t i = 0; i + 1 < extra.size(); i += 2) {
+      const auto given = std::find_if(options.begin(), options.end(),
+                                      [&](const auto& o) { return o.first == extra[i]; });
+      if (given != options.end()) {
+        given->second = extra[i + 1];
+      } else {
+        options.emplace_back(extra[i], extra[i + 1]);
+      }
+    }
+    std::vector<std::string> argv = {(kBin / "tetragel").string(), "synth", "--rates"};
     argv.insert(argv.end(), rates.begin(), rates.end());
-    argv.insert(argv.end(),
-                {"--replicates", "5", "--cv", "0.05", "--max-strain", "0.5", "--seed", "7",
-                 // As in calibration_test: 100 mm/s needs a fast sample rate, the
-                 // small bead's mN forces a finer load cell than the paper's.
-                 "--sample-rate", "50000", "--start-height", "1.4", "--force-resolution", "0.0001",
-                 "--force-offset-sd", "0.0002", "--force-noise", "0.00003"});
-    argv.insert(argv.end(), extra.begin(), extra.end());
+    for (const auto& [option, value] : options) argv.insert(argv.end(), {option, value});
     return run(argv);
   }
 
@@ -574,6 +582,97 @@ void DiagnoseCli::rate_stiffening_of_two_sizes() {
     ASSERT_EQ(s.code, 0) << s.err;
     EXPECT_NE(s.out.find(p.at("param_set_id").get<std::string>()), std::string::npos) << s.out;
   }
+}
+
+TEST_F(DiagnoseCli, SizeScatterIsVerifiedByAnEnsembleOverTheRecordedDiameters) {
+  // A model of two beads (the scatter test needs n_sim >= 2), and recordings of the first
+  // bead's curve at three rates on beads whose diameters scatter by 0.2 mm (F ~ d^2, the
+  // instrument simulator's similarity).
+  std::ofstream(dir_ / "pair.json") << R"({"name": "sim-pair", "kind": "ensemble",
+  "run": {"preset": "small", "lambda": 2, "diameter_ratio": 0.6,
+          "protocol": {"kind": "monotonic", "rate_mm_s": 100, "max_strain": 0.5}},
+  "seeds": {"count": 2, "first": 1}})";
+  Exit e = tetragel({"run", (dir_ / "pair.json").string(), "--workers", "2", "--quiet"});
+  ASSERT_EQ(e.code, 0) << e.out << e.err;
+  e = synth("scattered", "same", height_, {"25", "50", "100"},
+            {"--diameter-sd", "0.2", "--cv", "0.4", "--start-height", "2.4", "--replicates", "8",
+             "--seed", "11"});
+  ASSERT_EQ(e.code, 0) << e.out << e.err;
+  e = tetragel({"recordings", "import", (dir_ / "scattered").string(), "--name", "scattered"});
+  ASSERT_EQ(e.code, 0) << e.out << e.err;
+  const fs::path report = dir_ / "scattered-report";
+  e = tetragel({"diagnose", "--campaign", "sim-pair", "--recordings", "scattered", "--quasi-static",
+                "--format", "json", "--report", report.string()});
+  ASSERT_EQ(e.code, 0) << e.out << e.err;
+  const Json j = Json::parse(e.out);
+  ASSERT_EQ(j.at("mechanism"), "size_scatter") << j.at("verdict") << j.at("evidence").dump();
+  // The verification: no solver fit (nothing to fit), one validation campaign whose beads are
+  // drawn from the recordings' diameters, mapped onto the model's diameter_ratio by the model
+  // bead's size.
+  EXPECT_FALSE(fs::exists(report / "calibrate-size_scatter.json"));
+  const Json& verification = j.at("verification");
+  EXPECT_TRUE(verification.at("calibrations").empty()) << verification.dump();
+  ASSERT_EQ(verification.at("campaigns").size(), 1u) << verification.dump();
+  ASSERT_TRUE(verification.at("campaigns").at(0).contains("file")) << verification.dump();
+  const Json v = Json::parse(read_text(report / "verify-size_scatter.json"));
+  EXPECT_EQ(v.at("kind"), "validation");
+  EXPECT_FALSE(v.at("run").contains("diameter_ratio")) << v.dump();
+  const Json& sizes = v.at("diameter_ratio_distribution");
+  double mean_mm = 0.0, sd_mm = 0.0;
+  for (const Json& s : j.at("model").at("settings")) {
+    if (s.at("mechanism") != "size_scatter") continue;
+    mean_mm = s.at("settings").at("diameter_mean_mm").get<double>();
+    sd_mm = s.at("settings").at("diameter_sd_mm").get<double>();
+  }
+  ASSERT_GT(sd_mm, 0.1);
+  // The model bead is 0.6 of the preset's size at its measured height; the recordings were
+  // drawn around that height: a mean ratio near 0.6 and an sd of 0.6 x sd / height.
+  const double height = std::stod(height_);
+  EXPECT_NEAR(sizes.at("mean").get<double>(), 0.6 * mean_mm / height, 1e-3) << sizes.dump();
+  EXPECT_NEAR(sizes.at("sd").get<double>(), 0.6 * sd_mm / height, 1e-3) << sizes.dump();
+  EXPECT_GE(sizes.at("min").get<double>(), 0.51);  // the preset's limit at lambda = 2
+  EXPECT_LE(sizes.at("max").get<double>(), 1.0);
+  // It is a valid campaign: submitted, every job a bead of its own drawn size.
+  e = tetragel({"submit", (report / "verify-size_scatter.json").string(), "--format", "json"});
+  ASSERT_EQ(e.code, 0) << e.out << e.err;
+  const std::string commands = verification.at("commands").dump();
+  EXPECT_NE(commands.find("verify-size_scatter.json"), std::string::npos) << commands;
+  EXPECT_NE(commands.find("verified-size_scatter"), std::string::npos) << commands;
+  // tetragel verify runs it (nothing to fit) and diagnoses the recordings against it. The
+  // ensemble widens the model's scatter; each recording still differs by its own diameter from
+  // the ensemble's mean curve, so size scatter is what is still found, and the cell means'
+  // RMSLE is no measure of it (two beads of random sizes per rate: a noisier mean).
+  const Exit verified = tetragel({"verify", report.string(), "--workers", "2", "--format", "json"});
+  ASSERT_EQ(verified.code, 0) << verified.out << verified.err;
+  const Json out = Json::parse(verified.out);
+  EXPECT_TRUE(out.at("failed").empty()) << out.dump();
+  EXPECT_TRUE(out.at("failed_runs").empty()) << out.dump();
+  ASSERT_EQ(out.at("verified").size(), 1u) << out.dump();
+  const Json& run = out.at("verified").at(0);
+  EXPECT_EQ(run.at("mechanism"), "size_scatter");
+  EXPECT_FALSE(run.at("calibrated").get<bool>());
+  EXPECT_EQ(run.at("rows").size(), 3u);
+  EXPECT_EQ(run.at("mechanism_left"), "size_scatter") << run.dump();
+  // Its beads: every realisation at the size its seed drew, within the distribution's bounds.
+  e = tetragel(
+      {"query", "jobs", "--campaign", v.at("name").get<std::string>(), "--format", "json"});
+  ASSERT_EQ(e.code, 0) << e.err;
+  const Json jobs = Json::parse(e.out);
+  std::vector<std::string> argv = {"/usr/bin/python3", "-c",
+                                   "import h5py, json, sys\n"
+                                   "print(json.dumps([json.loads(h5py.File(p, 'r').attrs['config'])"
+                                   "['diameter_ratio'] for p in sys.argv[1:]]))"};
+  for (const Json& job : jobs.at("rows")) argv.push_back(job.at("result_path").get<std::string>());
+  const Exit ratios = DiagnoseCli::run(argv);
+  ASSERT_EQ(ratios.code, 0) << ratios.err;
+  const std::vector<double> drawn = Json::parse(ratios.out).get<std::vector<double>>();
+  ASSERT_EQ(drawn.size(), 6u);  // 2 seeds x 3 rates
+  for (const double r : drawn) {
+    EXPECT_GE(r, sizes.at("min").get<double>());
+    EXPECT_LE(r, sizes.at("max").get<double>());
+  }
+  EXPECT_LT(*std::min_element(drawn.begin(), drawn.end()),
+            *std::max_element(drawn.begin(), drawn.end()));
 }
 
 TEST_F(DiagnoseCli, UnknownRecordingSetIsAUsageError) {

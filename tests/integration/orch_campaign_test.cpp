@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -267,6 +268,66 @@ TEST_F(CampaignCli, ABeadEnsembleAggregatesToTheStatisticsOfItsFiles) {
   e = tetragel({"run", campaign.string(), "--workers", "2"});
   EXPECT_EQ(e.code, 0) << e.err;
   EXPECT_NE(e.out.find("all 2 jobs are done; nothing to run"), std::string::npos) << e.out;
+}
+
+// An ensemble over bead sizes (diameter_ratio_distribution): real solver processes, each bead
+// prepared at its seed's diameter, and one parameter set aggregating them all.
+TEST_F(CampaignCli, ADiameterDistributionRunsEveryBeadAtItsOwnSize) {
+  const fs::path campaign = write("sizes.json", R"({
+    "name": "sizes", "kind": "ensemble",
+    "run": {"preset": "small", "lambda": 2,
+            "protocol": {"kind": "monotonic", "rate_mm_s": 200, "max_strain": 0.12}},
+    "diameter_ratio_distribution": {"mean": 0.66, "sd": 0.06, "min": 0.56, "max": 0.76},
+    "seeds": {"count": 3}})");
+  Exit e = tetragel({"run", campaign.string(), "--workers", "2", "--quiet"});
+  ASSERT_EQ(e.code, 0) << e.out << e.err;
+  e = tetragel({"query", "jobs", "--campaign", "sizes", "--format", "json"});
+  ASSERT_EQ(e.code, 0) << e.err;
+  const Json jobs = Json::parse(e.out).at("rows");
+  ASSERT_EQ(jobs.size(), 3u);
+  // Each result's own config and its bead: the ratio the campaign drew for its seed, and an
+  // initial height that follows it.
+  std::vector<std::string> argv = {"/usr/bin/python3", "-c", R"(
+import h5py, json, sys
+out = []
+for path in sys.argv[1:]:
+    with h5py.File(path, "r") as f:
+        out.append({"seed": int(f.attrs["seed"]),
+                    "ratio": json.loads(f.attrs["config"])["diameter_ratio"],
+                    "height_m": json.loads(f.attrs["derived"])["initial_height"]})
+print(json.dumps(out))
+)"};
+  for (const Json& j : jobs) {
+    ASSERT_EQ(j.at("state"), "done") << j.dump();
+    argv.push_back(j.at("result_path").get<std::string>());
+  }
+  const Exit py = run(argv);
+  ASSERT_EQ(py.code, 0) << py.err;
+  const Json beads = Json::parse(py.out);
+  std::vector<std::pair<double, double>> by_ratio;
+  for (const Json& b : beads) {
+    const double ratio = b.at("ratio").get<double>();
+    EXPECT_GE(ratio, 0.56);
+    EXPECT_LE(ratio, 0.76);
+    // The bead between the plates is the preset's 2.22 mm times the ratio, within the packing's
+    // few per cent (its surface is spheres).
+    EXPECT_NEAR(b.at("height_m").get<double>() / (2.22e-3 * ratio), 1.0, 0.08) << b.dump();
+    by_ratio.emplace_back(ratio, b.at("height_m").get<double>());
+  }
+  std::sort(by_ratio.begin(), by_ratio.end());
+  EXPECT_LT(by_ratio.front().first, by_ratio.back().first) << py.out;
+  EXPECT_LT(by_ratio.front().second, by_ratio.back().second) << py.out;
+  // One parameter set: one group, of all three beads.
+  e = tetragel({"query", "table4", "--campaign", "sizes", "--format", "json"});
+  ASSERT_EQ(e.code, 0) << e.err;
+  bool height = false;
+  const Json table4 = Json::parse(e.out);  // named: the loop refers into it
+  for (const Json& row : table4.at("rows")) {
+    if (row.at("quantity") != "initial_height_m") continue;
+    height = true;
+    EXPECT_EQ(row.at("n"), 3) << row.dump();
+  }
+  EXPECT_TRUE(height) << e.out;
 }
 
 }  // namespace

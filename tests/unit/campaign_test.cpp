@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -729,6 +730,99 @@ TEST(Seeds, DistinctPerRateGivesEveryRateBeadsOfItsOwn) {
       "run": {"preset": "small", "protocol": {"kind": "monotonic"}}})");
   ASSERT_EQ(e.errors().size(), 1u);
   EXPECT_EQ(e.errors()[0].pointer, "/seeds/distinct_per_rate");
+}
+
+TEST(Seeds, ADiameterDistributionGivesEverySeedItsOwnBeadSize) {
+  const std::string head = R"({"name": "d", "kind": "rate_sweep", "rates_mm_s": [1, 2],
+      "run": {"preset": "small", "protocol": {"kind": "monotonic"}},)";
+  const std::string dist =
+      R"("diameter_ratio_distribution": {"mean": 0.65, "sd": 0.05, "min": 0.55, "max": 0.8})";
+  constexpr std::size_t kSeeds = 2000;
+  const Campaign c = from_text(head + dist + R"(, "seeds": {"count": 2000}})");
+  ASSERT_TRUE(c.diameter_ratios);
+  const std::vector<JobSpec> jobs = expand(c);
+  ASSERT_EQ(jobs.size(), 2 * kSeeds);
+  std::set<std::string> ids, sets;
+  double sum = 0.0, sum2 = 0.0;
+  for (std::size_t i = 0; i < jobs.size(); ++i) {
+    const JobSpec& job = jobs[i];
+    const double ratio = job.run_config.at("diameter_ratio").get<double>();
+    ASSERT_GE(ratio, 0.55);
+    ASSERT_LE(ratio, 0.8);
+    EXPECT_EQ(ratio, diameter_ratio_for_seed(*c.diameter_ratios, job.seed));
+    // Rounded to 1e-6 (the config, and the job id, carry no platform's last bits).
+    EXPECT_NEAR(ratio * 1e6, std::round(ratio * 1e6), 1e-6);
+    EXPECT_EQ(job.job_id, job_id(job.run_config, job.seed, {}, kSolverVersion));
+    ids.insert(job.job_id);
+    sets.insert(job.param_set_id);
+    if (i < kSeeds) {
+      sum += ratio;
+      sum2 += ratio * ratio;
+    } else {
+      // Without distinct_per_rate the second rate has the same seeds, so the same beads.
+      EXPECT_EQ(ratio, jobs[i - kSeeds].run_config.at("diameter_ratio").get<double>());
+    }
+  }
+  EXPECT_EQ(ids.size(), jobs.size());
+  // One model: the size is the bead's.
+  EXPECT_EQ(sets.size(), 1u);
+  // The truncated normal's moments (alpha = -2, beta = 3 standard deviations): mean
+  // mu + sigma (phi(a) - phi(b)) / Z, variance sigma^2 (1 + (a phi(a) - b phi(b)) / Z -
+  // ((phi(a) - phi(b)) / Z)^2). Tolerances: four standard errors of 2000 draws.
+  const auto phi = [](double x) { return std::exp(-0.5 * x * x) / std::sqrt(2.0 * M_PI); };
+  const auto cdf = [](double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); };
+  const double a = -2.0, b = 3.0, z = cdf(b) - cdf(a);
+  const double shift = (phi(a) - phi(b)) / z;
+  const double mean = 0.65 + 0.05 * shift;
+  const double sd = 0.05 * std::sqrt(1.0 + (a * phi(a) - b * phi(b)) / z - shift * shift);
+  const double n = static_cast<double>(kSeeds);
+  const double sample_mean = sum / n;
+  const double sample_sd = std::sqrt((sum2 - n * sample_mean * sample_mean) / (n - 1.0));
+  EXPECT_NEAR(sample_mean, mean, 4.0 * sd / std::sqrt(n));
+  EXPECT_NEAR(sample_sd, sd, 4.0 * sd / std::sqrt(2.0 * n));
+  // Neighbouring seeds get unrelated sizes: the lag-one correlation is within noise.
+  double lag = 0.0;
+  for (std::size_t i = 0; i + 1 < kSeeds; ++i) {
+    lag += (jobs[i].run_config.at("diameter_ratio").get<double>() - sample_mean) *
+           (jobs[i + 1].run_config.at("diameter_ratio").get<double>() - sample_mean);
+  }
+  EXPECT_LT(std::abs(lag / ((n - 1.0) * sample_sd * sample_sd)), 4.0 / std::sqrt(n));
+
+  // More seeds keep the others' sizes, and so their jobs.
+  const std::vector<JobSpec> more =
+      expand(from_text(head + dist + R"(, "seeds": {"count": 2001}})"));
+  for (std::size_t i = 0; i < kSeeds; ++i) EXPECT_EQ(more[i].job_id, jobs[i].job_id) << i;
+  // min and max default to mean -+ 3 sd within (0, 1].
+  const Campaign d = from_text(head + R"("diameter_ratio_distribution": {"mean": 0.9, "sd": 0.05},
+      "seeds": {"count": 2}})");
+  EXPECT_DOUBLE_EQ(d.diameter_ratios->min, 0.75);
+  EXPECT_DOUBLE_EQ(d.diameter_ratios->max, 1.0);
+
+  // Refused, each at its pointer: another preset, a run that sets its own size, a mean outside
+  // its bounds, a bound beyond the solver's range.
+  auto e = error_of(R"({"name": "d", "kind": "ensemble", "seeds": {"count": 2},
+      "run": {"preset": "coarse", "lambda": 2, "protocol": {"kind": "monotonic", "rate_mm_s": 3}},
+      "diameter_ratio_distribution": {"mean": 0.65, "sd": 0.05}})");
+  ASSERT_EQ(e.errors().size(), 1u);
+  EXPECT_EQ(e.errors()[0].pointer, "/diameter_ratio_distribution");
+  EXPECT_EQ(e.errors()[0].rule, "preset");
+  EXPECT_NE(std::string(e.what()).find("needs run.preset \"small\""), std::string::npos)
+      << e.what();
+  e = error_of(R"({"name": "d", "kind": "ensemble", "seeds": {"count": 2},
+      "run": {"preset": "small", "diameter_ratio": 0.6,
+              "protocol": {"kind": "monotonic", "rate_mm_s": 3}},
+      "diameter_ratio_distribution": {"mean": 0.65, "sd": 0.05}})");
+  ASSERT_EQ(e.errors().size(), 1u);
+  EXPECT_EQ(e.errors()[0].pointer, "/run/diameter_ratio");
+  e = error_of(head + R"("diameter_ratio_distribution": {"mean": 0.65, "sd": 0.05, "min": 0.7},
+      "seeds": {"count": 2}})");
+  ASSERT_EQ(e.errors().size(), 1u);
+  EXPECT_EQ(e.errors()[0].pointer, "/diameter_ratio_distribution");
+  EXPECT_EQ(e.errors()[0].rule, "bounds");
+  e = error_of(head + R"("diameter_ratio_distribution": {"mean": 0.65, "sd": 0.05, "max": 1.2},
+      "seeds": {"count": 2}})");
+  ASSERT_GE(e.errors().size(), 1u);
+  EXPECT_EQ(e.errors()[0].pointer, "/diameter_ratio_distribution/max");
 }
 
 TEST(Errors, UnreadableAndMalformedFilesAreCampaignErrors) {
