@@ -1,13 +1,15 @@
 #!/usr/bin/python3
 """The overlays of a diagnosis report (issue 8 §3, Show): one panel per held-out cell
-(protocol x rate, and batch where the set has batches), from the overlays.json that
-`tetragel diagnose --report DIR` writes beside report.json.
+(protocol x rate, and batch where the set has batches) and one per compared hold, from the
+overlays.json that `tetragel diagnose --report DIR` writes beside report.json.
 
 Each panel: the recordings' mean force-strain curve with the range of its replicates (grey), the
 model without a mechanism (the baseline: ensemble mean +- one standard deviation, blue) and the
 named mechanism's held-out prediction (red: fitted without this cell). The validation table's
 strain window is shaded; the title gives the cell's RMSLE (log ratio) before -> after and the
-scatter floor an exact model would still show.
+scatter floor an exact model would still show. A hold's panel: F(t)/F(t0) against the time
+since the hold's start (log axis), the recordings' mean and range and the model's, with the
+final ratio's comparison in the title.
 
   /usr/bin/python3 scripts/plot_diagnosis.py --data REPORT/overlays.json --out REPORT/overlays.png
 """
@@ -62,22 +64,24 @@ def main():
     with open(args.data) as f:
         doc = json.load(f)
     cells = doc["cells"]
-    if not cells:
-        raise SystemExit("%s: no held-out cell to draw" % args.data)
+    holds = doc.get("holds") or []
+    if not cells and not holds:
+        raise SystemExit("%s: no held-out cell and no hold to draw" % args.data)
     rows = []
     for c in cells:
         key = (c["protocol"], c.get("batch") or "")
         if key not in rows:
             rows.append(key)
-    rates = sorted({c["rate_mm_s"] for c in cells})
+    hold_row = len(rows)
+    rates = sorted({c["rate_mm_s"] for c in cells} | {h["rate_mm_s"] for h in holds})
     ncols = len(rates)
-    nrows = len(rows)
+    nrows = len(rows) + (1 if holds else 0)
     fig, axes = plt.subplots(nrows, ncols, figsize=(3.1 * ncols + 0.6, 2.7 * nrows + 0.9),
-                             squeeze=False, sharex=True)
+                             squeeze=False)
     for ax in axes.flat:
         ax.set_visible(False)
     shown = doc["mechanism"]
-    after_label = "%s (held out)" % shown if shown != "none" else None
+    after_label = "%s (held out)" % shown if shown not in (None, "none") else None
     lo, hi = doc["rmsle_window"]
     for c in cells:
         r = rows.index((c["protocol"], c.get("batch") or ""))
@@ -113,13 +117,41 @@ def main():
         ax.tick_params(labelsize=7.5)
         if k == 0:
             ax.set_ylabel("force [mN]", fontsize=8.5)
-        if r == nrows - 1:
+        if r == len(rows) - 1:
             ax.set_xlabel("strain", fontsize=8.5)
+    for h in holds:
+        ax = axes[hold_row][rates.index(h["rate_mm_s"])]
+        ax.set_visible(True)
+        curve = h["curve"]
+        for side, colour, style, fill in (("recorded", "black", "-", "0.75"),
+                                          ("simulated", "tab:blue", "--", "tab:blue")):
+            pts = [p for p in curve if p.get(side) is not None]
+            if not pts:
+                continue
+            ts = [p["time_s"] for p in pts]
+            ax.fill_between(ts, [p[side + "_min"] for p in pts], [p[side + "_max"] for p in pts],
+                            color=fill, alpha=0.7 if side == "recorded" else 0.15, lw=0)
+            ax.plot(ts, [p[side] for p in pts], style, color=colour, lw=1.5 if side == "recorded"
+                    else 1.3)
+        ax.set_xscale("log")
+        ratio = h.get("final_ratio") or {}
+        title = "hold at ε = %s after %g mm/s" % (number(h.get("strain"), 2), h["rate_mm_s"])
+        if ratio:
+            title += "\nF(t_c)/F(t0): model %s, recordings %s (z %s)" % (
+                number(ratio.get("simulated"), 2), number(ratio.get("recorded"), 2),
+                number(ratio.get("z"), 2))
+        ax.set_title(title, fontsize=8.5)
+        ax.tick_params(labelsize=7.5)
+        ax.set_xlabel("time since the hold's start [s]", fontsize=8.5)
+    if holds:
+        next(ax for ax in axes[hold_row] if ax.get_visible()).set_ylabel("F(t) / F(t0)",
+                                                                          fontsize=8.5)
     first = next(ax for ax in axes.flat if ax.get_visible())
     handles, labels = first.get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=min(5, len(labels)), fontsize=8,
                frameon=False)
-    named = doc["mechanism"] + ("" if not doc.get("tied") else " (tied: %s)" % ", ".join(doc["tied"]))
+    named = (doc["mechanism"] or "not named") + (
+        "" if not doc.get("tied") else " (tied: %s)" % ", ".join(doc["tied"]))
     fig.suptitle("%s against %s: %s; held-out RMSLE over ε %g–%g (shaded)" %
                  (doc["campaign"], doc["recordings"], named, lo, hi), fontsize=9.5)
     fig.tight_layout(rect=(0, 0.06 if nrows > 1 else 0.1, 1, 0.95))

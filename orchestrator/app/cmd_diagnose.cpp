@@ -48,13 +48,13 @@ struct DiagnoseArgs {
 // scripts/plot_diagnosis.py into overlays.png under a temporary name that is renamed when the
 // script succeeds. Files of an earlier diagnosis in the folder are removed when nothing is drawn,
 // so that a figure never belongs to another report. Returns what went wrong, or "".
-std::string draw_overlays(const DiagnoseArgs& args, const diagnose::ReportContext& context,
-                          diagnose::Diagnosis& diagnosis) {
+std::string draw_overlays(const DiagnoseArgs& args, const diagnose::LocateResult& result,
+                          const diagnose::ReportContext& context, diagnose::Diagnosis& diagnosis) {
   namespace fs = std::filesystem;
   const fs::path dir = args.report;
   const fs::path data_path = dir / "overlays.json", figure = dir / "overlays.png";
   const nlohmann::json data =
-      args.no_plot ? nlohmann::json() : diagnose::overlays_json(context, diagnosis);
+      args.no_plot ? nlohmann::json() : diagnose::overlays_json(result, context, diagnosis);
   std::error_code ignored;
   if (data.is_null()) {
     fs::remove(data_path, ignored);
@@ -576,7 +576,7 @@ nlohmann::json diagnose_campaigns(const DiagnoseArgs& args, const Context& conte
   diagnosis.verification = prepare_verification(diagnosis, monotonic_models, args, context, fit);
   std::string plot_error;
   if (!args.report.empty()) {
-    plot_error = draw_overlays(args, rc, diagnosis);
+    plot_error = draw_overlays(args, result, rc, diagnosis);
     diagnose::write_report(args.report, result, rc, &diagnosis);
   }
   nlohmann::json document = diagnose::report_json(result, rc, &diagnosis);

@@ -157,6 +157,15 @@ struct PhaseMetric {
   MetricSummary simulated, recorded;
 };
 
+// A hold's curves for the report's overlays (report.h, overlays_json): per test of each side
+// F(t)/F(t0), t0 the hold's start and F(t0) its analysis's smoothed peak, averaged over bins of
+// the time since t0 spaced evenly in ln t; x the bins' geometric centres [s]. nullopt where a
+// test has no sample in a bin.
+struct PhaseCurves {
+  std::vector<double> x;
+  std::vector<std::vector<std::optional<double>>> simulated, recorded;
+};
+
 struct PhaseGroupInput {
   std::string param_set_id, protocol;
   std::string phase;  // "hold" or "unloading"
@@ -167,6 +176,7 @@ struct PhaseGroupInput {
   std::string window_unit = "s";
   std::vector<PhaseMetric> metrics;
   std::vector<std::string> notes;
+  PhaseCurves curves;  // holds; empty otherwise
 };
 
 struct PhaseOptions {
@@ -199,6 +209,7 @@ struct PhaseGroupResult {
   // and its family no significant pooled mean or slope: the mismatch is in this phase only.
   bool loading_matches = true;
   std::vector<std::string> notes;
+  PhaseCurves curves;  // the input's, for the overlays
 };
 
 // A phase metric across the k groups of a family (parameter set x protocol x phase x metric):

@@ -216,26 +216,26 @@ std::optional<std::vector<SimulatedTest>> stretched_holds(const std::vector<Simu
   return out;
 }
 
+// Mean and sample variance (0 for one value) of the logs of the positive values, and their count.
+void log_stats(const std::vector<double>& values, double& mean, double& var, std::size_t& n) {
+  std::vector<double> logs;
+  for (const double v : values) {
+    if (v > 0.0) logs.push_back(std::log(v));
+  }
+  n = logs.size();
+  mean = var = 0.0;
+  if (n == 0) return;
+  for (const double x : logs) mean += x;
+  mean /= static_cast<double>(n);
+  for (const double x : logs) var += (x - mean) * (x - mean);
+  var = n >= 2 ? var / static_cast<double>(n - 1) : 0.0;
+}
+
 // ln F(t_c)/F(t0) of both sides and the recordings' ln t50, for Name's hold tests; nullopt when a
 // side has no positive ratio.
 std::optional<HoldEvidence> hold_evidence(const std::vector<recordings::RelaxationMetrics>& sim,
                                           const std::vector<recordings::RelaxationMetrics>& rec,
                                           double duration_s, double strain) {
-  // Mean and sample variance (0 for one value) of the logs of the positive values.
-  const auto log_stats = [](const std::vector<double>& values, double& mean, double& var,
-                            std::size_t& n) {
-    std::vector<double> logs;
-    for (const double v : values) {
-      if (v > 0.0) logs.push_back(std::log(v));
-    }
-    n = logs.size();
-    mean = var = 0.0;
-    if (n == 0) return;
-    for (const double x : logs) mean += x;
-    mean /= static_cast<double>(n);
-    for (const double x : logs) var += (x - mean) * (x - mean);
-    var = n >= 2 ? var / static_cast<double>(n - 1) : 0.0;
-  };
   const auto final_ratios = [](const std::vector<recordings::RelaxationMetrics>& side) {
     std::vector<double> out;
     for (const recordings::RelaxationMetrics& m : side) out.push_back(m.final_ratio);
@@ -253,6 +253,53 @@ std::optional<HoldEvidence> hold_evidence(const std::vector<recordings::Relaxati
   }
   log_stats(t50, h.rec_log_t50_mean, h.rec_log_t50_var, h.n_rec_t50);
   return h;
+}
+
+// The hold curve of one test for the overlays: F(t)/F(t0) averaged over the bins [edges[k],
+// edges[k+1]) of the time since the hold's start; the force less `baseline_n` (the analysis's).
+std::vector<std::optional<double>> hold_curve(const std::vector<double>& time_s,
+                                              const std::vector<double>& force_n,
+                                              const recordings::RelaxationMetrics& m,
+                                              const std::vector<double>& edges, double baseline_n) {
+  std::vector<double> sum(edges.size() - 1, 0.0);
+  std::vector<std::size_t> count(edges.size() - 1, 0);
+  if (m.peak_force_n > 0.0) {
+    for (std::size_t i = 0; i < time_s.size() && i < force_n.size(); ++i) {
+      const double t = time_s[i] - m.hold_start_time_s;
+      if (t < edges.front() || t >= edges.back()) continue;
+      const std::size_t k = static_cast<std::size_t>(
+          std::upper_bound(edges.begin(), edges.end(), t) - edges.begin() - 1);
+      sum[k] += (force_n[i] - baseline_n) / m.peak_force_n;
+      ++count[k];
+    }
+  }
+  std::vector<std::optional<double>> out(sum.size());
+  for (std::size_t k = 0; k < sum.size(); ++k) {
+    if (count[k] > 0) out[k] = sum[k] / static_cast<double>(count[k]);
+  }
+  return out;
+}
+
+// Both sides' hold curves over [0, common]: 40 bins evenly in ln t from common / 1000.
+PhaseCurves hold_curves(
+    const std::vector<std::pair<const SimulatedTest*, recordings::RelaxationMetrics>>& sim,
+    const std::vector<std::size_t>& rec, const recordings::RecordingSet& set,
+    const recordings::SetAnalysis& analysis, double common) {
+  constexpr std::size_t kBins = 40;
+  std::vector<double> edges;
+  for (std::size_t k = 0; k <= kBins; ++k)
+    edges.push_back(common * std::pow(1e-3, 1.0 - static_cast<double>(k) / kBins));
+  PhaseCurves c;
+  for (std::size_t k = 0; k < kBins; ++k) c.x.push_back(std::sqrt(edges[k] * edges[k + 1]));
+  for (const auto& [t, m] : sim)
+    c.simulated.push_back(hold_curve(t->time_s, t->force_n, m, edges, 0.0));
+  for (const std::size_t m : rec) {
+    const recordings::RecordingAnalysis& a = analysis.recordings[m];
+    const recordings::Samples& samples = set.recordings[m].samples;
+    c.recorded.push_back(hold_curve(samples.time_s, samples.force_n, *a.relaxation, edges,
+                                    a.trigger ? a.trigger->baseline_n : 0.0));
+  }
+  return c;
 }
 
 std::optional<PhaseGroupInput> hold_input(
@@ -318,6 +365,7 @@ std::optional<PhaseGroupInput> hold_input(
   in.window_hi = common;
   in.window_unit = "s";
   in.metrics = hold_metrics(sim_metrics, rec_metrics);
+  in.curves = hold_curves(sim, rec, set, analysis, common);
   // Name's hold test needs the hold strain for the loading time before the hold.
   if (in.target_strain)
     evidence = hold_evidence(sim_metrics, rec_metrics, common, *in.target_strain);
@@ -331,12 +379,32 @@ std::optional<PhaseGroupInput> hold_input(
   return in;
 }
 
-std::optional<PhaseGroupInput> unloading_input(const std::vector<SimulatedTest>& tests,
-                                               std::vector<std::string> problems,
-                                               const stats::StoredGroup& g,
-                                               const recordings::RateGroup& match,
-                                               const recordings::SetAnalysis& analysis,
-                                               double rate_mm_s, std::string& why_not) {
+// ln hysteresis of both sides, the recordings' mean turning strain and the model's mean loading
+// and hysteresis work, for Name's cycle test; nullopt when a side has no positive hysteresis.
+std::optional<CycleEvidence> cycle_evidence(const std::vector<recordings::CyclicMetrics>& sim,
+                                            const std::vector<recordings::CyclicMetrics>& rec) {
+  std::vector<double> sim_w, rec_w;
+  CycleEvidence e;
+  for (const recordings::CyclicMetrics& m : sim) {
+    sim_w.push_back(m.hysteresis_mj);
+    e.sim_loading_work_mj += m.loading_work_mj / static_cast<double>(sim.size());
+    e.sim_hysteresis_mj += m.hysteresis_mj / static_cast<double>(sim.size());
+  }
+  for (const recordings::CyclicMetrics& m : rec) {
+    rec_w.push_back(m.hysteresis_mj);
+    e.strain += m.max_strain / static_cast<double>(rec.size());
+  }
+  log_stats(sim_w, e.sim_mean, e.sim_var, e.n_sim);
+  log_stats(rec_w, e.rec_mean, e.rec_var, e.n_rec);
+  if (e.n_sim == 0 || e.n_rec == 0 || !(e.sim_hysteresis_mj > 0.0)) return std::nullopt;
+  return e;
+}
+
+std::optional<PhaseGroupInput> unloading_input(
+    const std::vector<SimulatedTest>& tests, std::vector<std::string> problems,
+    const stats::StoredGroup& g, const recordings::RateGroup& match,
+    const recordings::SetAnalysis& analysis, double rate_mm_s,
+    std::optional<CycleEvidence>& evidence, std::string& why_not) {
   std::vector<recordings::CyclicMetrics> sim, rec;
   for (const SimulatedTest& t : tests) {
     if (auto m = simulated_cycle(t, analysis.options.cyclic)) {
@@ -365,6 +433,7 @@ std::optional<PhaseGroupInput> unloading_input(const std::vector<SimulatedTest>&
   in.window_hi = match.max_strain.mean;
   in.window_unit = "strain";
   in.metrics = unloading_metrics(sim, rec);
+  evidence = cycle_evidence(sim, rec);
   add_problems(in, problems);
   return in;
 }
@@ -529,6 +598,7 @@ LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
       std::string note, quasi_static_note;
       std::optional<PhaseGroupInput> phase;
       std::optional<HoldEvidence> evidence;
+      std::optional<CycleEvidence> cycle;
       if (hold && every_rate) {
         // The simulated holds on the recordings' clock; an unloading branch of a rate-independent
         // model is the same at every rate and is compared as it is.
@@ -539,9 +609,10 @@ LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
       } else if (hold) {
         phase = hold_input(tests, read_problems, g, *match, set, analysis, in_rate, evidence, note);
       } else {
-        phase = unloading_input(tests, read_problems, g, *match, analysis, in_rate, note);
+        phase = unloading_input(tests, read_problems, g, *match, analysis, in_rate, cycle, note);
       }
       if (phase && evidence) out.name_groups.back().hold = evidence;
+      if (phase && cycle) out.name_groups.back().cycle = cycle;
       if (phase) {
         if (!quasi_static_note.empty())
           phase->notes.insert(phase->notes.begin(), quasi_static_note);

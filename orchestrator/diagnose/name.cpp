@@ -250,6 +250,55 @@ double predict_hold_log_shift(Mechanism mechanism, const std::vector<double>& th
   return std::log(held / loaded) + std::log1p(-beyond * (1.0 - decay));
 }
 
+double maxwell_cycle_loss(double y) {
+  if (!(y > 0.0)) return 0.0;
+  if (y < 1e-3) return 4.0 * y / 3.0;      // the series' first term: no cancellation
+  const double relaxed = -std::expm1(-y);  // 1 - e^-y
+  return 2.0 * (2.0 * (y - relaxed) - relaxed * relaxed) / (y * y);
+}
+
+double predict_cycle_log_shift(Mechanism mechanism, const std::vector<double>& theta,
+                               const CycleEvidence& cycle, double rate_mm_s,
+                               const std::vector<ReplicateContext>& replicates,
+                               const SetReference& ref) {
+  if (replicates.empty()) return 0.0;
+  const double n = static_cast<double>(replicates.size());
+  switch (mechanism) {
+    case Mechanism::kDrainage:
+    case Mechanism::kViscoelastic: {
+      if (!(cycle.sim_hysteresis_mj > 0.0)) return 0.0;
+      double log_d = 0.0;
+      for (const ReplicateContext& r : replicates)
+        log_d += std::log(r.diameter_mm > 0.0 ? r.diameter_mm : ref.diameter_mm);
+      const double d = std::exp(log_d / n);
+      const double y = cycle.strain * d / rate_mm_s / relaxation_time(mechanism, theta, d, ref);
+      const double added =
+          std::abs(theta.at(0)) * maxwell_cycle_loss(y) * cycle.sim_loading_work_mj;
+      return std::log1p(added / cycle.sim_hysteresis_mj);
+    }
+    case Mechanism::kAging: {
+      if (!ref.age_days) return 0.0;
+      double shift = 0.0;
+      for (const ReplicateContext& r : replicates)
+        shift += r.age_days ? theta.at(0) * (*r.age_days - *ref.age_days) : 0.0;
+      return shift / n;
+    }
+    case Mechanism::kSizeScatter: {
+      double shift = 0.0;
+      for (const ReplicateContext& r : replicates) {
+        const double d = r.diameter_mm > 0.0 ? r.diameter_mm : ref.diameter_mm;
+        shift += (theta.at(0) + 1.0) * std::log(d / ref.diameter_mm);
+      }
+      return shift / n;
+    }
+    case Mechanism::kNone:
+    case Mechanism::kCompliance:
+    case Mechanism::kPreCompression:
+      break;
+  }
+  return 0.0;
+}
+
 std::vector<std::optional<double>> predict_log_force(
     Mechanism mechanism, const std::vector<double>& theta,
     const std::vector<std::optional<double>>& log_baseline, const stats::StrainGrid& grid,
@@ -341,6 +390,11 @@ struct Cell {
   // Each side's variance of ln r pooled over every scored hold of the set, and its degrees of
   // freedom (the sum of the groups' n - 1): a hold of three recordings alone has two.
   double hold_rec_var = 0.0, hold_sim_var = 0.0, hold_rec_df = 0.0, hold_sim_df = 0.0;
+  // The group's cycle test, the same way: on its first cell, with every member of the group (its
+  // metrics are over all of them) and each side's variance pooled over the set's cycles.
+  const CycleEvidence* cycle = nullptr;
+  std::vector<ReplicateContext> cycle_contexts;
+  double cycle_rec_var = 0.0, cycle_sim_var = 0.0, cycle_rec_df = 0.0, cycle_sim_df = 0.0;
 };
 
 // The diameter-trend test: at least this many members, and a spread of ln d above this (sd).
@@ -496,6 +550,36 @@ void finish_cells(std::vector<Cell>& cells, const std::vector<NameGroup>& groups
     first->hold_rec_df = rec_df;
     first->hold_sim_df = sim_df;
   }
+  // Each cyclic group's unloading, the same way.
+  const auto cycle_scored = [](const std::optional<CycleEvidence>& e) {
+    return e && e->n_rec >= 2 && e->n_sim >= 2 && e->rec_var + e->sim_var > 0.0;
+  };
+  double c_rec_ss = 0.0, c_sim_ss = 0.0, c_rec_df = 0.0, c_sim_df = 0.0;
+  for (const NameGroup& group : groups) {
+    if (!cycle_scored(group.cycle)) continue;
+    const CycleEvidence& e = *group.cycle;
+    c_rec_ss += e.rec_var * static_cast<double>(e.n_rec - 1);
+    c_sim_ss += e.sim_var * static_cast<double>(e.n_sim - 1);
+    c_rec_df += static_cast<double>(e.n_rec - 1);
+    c_sim_df += static_cast<double>(e.n_sim - 1);
+  }
+  for (std::size_t g = 0; g < groups.size(); ++g) {
+    if (!cycle_scored(groups[g].cycle)) continue;
+    Cell* first = nullptr;
+    std::vector<ReplicateContext> members;
+    for (Cell& c : cells) {
+      if (c.group != g) continue;
+      if (!first) first = &c;
+      members.insert(members.end(), c.contexts.begin(), c.contexts.end());
+    }
+    if (!first) continue;
+    first->cycle = &*groups[g].cycle;
+    first->cycle_contexts = std::move(members);
+    first->cycle_rec_var = c_rec_ss / c_rec_df;
+    first->cycle_sim_var = c_sim_ss / c_sim_df;
+    first->cycle_rec_df = c_rec_df;
+    first->cycle_sim_df = c_sim_df;
+  }
 }
 
 // The diameter-trend test: the members' residuals u_r (ln F_rec - ln F_hat, averaged over the
@@ -552,7 +636,8 @@ CellScore score_cell(const Cell& c, Mechanism m, const std::vector<double>& thet
     }
   }
   CellScore s;
-  s.observations = 1 + (c.scatter ? 1 : 0) + (c.diameter_trend ? 1 : 0) + (c.hold ? 1 : 0);
+  s.observations =
+      1 + (c.scatter ? 1 : 0) + (c.diameter_trend ? 1 : 0) + (c.hold ? 1 : 0) + (c.cycle ? 1 : 0);
   // A cell the candidate cannot predict on most of its points scores as clearly wrong.
   if (counted == 0 || 2 * counted < wanted) {
     s.chi2 = kUnpredictableCell * static_cast<double>(s.observations);
@@ -581,6 +666,17 @@ CellScore score_cell(const Cell& c, Mechanism m, const std::vector<double>& thet
     const double b = c.hold_sim_var / static_cast<double>(h.n_sim);
     const double df = (a + b) * (a + b) / (a * a / c.hold_rec_df + b * b / c.hold_sim_df);
     const double z = t_as_z((h.rec_mean - h.sim_mean - shift) / std::sqrt(a + b), df);
+    s.chi2 += z * z;
+  }
+  if (c.cycle) {
+    // The cycle test: Welch's t of the sides' mean ln hysteresis about the candidate's shift,
+    // as the hold test.
+    const CycleEvidence& e = *c.cycle;
+    const double shift = predict_cycle_log_shift(m, theta, e, c.rate_mm_s, c.cycle_contexts, ref);
+    const double a = c.cycle_rec_var / static_cast<double>(e.n_rec);
+    const double b = c.cycle_sim_var / static_cast<double>(e.n_sim);
+    const double df = (a + b) * (a + b) / (a * a / c.cycle_rec_df + b * b / c.cycle_sim_df);
+    const double z = t_as_z((e.rec_mean - e.sim_mean - shift) / std::sqrt(a + b), df);
     s.chi2 += z * z;
   }
   return s;
@@ -1105,6 +1201,15 @@ std::vector<std::string> notes_on(const std::vector<Cell>& cells, const NameOpti
                     " hold(s) scored: ln F(t_c)/F(t0) against the model's, shifted by each "
                     "candidate's relaxation (drainage, viscoelastic); one observation per "
                     "relaxation group");
+  }
+  const std::size_t cycles = static_cast<std::size_t>(
+      std::count_if(cells.begin(), cells.end(), [](const Cell& c) { return c.cycle != nullptr; }));
+  if (cycles > 0) {
+    notes.push_back(std::to_string(cycles) +
+                    " cycle(s) scored: ln hysteresis against the model's, shifted by each "
+                    "candidate's dissipation (drainage, viscoelastic: a standard linear solid's "
+                    "arm; aging, size scatter: the force's scale); one observation per cyclic "
+                    "group");
   }
   if (o.holdout == Holdout::kNone) {
     notes.push_back(

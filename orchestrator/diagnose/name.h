@@ -102,6 +102,16 @@ struct HoldEvidence {
   std::size_t n_rec_t50 = 0;
 };
 
+// A cyclic group's unloading, as Name scores it: ln of the hysteresis (the energy the cycle
+// dissipates [mJ]) per side, its mean, variance and count; the turning strain (the recordings'
+// mean) and the model's mean loading and hysteresis work [mJ] (phase_metrics.h computes them).
+struct CycleEvidence {
+  double strain = 0.0;
+  double rec_mean = 0.0, rec_var = 0.0, sim_mean = 0.0, sim_var = 0.0;
+  std::size_t n_rec = 0, n_sim = 0;
+  double sim_loading_work_mj = 0.0, sim_hysteresis_mj = 0.0;
+};
+
 // The share of a bead's contact force carried by each species pair (the solver's
 // contact_force_shares, mean over the ensemble).
 struct ContactShares {
@@ -120,6 +130,8 @@ struct NameGroup {
   std::optional<ContactShares> sim_contact_shares;
   // Relaxation groups: the hold, when both sides have one.
   std::optional<HoldEvidence> hold;
+  // Cyclic groups: the unloading, when both sides have one.
+  std::optional<CycleEvidence> cycle;
 };
 
 // What a surrogate reads besides the baseline: the recording's test and the set's references.
@@ -146,6 +158,25 @@ inline constexpr const char* kHoldRelaxationParameter = "B";
 double predict_hold_log_shift(Mechanism mechanism, const std::vector<double>& parameters,
                               double strain, double duration_s, const ReplicateContext& context,
                               const SetReference& reference);
+
+// The energy a standard linear solid's Maxwell arm dissipates over one triangular cycle (loading
+// at a constant rate for t_L, unloading at the same rate), over the elastic loading work of a
+// spring as stiff as the arm, as a function of y = t_L / t_relax:
+//   2 (2 (y - 1 + e^-y) - (1 - e^-y)^2) / y^2,
+// which vanishes for y -> 0 (too fast to relax) and as 4 / y for y -> inf (relaxed throughout).
+double maxwell_cycle_loss(double y);
+
+// The surrogate's change of a cycle's ln hysteresis against the baseline's, for recordings
+// turned at `cycle.strain`, at the context's rate and with the given replicates' diameters and
+// ages (their mean effect): drainage and viscoelastic bonds add their arm's dissipation,
+// |A| maxwell_cycle_loss(t_L / t_relax) times the baseline's loading work (t_L = eps_max d / v);
+// aging and size scatter scale the loop's energy as they scale the force (size: the force's
+// d^p times the displacement's d); compliance (an elastic frame returns what it stores) and
+// pre-compression (a shift of the strain origin) leave it.
+double predict_cycle_log_shift(Mechanism mechanism, const std::vector<double>& parameters,
+                               const CycleEvidence& cycle, double rate_mm_s,
+                               const std::vector<ReplicateContext>& replicates,
+                               const SetReference& reference);
 
 // The surrogate's prediction ln F_hat on every grid point of `log_baseline` (ln F_sim, nullopt
 // where the baseline has no positive value); nullopt where it cannot predict.

@@ -771,6 +771,9 @@ void diagnosis_sections(std::ostringstream& out, const LocateResult& r, const Di
   const std::string verdict = verdict_in_words(r, d);
   if (!n.possible) {
     out << (markdown ? "\n## Name\n\n" : "\n") << verdict << '\n';
+    if (markdown && !d.overlays_figure.empty())
+      out << "\n![The holds: F(t)/F(t0) of the recordings and the model](" << d.overlays_figure
+          << ")\n";
     return;
   }
   if (markdown) {
@@ -847,8 +850,8 @@ void diagnosis_sections(std::ostringstream& out, const LocateResult& r, const Di
     out << (markdown ? "\n" : "") << words << ".\n";
   }
   if (markdown && !d.overlays_figure.empty()) {
-    out << "\n![Held-out cells: the recordings (mean and range), the model without a mechanism "
-           "(mean ± s)"
+    out << "\n![Held-out cells (and holds): the recordings (mean and range), the model without "
+           "a mechanism (mean ± s)"
         << (n.mechanism == Mechanism::kNone
                 ? std::string()
                 : " and the " + to_string(n.mechanism) + " surrogate's held-out prediction")
@@ -1035,9 +1038,63 @@ std::string report_markdown(const LocateResult& r, const ReportContext& c, const
   return out.str();
 }
 
-Json overlays_json(const ReportContext& context, const Diagnosis& d) {
+namespace {
+
+// The mean, minimum and maximum over the tests of one side at each bin of a hold curve.
+void side_summary(const std::vector<std::vector<std::optional<double>>>& tests, std::size_t k,
+                  Json& point, const std::string& key) {
+  double sum = 0.0, lo = 0.0, hi = 0.0;
+  std::size_t n = 0;
+  for (const auto& t : tests) {
+    if (k >= t.size() || !t[k]) continue;
+    lo = n == 0 ? *t[k] : std::min(lo, *t[k]);
+    hi = n == 0 ? *t[k] : std::max(hi, *t[k]);
+    sum += *t[k];
+    ++n;
+  }
+  point[key] = n == 0 ? Json(nullptr) : Json(sum / static_cast<double>(n));
+  point[key + "_min"] = n == 0 ? Json(nullptr) : Json(lo);
+  point[key + "_max"] = n == 0 ? Json(nullptr) : Json(hi);
+}
+
+Json hold_overlays(const LocateResult& r) {
+  Json holds = Json::array();
+  for (const PhaseGroupResult& g : r.phase_groups) {
+    if (g.phase != "hold" || g.curves.x.empty()) continue;
+    Json curve = Json::array();
+    for (std::size_t k = 0; k < g.curves.x.size(); ++k) {
+      Json point = {{"time_s", g.curves.x[k]}};
+      side_summary(g.curves.simulated, k, point, "simulated");
+      side_summary(g.curves.recorded, k, point, "recorded");
+      curve.push_back(point);
+    }
+    Json ratio = nullptr;
+    for (const PhaseMetricResult& m : g.metrics) {
+      if (m.metric.name != "final_ratio") continue;
+      ratio = {{"simulated", m.metric.simulated.mean},
+               {"recorded", m.metric.recorded.mean},
+               {"z", m.compared ? Json(m.z) : Json(nullptr)},
+               {"significant", m.significant}};
+    }
+    holds.push_back({{"protocol", g.protocol},
+                     {"rate_mm_s", g.rate_mm_s},
+                     {"strain", opt(g.target_strain)},
+                     {"duration_s", g.window_hi},
+                     {"n_sim", g.curves.simulated.size()},
+                     {"n_rec", g.curves.recorded.size()},
+                     {"final_ratio", ratio},
+                     {"curve", curve}});
+  }
+  return holds;
+}
+
+}  // namespace
+
+Json overlays_json(const LocateResult& result, const ReportContext& context, const Diagnosis& d) {
   const NameResult& n = d.name;
-  if (!n.possible || n.rmsle.empty()) return nullptr;
+  const Json holds = hold_overlays(result);
+  const bool cells_shown = n.possible && !n.rmsle.empty();
+  if (!cells_shown && holds.empty()) return nullptr;
   Json tied = Json::array();
   for (const Mechanism m : n.tied) tied.push_back(to_string(m));
   Json cells = Json::array();
@@ -1065,13 +1122,14 @@ Json overlays_json(const ReportContext& context, const Diagnosis& d) {
   }
   return {{"campaign", context.campaign},
           {"recordings", context.recordings},
-          {"mechanism", to_string(n.mechanism)},
+          {"mechanism", cells_shown ? Json(to_string(n.mechanism)) : Json(nullptr)},
           {"tied", tied},
           {"holdout", to_string(n.options.holdout)},
           {"after_source", "surrogate"},
           {"rmsle_window", {n.options.rmsle_lo, n.options.rmsle_hi}},
           {"force_unit", "N"},
-          {"cells", cells}};
+          {"cells", cells},
+          {"holds", holds}};
 }
 
 void write_report_file(const std::filesystem::path& dir, const std::string& name,

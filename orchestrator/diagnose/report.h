@@ -47,11 +47,16 @@ struct Diagnosis {
 nlohmann::json report_json(const LocateResult& result, const ReportContext& context,
                            const Diagnosis* diagnosis = nullptr);
 // The data of the report's overlays (overlays.json, drawn by scripts/plot_diagnosis.py): the
-// shown candidate (the named one, or none), its ties, the validation table's window and per
+// shown candidate (the named one, or none), its ties, the validation table's window; per
 // held-out cell {protocol, rate_mm_s, batch, diameter_mm, replicates, before_relative,
 // after_relative, floor_relative, curve: [{strain, recorded_n, recorded_min_n, recorded_max_n,
-// before_n, before_sd_n, after_n}]}. Null when Name held nothing out.
-nlohmann::json overlays_json(const ReportContext& context, const Diagnosis& diagnosis);
+// before_n, before_sd_n, after_n}]} (empty when Name held nothing out); and per compared hold
+// {protocol, rate_mm_s, strain, duration_s, n_sim, n_rec, final_ratio {simulated, recorded, z,
+// significant}, curve: [{time_s, simulated, simulated_min, simulated_max, recorded,
+// recorded_min, recorded_max}]} (F(t)/F(t0), the tests' mean and range). Null when there is
+// neither.
+nlohmann::json overlays_json(const LocateResult& result, const ReportContext& context,
+                             const Diagnosis& diagnosis);
 // The plain-words verdict of a diagnosis: the first finding, then what is missing, the
 // screening fit and the held-out RMSLE before and after.
 std::string verdict_in_words(const LocateResult& result, const Diagnosis& diagnosis);

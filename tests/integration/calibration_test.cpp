@@ -80,24 +80,12 @@ class CalibrationCampaign : public ::testing::Test {
     const Exit csv = test::write_truth_curve(dir_, h5, csv_file);
     ASSERT_EQ(csv.code, 0) << csv.err;
     const std::string height = csv.out.substr(0, csv.out.find('\n'));
-    // 100 mm/s crosses the bead in ms: sample as fast as that needs; the small bead's forces are
-    // mN at small strain: a 10x finer load cell than the paper's (0.1 mN resolution, 0.2 mN
-    // offset).
-    std::vector<std::string> argv = {
-        (kBin / "tetragel").string(), "synth", "--out", out.string(), "--truth", "csv"};
-    const std::vector<std::pair<std::string, std::string>> options = {
-        {"--truth-file", csv_file.string()},
-        {"--truth-diameter", height},
-        {"--diameter", height},
-        {"--diameter-sd", "0"},
-        {"--replicates", "3"},
-        {"--max-strain", "0.5"},
-        {"--seed", "7"},
-        {"--sample-rate", "50000"},
-        {"--start-height", "1.4"},
-        {"--force-resolution", "0.0001"},
-        {"--force-offset-sd", "0.0002"},
-        {"--force-noise", "0.00003"}};
+    // The small bead's truth and instrument (0.1 mN resolution, 0.2 mN offset: 10x finer than
+    // the paper's), three replicates.
+    std::vector<std::string> argv = {(kBin / "tetragel").string(), "synth", "--out", out.string()};
+    std::vector<std::pair<std::string, std::string>> options =
+        test::small_bead_synth_options(csv_file, height);
+    options.emplace_back("--replicates", "3");
     for (const auto& [flag, value] : options) argv.insert(argv.end(), {flag, value});
     argv.push_back("--rates");
     argv.insert(argv.end(), rates.begin(), rates.end());

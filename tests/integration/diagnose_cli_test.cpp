@@ -99,24 +99,10 @@ class DiagnoseCli : public ::testing::Test {
   static Exit synth(const std::string& set, const std::string& truth, const std::string& height,
                     const std::vector<std::string>& rates,
                     const std::vector<std::string>& extra = {}) {
-    std::vector<std::pair<std::string, std::string>> options = {
-        {"--out", (dir_ / set).string()},
-        {"--truth", "csv"},
-        {"--truth-file", (dir_ / (truth + ".csv")).string()},
-        {"--truth-diameter", height},
-        {"--diameter", height},
-        {"--diameter-sd", "0"},
-        {"--replicates", "5"},
-        {"--cv", "0.05"},
-        {"--max-strain", "0.5"},
-        {"--seed", "7"},
-        // As in calibration_test: 100 mm/s needs a fast sample rate, the small bead's mN
-        // forces a finer load cell than the paper's.
-        {"--sample-rate", "50000"},
-        {"--start-height", "1.4"},
-        {"--force-resolution", "0.0001"},
-        {"--force-offset-sd", "0.0002"},
-        {"--force-noise", "0.00003"}};
+    std::vector<std::pair<std::string, std::string>> options =
+        test::small_bead_synth_options(dir_ / (truth + ".csv"), height);
+    options.insert(options.begin(), {"--out", (dir_ / set).string()});
+    options.insert(options.end(), {{"--replicates", "5"}, {"--cv", "0.05"}});
     for (std::size_t i = 0; i + 1 < extra.size(); i += 2) {
       const auto given = std::find_if(options.begin(), options.end(),
                                       [&](const auto& o) { return o.first == extra[i]; });

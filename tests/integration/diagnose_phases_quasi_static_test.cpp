@@ -221,10 +221,42 @@ TEST(DiagnosePhasesQuasiStatic, ReplayedBranchesAndOneAcceleratedModelForEveryRa
     std::ofstream(dir.path / "both" / "manifest.json") << merged.dump(1);
     Exit e = dir.tetragel({"recordings", "import", (dir.path / "both").string(), "--name", "both"});
     ASSERT_EQ(e.code, 0) << e.out << e.err;
+    const fs::path report = dir.path / "both-report";
     e = dir.tetragel({"diagnose", "--campaign", "model-cycle", "--campaign", "model-hold",
-                      "--recordings", "both", "--quasi-static", "--format", "json"});
+                      "--recordings", "both", "--quasi-static", "--format", "json", "--report",
+                      report.string()});
     ASSERT_EQ(e.code, 0) << e.out << e.err;
     j = Json::parse(e.out);
+    // The overlays draw the holds too: F(t)/F(t0) of each side's tests on 40 bins in ln t over
+    // the compared hold, each test normalised by its analysis's F(t0): so the last bin's mean is
+    // that side's F(t_c)/F(t0), the final ratio Locate compares, within the noise of a bin.
+    const Json overlays = Json::parse(test::read_text(report / "overlays.json"));
+    ASSERT_TRUE(fs::exists(report / "overlays.png"));
+    std::size_t holds = 0;
+    for (const Json& g : j.at("phase_groups")) holds += g.at("phase") == "hold";
+    ASSERT_EQ(overlays.at("holds").size(), holds);
+    ASSERT_GT(holds, 0u);
+    for (const Json& h : overlays.at("holds")) {
+      SCOPED_TRACE(h.dump());
+      const Json& curve = h.at("curve");
+      ASSERT_EQ(curve.size(), 40u);
+      EXPECT_NEAR(curve.back().at("time_s").get<double>() / h.at("duration_s").get<double>(), 1.0,
+                  0.1);
+      for (const char* side : {"simulated", "recorded"}) {
+        std::size_t filled = 0;
+        for (const Json& p : curve) {
+          if (p.at(side).is_null()) continue;
+          ++filled;
+          EXPECT_LE(p.at(std::string(side) + "_min").get<double>(), p.at(side).get<double>());
+          EXPECT_GE(p.at(std::string(side) + "_max").get<double>(), p.at(side).get<double>());
+        }
+        EXPECT_GT(filled, 10u) << side;
+        ASSERT_FALSE(curve.back().at(side).is_null()) << side;
+        EXPECT_NEAR(curve.back().at(side).get<double>(), h.at("final_ratio").at(side).get<double>(),
+                    0.03)
+            << side;
+      }
+    }
     EXPECT_EQ(j.at("campaign"), "model-cycle, model-hold");
     EXPECT_EQ(j.at("groups").size(), 4u);
     EXPECT_EQ(j.at("phase_groups").size(), 4u);

@@ -620,6 +620,123 @@ TEST(DiagnoseName, HoldsAreScoredAgainstEachCandidatesRelaxation) {
             << relaxing.of(Mechanism::kNone).heldout_score << "\n";
 }
 
+// The Maxwell arm's dissipation over a triangular cycle against a numerical integration of the
+// arm (ds/dt = k v - s / tau, k = 1, strain rate +-1 over t_L = y tau each way): the loop's
+// energy over the elastic work k eps_max^2 / 2 of a spring as stiff as the arm.
+TEST(DiagnoseName, TheMaxwellArmsCycleLossHasItsClosedForm) {
+  for (const double y : {1e-4, 0.1, 0.5, 1.0, 3.0, 10.0, 100.0}) {
+    const double tau = 1.0, t_load = y * tau;
+    const std::size_t steps = 200000;
+    const double dt = 2.0 * t_load / static_cast<double>(steps);
+    double s = 0.0, work = 0.0;
+    for (std::size_t i = 0; i < steps; ++i) {
+      // The strain rate over the whole step (loading for the first half of the steps), RK4 on
+      // the arm and the work s d(eps) by Simpson's rule over the step.
+      const double v = 2 * i < steps ? 1.0 : -1.0;
+      const auto ds = [&](double x) { return v - x / tau; };
+      const double k1 = ds(s), k2 = ds(s + dt / 2 * k1), k3 = ds(s + dt / 2 * k2),
+                   k4 = ds(s + dt * k3);
+      const double next = s + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
+      work += dt / 6 * (s + 4 * (s + dt / 2 * k2) + next) * v;
+      s = next;
+    }
+    const double elastic = 0.5 * t_load * t_load;
+    EXPECT_NEAR(maxwell_cycle_loss(y), work / elastic, 1e-5 * std::max(1.0, work / elastic))
+        << "y = " << y;
+  }
+  // The limits: elastic when too fast (4 y / 3), relaxed throughout when slow (4 / y).
+  EXPECT_NEAR(maxwell_cycle_loss(1e-6) / 1e-6, 4.0 / 3.0, 1e-5);
+  EXPECT_NEAR(maxwell_cycle_loss(1e4) * 1e4, 4.0, 1e-3);
+  // The shifts: a rate candidate adds |A| loss(t_L / tau) of the model's loading work to its
+  // hysteresis; aging scales it by exp(beta (age - ref)); size scatter by (d / d_ref)^(p + 1);
+  // compliance and pre-compression leave it.
+  const SetReference ref{kDiameterRef, 100.0};
+  CycleEvidence c;
+  c.strain = 0.3;
+  c.sim_loading_work_mj = 0.1;
+  c.sim_hysteresis_mj = 0.02;
+  const std::vector<ReplicateContext> at_ref{{0.3, kDiameterRef, 160.0}};
+  const double y = 0.3 * kDiameterRef / 0.3 / 2.0;
+  EXPECT_NEAR(predict_cycle_log_shift(Mechanism::kViscoelastic, {-0.4, 2.0}, c, 0.3, at_ref, ref),
+              std::log1p(0.4 * maxwell_cycle_loss(y) * 0.1 / 0.02), 1e-12);
+  // Drainage's time grows as d^2: a bead twice the reference size relaxes 4 x more slowly.
+  const std::vector<ReplicateContext> larger{{0.3, 2.0 * kDiameterRef, 160.0}};
+  EXPECT_NEAR(predict_cycle_log_shift(Mechanism::kDrainage, {0.4, 2.0}, c, 0.3, larger, ref),
+              std::log1p(0.4 * maxwell_cycle_loss(2.0 * y / 4.0) * 0.1 / 0.02), 1e-12);
+  EXPECT_NEAR(predict_cycle_log_shift(Mechanism::kAging, {0.002}, c, 0.3, at_ref, ref),
+              0.002 * 60.0, 1e-12);
+  EXPECT_NEAR(predict_cycle_log_shift(Mechanism::kSizeScatter, {2.0}, c, 0.3, larger, ref),
+              3.0 * std::log(2.0), 1e-12);
+  EXPECT_EQ(predict_cycle_log_shift(Mechanism::kCompliance, {1e4}, c, 0.3, at_ref, ref), 0.0);
+  EXPECT_EQ(predict_cycle_log_shift(Mechanism::kPreCompression, {0.01}, c, 0.3, at_ref, ref), 0.0);
+}
+
+// Cyclic groups beside the monotonic ones, with the model's loop (W_hyst 0.02 mJ of a 0.1 mJ
+// loading) and the recordings' at ln W_hyst + `recorded_shift(rate)`.
+std::vector<NameGroup> with_cycles(std::vector<NameGroup> set,
+                                   const std::function<double(double rate)>& recorded_shift) {
+  const std::size_t n = set.size();
+  for (std::size_t k = 0; k < n; ++k) {
+    NameGroup g = set[k];
+    g.protocol = "cyclic";
+    CycleEvidence c;
+    c.strain = 0.3;
+    c.sim_loading_work_mj = 0.1;
+    c.sim_hysteresis_mj = 0.02;
+    c.sim_mean = std::log(0.02);
+    c.sim_var = 0.01;
+    c.n_sim = 10;
+    c.rec_mean = std::log(0.02) + recorded_shift(g.rate_mm_s);
+    c.rec_var = 0.01;
+    c.n_rec = g.replicates.size();
+    g.cycle = c;
+    set.push_back(std::move(g));
+  }
+  return set;
+}
+
+TEST(DiagnoseName, CyclesAreScoredAgainstEachCandidatesDissipation) {
+  const Design d = one_size();
+  // No effect, loops like the model's: none, one more observation per cyclic group.
+  const auto plain = make_set(hidden(Mechanism::kNone, 0), d, 77);
+  const auto cycled = with_cycles(plain, [](double) { return 0.0; });
+  auto stripped = cycled;
+  for (NameGroup& g : stripped) g.cycle.reset();
+  const NameResult none = name_mechanism(cycled);
+  EXPECT_EQ(none.mechanism, Mechanism::kNone) << evidence_table(none);
+  EXPECT_EQ(none.observations, name_mechanism(stripped).observations + kRates.size());
+  EXPECT_NE(none.notes.back().find("cycle(s) scored"), std::string::npos) << none.notes.back();
+  // Stiffening with rate (A = 0.3, tau = 1 s) whose loops dissipate as that standard linear
+  // solid's arm does (written out: 2 (2 (y - 1 + e^-y) - (1 - e^-y)^2) / y^2 of the loading
+  // work): the rate candidates gain on none, more than from the loading curves alone.
+  const auto arm = [](double rate) {
+    const double y = 0.3 * kDiameterRef / rate / 1.0;
+    const double e = std::exp(-y);
+    const double loss = 2.0 * (2.0 * (y - 1.0 + e) - (1.0 - e) * (1.0 - e)) / (y * y);
+    return std::log1p(0.3 * loss * 0.1 / 0.02);
+  };
+  const Hidden visco{Mechanism::kViscoelastic, 0.3, 1.0};
+  const auto stiff = make_set(visco, d, 78);
+  const NameResult loading_only = name_mechanism(with_cycles(stiff, [](double) { return 0.0; }));
+  const NameResult with = name_mechanism(with_cycles(stiff, arm));
+  EXPECT_TRUE(with.mechanism == Mechanism::kViscoelastic || with.mechanism == Mechanism::kDrainage)
+      << evidence_table(with);
+  // Loops that dissipate no more than the model's count against a stiffening read as an arm:
+  // the rate candidates gain where the loops dissipate as the arm predicts.
+  EXPECT_GT(with.of(Mechanism::kViscoelastic).delta,
+            loading_only.of(Mechanism::kViscoelastic).delta + 10.0)
+      << evidence_table(loading_only) << evidence_table(with);
+  // The arm's loops alone, on loading curves that match the model at every rate, are not a rate
+  // mechanism's: none of the candidates predicts dissipation without a stiffening, and
+  // aging and size scatter need metadata these sets lack.
+  const NameResult lossy = name_mechanism(with_cycles(plain, arm));
+  EXPECT_GT(lossy.of(Mechanism::kNone).heldout_chi2, none.of(Mechanism::kNone).heldout_chi2 + 20.0)
+      << evidence_table(lossy);
+  std::cout << "viscoelastic delta: matching loops "
+            << loading_only.of(Mechanism::kViscoelastic).delta << ", loops of the arm "
+            << with.of(Mechanism::kViscoelastic).delta << "\n";
+}
+
 // Candidates x seeds: >= 90 % named correctly and no false mechanism on the none sets.
 TEST(DiagnoseName, ConfusionMatrix) {
   constexpr std::size_t kSeeds = 3;
@@ -932,7 +1049,8 @@ TEST(DiagnoseReport, OverlaysCarryTheCurvesTheTableMeasures) {
   d.name = name_mechanism(set);
   ASSERT_EQ(d.name.mechanism, Mechanism::kCompliance) << evidence_table(d.name);
   const ReportContext context{"sim", "rec", {}};
-  const nlohmann::json o = overlays_json(context, d);
+  const LocateResult located = locate(locate_inputs(set));
+  const nlohmann::json o = overlays_json(located, context, d);
   ASSERT_FALSE(o.is_null());
   EXPECT_EQ(o.at("mechanism"), "compliance");
   EXPECT_EQ(o.at("rmsle_window"), nlohmann::json::parse("[0.1, 0.5]"));
@@ -980,7 +1098,6 @@ TEST(DiagnoseReport, OverlaysCarryTheCurvesTheTableMeasures) {
     EXPECT_NEAR(curve_rmsle(curve, "after_n"), *row.after_relative, 1e-9);
   }
   // report.json points at the figure only when one was drawn, and report.md shows it.
-  const LocateResult located = locate(locate_inputs(set));
   EXPECT_TRUE(report_json(located, context, &d).at("overlays").is_null());
   EXPECT_EQ(report_markdown(located, context, &d).find("overlays.png"), std::string::npos);
   d.overlays_figure = "overlays.png";
@@ -995,7 +1112,7 @@ TEST(DiagnoseReport, OverlaysCarryTheCurvesTheTableMeasures) {
   Diagnosis none = d;
   none.name = name_mechanism(make_set(hidden(Mechanism::kNone, 0), three_batches(), 1000));
   ASSERT_EQ(none.name.mechanism, Mechanism::kNone) << evidence_table(none.name);
-  const nlohmann::json n = overlays_json(context, none);
+  const nlohmann::json n = overlays_json(LocateResult{}, context, none);
   ASSERT_FALSE(n.is_null());
   EXPECT_EQ(n.at("mechanism"), "none");
   for (const nlohmann::json& cell : n.at("cells")) {
@@ -1009,7 +1126,45 @@ TEST(DiagnoseReport, OverlaysCarryTheCurvesTheTableMeasures) {
   Diagnosis one = d;
   one.name = name_mechanism({set.front()});
   ASSERT_FALSE(one.name.possible);
-  EXPECT_TRUE(overlays_json(context, one).is_null());
+  EXPECT_TRUE(overlays_json(LocateResult{}, context, one).is_null());
+  EXPECT_TRUE(o.at("holds").empty());  // monotonic loading only
+
+  // A hold: each side's tests summarised per bin (mean, minimum, maximum; a test without a
+  // sample in a bin left out), with the final ratio's comparison; overlays with holds alone
+  // (nothing held out) are drawn too.
+  LocateResult with_hold;
+  PhaseGroupResult hold;
+  hold.protocol = "relaxation";
+  hold.phase = "hold";
+  hold.rate_mm_s = 0.3;
+  hold.target_strain = 0.3;
+  hold.window_hi = 5.0;
+  hold.curves.x = {0.01, 1.0};
+  hold.curves.simulated = {{0.9, 0.8}, {0.7, std::nullopt}};
+  hold.curves.recorded = {{0.5, 0.4}};
+  PhaseMetricResult ratio;
+  ratio.metric.name = "final_ratio";
+  ratio.metric.simulated.mean = 0.8;
+  ratio.metric.recorded.mean = 0.4;
+  ratio.compared = true;
+  ratio.z = 5.5;
+  ratio.significant = true;
+  hold.metrics.push_back(ratio);
+  with_hold.phase_groups.push_back(hold);
+  const nlohmann::json h = overlays_json(with_hold, context, one);
+  ASSERT_FALSE(h.is_null());
+  EXPECT_TRUE(h.at("cells").empty());
+  EXPECT_TRUE(h.at("mechanism").is_null());
+  ASSERT_EQ(h.at("holds").size(), 1u);
+  const nlohmann::json& c = h.at("holds")[0].at("curve");
+  EXPECT_DOUBLE_EQ(c[0].at("simulated").get<double>(), 0.8);
+  EXPECT_DOUBLE_EQ(c[0].at("simulated_min").get<double>(), 0.7);
+  EXPECT_DOUBLE_EQ(c[0].at("simulated_max").get<double>(), 0.9);
+  EXPECT_DOUBLE_EQ(c[1].at("simulated").get<double>(), 0.8);
+  EXPECT_DOUBLE_EQ(c[1].at("recorded").get<double>(), 0.4);
+  EXPECT_EQ(h.at("holds")[0].at("n_sim"), 2);
+  EXPECT_EQ(h.at("holds")[0].at("final_ratio").at("z"), 5.5);
+  EXPECT_TRUE(h.at("holds")[0].at("final_ratio").at("significant").get<bool>());
 }
 
 }  // namespace
