@@ -170,6 +170,14 @@ PLANS = {
                                   ["--frame-stiffness", "1500"]),
             "aging-a": aging(0.002, "none-a", "none-b"),
             "aging-b": aging(-0.0015, "none-b", "none-a"),
+            # Aging in the solver (mechanisms.aging, 2026-12-25): the two batches are solver runs
+            # of their own beads at their ages, not the none truths' forces scaled by synth.
+            "aging-c": {"label": "aging",
+                        "amplitude": "beta = 0.002 / day in the solver (ages 30, 320 days)",
+                        "parts": parts("aging-c-young", ["--start-height", "1.5"], batch="young",
+                                       age=AGES[0]) +
+                                 parts("aging-c-old", ["--start-height", "1.5"], batch="old",
+                                       age=AGES[1])},
             "size_scatter-a": plain("none-a", "size_scatter", "diameter sd 0.30 mm",
                                     ["--diameter", "1.33", "--diameter-sd", "0.30"], "2.6"),
             "viscoelastic-d": two_sizes("viscoelastic-d", "viscoelastic",

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <optional>
 #include <sstream>
@@ -237,14 +238,28 @@ ModelSetting setting_for(const Evidence& e, const NameResult& r, const ModelInpu
       ModelSetting s;
       s.mechanism = e.mechanism;
       s.where = "parameter set";
-      s.settings = {{"beta_per_day", value_of(e, "beta")},
+      const double beta = value_of(e, "beta");
+      const double reference = r.reference.age_days.value_or(0.0);
+      s.settings = {{"beta_per_day", beta},
                     {"reference_age_days",
                      r.reference.age_days ? Json(*r.reference.age_days) : Json(nullptr)},
                     {"rule", "stiffness x exp(beta (age - reference_age))"}};
+      // One parameter set per batch age: the solver's aging mechanism at that age.
+      Json by_age = Json::object();
+      for (const double age : in.ages_days) {
+        char key[32];
+        std::snprintf(key, sizeof key, "%g", age);
+        by_age[key] = {{"mechanisms",
+                        {{"aging",
+                          {{"age_days", age},
+                           {"stiffening_per_day", beta},
+                           {"reference_age_days", reference}}}}}};
+      }
+      s.settings["run_fragments_by_age_days"] = by_age;
       s.notes.push_back(
-          "no aging switch exists in the solver: one parameter set per batch age, "
-          "with the cohesion (h11, h12, h22) scaled by the factor (F scales about "
-          "linearly with h at fixed strain only approximately; verify with a run)");
+          "the solver's mechanisms.aging (docs/mechanisms.md §5) scales every elastic constant "
+          "by the factor: one parameter set per batch age (run_fragments_by_age_days), each "
+          "compared with its batch's recordings");
       return s;
     }
     case Mechanism::kSizeScatter: {
@@ -307,6 +322,14 @@ ModelInputs model_inputs(const std::vector<NameGroup>& groups) {
       in.diameter_sd_mm = std::sqrt(std::max(0.0, var));
     }
   }
+  for (const NameGroup& g : groups) {
+    for (const ReplicateCurve& r : g.replicates) {
+      if (r.age_days && std::none_of(in.ages_days.begin(), in.ages_days.end(),
+                                     [&](double a) { return std::abs(a - *r.age_days) < 1e-9; }))
+        in.ages_days.push_back(*r.age_days);
+    }
+  }
+  std::sort(in.ages_days.begin(), in.ages_days.end());
   if (nd > 0) in.sim_diameter_mm = sim_d / static_cast<double>(nd);
   if (nm > 0) in.sim_reduced_modulus_pa = sim_m / static_cast<double>(nm);
   if (ns > 0) {

@@ -12,8 +12,8 @@
 //                 (A < 0: the baseline is the fast limit)
 //   compliance    comparison: eps_meas = eps + F / (k_c d)
 //   pre_compression  comparison / protocol: strain origin shifted by eps0
-//   aging         per-batch stiffness factor exp(beta (age - age_ref))
-//   size_scatter  an ensemble over the recordings' diameter distribution, F ~ d^p
+//   aging         the solver's mechanisms.aging per batch age: stiffness x exp(beta (age -
+//   age_ref)) size_scatter  an ensemble over the recordings' diameter distribution, F ~ d^p
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -28,7 +28,8 @@ struct ModelInputs {
   std::optional<double> sim_diameter_mm, sim_reduced_modulus_pa;
   std::optional<ContactShares> sim_contact_shares;      // at 30 % strain
   double diameter_mean_mm = 0.0, diameter_sd_mm = 0.0;  // the recordings'
-  double viscosity_pa_s = 1e-3;                         // water at ~20 C
+  std::vector<double> ages_days;  // the recordings' distinct storage ages, increasing
+  double viscosity_pa_s = 1e-3;   // water at ~20 C
 };
 
 struct ModelSetting {

@@ -143,6 +143,22 @@ void System::rebuild_neighbors() {
   }
 }
 
+void System::scale_stiffness(double factor) {
+  if (!(factor > 0.0) || !std::isfinite(factor))
+    throw std::invalid_argument("stiffness factor must be positive and finite");
+  const auto scale = [factor](PairConstants& c) {
+    c.hertz.effective_youngs *= factor;
+    c.hertz.effective_shear *= factor;
+    c.cohesion.strength *= factor;
+    c.maxwell.stiffness *= factor;
+  };
+  for (PairConstants& c : pair) scale(c);
+  for (PairConstants& c : wall_pair) scale(c);
+  // The neighbour list caches each entry's Hertz constants: rebuilt with the new ones (histories
+  // carried). Before initialise() there is no list yet.
+  if (!neighbors.offsets_.empty()) rebuild_neighbors();
+}
+
 void System::enable_maxwell(SpeciesIndex a, SpeciesIndex b, const contact::MaxwellParams& p) {
   if (models.cohesion == contact::CohesionKind::kNone)
     throw std::invalid_argument(

@@ -193,6 +193,12 @@ class System {
   void enable_drainage(const DrainageSettings& d);
   // The Biot pore fluid on every sphere row (its kernel widens the list for every species pair).
   void enable_pore_fluid(const PoreFluidSettings& p);
+  // Every elastic constant of the contact laws times `factor` (> 0): Hertz Y* and G* of every
+  // species and wall pair, the cohesion strength h, a Maxwell element's stiffness. The damping
+  // factor (from the restitution), friction and ranges stay, so the laws are those of the same
+  // material `factor` times stiffer (aging, docs/mechanisms.md §5); the neighbour list is rebuilt
+  // for its cached constants. dt is the caller's.
+  void scale_stiffness(double factor);
   // Its state per row: fluid content zeta (0 in the reference state) and reference phi0, recorded
   // at the first force evaluation after enable_pore_fluid(); the pressure p of the last evaluation.
   std::vector<double> pore_fluid_content, pore_fluid_reference;

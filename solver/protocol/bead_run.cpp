@@ -226,6 +226,19 @@ RunSpec parse_run(const Json& in, const std::string& source) {
     m.maxwell_relaxation_time = x.at("relaxation_time_s");
     if (x.contains("pairs")) m.maxwell_pairs = x.at("pairs").get<std::vector<std::string>>();
   }
+  if (mech.contains("aging")) {
+    const Json& a = mech.at("aging");
+    m.aging = true;
+    m.age_days = a.at("age_days");
+    m.aging_per_day = a.at("stiffening_per_day");
+    m.aging_reference_days = a.value("reference_age_days", 0.0);
+    const double f = m.aging_factor();
+    if (!(f >= kMinAgingFactor && f <= kMaxAgingFactor))
+      reject(source, "/mechanisms/aging", "range",
+             "the stiffness factor exp(stiffening_per_day (age_days - reference_age_days)) = " +
+                 std::to_string(f) + " is outside " + std::to_string(kMinAgingFactor) + "-" +
+                 std::to_string(kMaxAgingFactor));
+  }
   m.time_scale = in.value("time_scale", 1.0);
   const Json out = in.value("output", Json::object());
   s.strain_grid_step = out.value("strain_grid_step", s.strain_grid_step);
@@ -294,6 +307,10 @@ RunSpec parse_run(const Json& in, const std::string& source) {
     if (m.maxwell_pairs != MechanismSpec{}.maxwell_pairs)
       s.resolved["mechanisms"]["maxwell"]["pairs"] = m.maxwell_pairs;
   }
+  if (m.aging)
+    s.resolved["mechanisms"]["aging"] = {{"age_days", m.age_days},
+                                         {"stiffening_per_day", m.aging_per_day},
+                                         {"reference_age_days", m.aging_reference_days}};
   if (in.contains("time_scale")) s.resolved["time_scale"] = m.time_scale;
   // The packing recipe these give must be feasible when the packing is generated (a small bead
   // of too small a diameter ratio has fewer tetrapods than its surface shell): an input error,
@@ -495,6 +512,14 @@ ForceShares force_shares(const System& s) {
 void enable_mechanisms(System& sys, const RunSpec& spec) {
   const MechanismSpec& m = spec.mechanisms;
   const double alpha = m.time_scale;
+  // Aging first: a Maxwell element below is relative to the aged bonds (scale_stiffness scales
+  // it with them), and a stiffer bead needs a step shorter by sqrt(factor), as the Rayleigh
+  // step and a bond's period go with 1 / sqrt(stiffness).
+  const double aged = m.aging_factor();
+  if (m.aging) {
+    sys.scale_stiffness(aged);
+    if (aged > 1.0) sys.dt /= std::sqrt(aged);
+  }
   if (m.maxwell) {
     // k_m relative to each pair's elastic bond stiffness 2 h (h at this resolution: lambda h).
     const BeadParameters& p = spec.params;
@@ -511,7 +536,7 @@ void enable_mechanisms(System& sys, const RunSpec& spec) {
         throw std::invalid_argument("mechanisms.maxwell.pairs: unknown pair '" + pair +
                                     "' (tetrapod-tetrapod, tetrapod-water or water-water)");
       }
-      const double k = m.maxwell_stiffness_ratio * 2.0 * h * spec.lambda;
+      const double k = m.maxwell_stiffness_ratio * 2.0 * h * spec.lambda * aged;
       sys.enable_maxwell(a, b, {k, m.maxwell_relaxation_time / alpha});
     }
   }

@@ -2,6 +2,7 @@
 // One realisation of the tetrapod hydrogel bead (paper section 2.2.1, SPEC 2.3-2.5): packing,
 // precompaction in a shrinking spherical shell, equilibration under cohesion, then a compression
 // protocol between two planar walls. RUN.json is described by schemas/run.schema.json.
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <nlohmann/json.hpp>
@@ -47,6 +48,9 @@ struct ProtocolSpec {
 // The Biot pore fluid's default kernel support / (r_i + r_j): its SPH Laplacian of a quadratic
 // field is 0.36 of the exact one at 1.5 (the pore pressure's default), 0.84 at 2, 0.94 at 2.5.
 inline constexpr double kBiotPressureRangeFactor = 2.5;
+// The aging factor a run accepts (mechanisms.aging): the paper's beads stiffen by tens of per
+// cent over a year; a factor beyond these is an input error, not an aged bead.
+inline constexpr double kMinAgingFactor = 0.1, kMaxAgingFactor = 10.0;
 
 // Mechanisms of docs/mechanisms.md (off by default), switched on for the protocol only: the
 // packing is prepared without them, so the same seed gives the same prepared bead either way.
@@ -69,6 +73,15 @@ struct MechanismSpec {
   // The cohesive pairs that carry the element: "tetrapod-tetrapod" (the network's bonds, the
   // default), "tetrapod-water", "water-water" (docs/mechanisms.md §1: which pairs carry the load).
   std::vector<std::string> maxwell_pairs = {"tetrapod-tetrapod"};
+  // Aging: the bead stiffened (or softened) by storage, every elastic constant of the contact
+  // laws (Hertz Y* and G* of every species and wall pair, the cohesion h, a Maxwell element's
+  // k_m) times exp(stiffening_per_day (age_days - reference_age_days)); the restitution, friction
+  // and ranges are the material's and stay.
+  bool aging = false;
+  double age_days = 0.0, aging_reference_days = 0.0, aging_per_day = 0.0;
+  double aging_factor() const {
+    return aging ? std::exp(aging_per_day * (age_days - aging_reference_days)) : 1.0;
+  }
   // Rate-time similarity: the walls move alpha times faster and every time constant of the
   // mechanisms is divided by alpha (tau / alpha; permeability x alpha), holds last 1 / alpha.
   double time_scale = 1.0;

@@ -8,6 +8,8 @@
 //  - Drainage with pore pressure: on hold the force relaxes, far more than with the drag alone
 //    or on the flat baseline. The Biot pore fluid: on hold the force and the pore pressure
 //    relax where the baseline is flat, resolved against the bead's wave time.
+//  - Aging: every elastic constant times exp(beta (age - ref)); the force at every strain times
+//    about that factor, the step shortened by its square root.
 //  - Off by default: no mechanism and alpha = 1 is the plain run, bit for bit.
 #include <gtest/gtest.h>
 
@@ -419,6 +421,67 @@ TEST(MechanismSignature, DrainageParametersAreValidated) {
   const RunSpec d = parse_run(drag_only, "test");
   EXPECT_FALSE(d.mechanisms.pore_pressure);
   EXPECT_FALSE(d.resolved["mechanisms"]["drainage"].contains("bulk_modulus_pa"));
+}
+
+TEST(MechanismSignature, AgingScalesTheForceAtEveryStrain) {
+  // 300 days at beta = 0.001 / day from a reference of 0: every elastic constant x e^0.3 = 1.35.
+  // On the same prepared bead at 30 mm/s the contact laws are linear in their constants at given
+  // overlaps, so while the kinematics are the same the force is the factor times the unaged.
+  const double ratio = 0.6;
+  Json base = run_json(ratio, "monotonic", 30.0, 0.0);
+  base["protocol"]["max_strain"] = 0.3;
+  const ProtocolResult off = run(ratio, base);
+  Json on = base;
+  on["mechanisms"]["aging"] = {{"age_days", 300.0}, {"stiffening_per_day", 0.001}};
+  const RunSpec spec = parse_run(on, "test");
+  EXPECT_NEAR(spec.mechanisms.aging_factor(), std::exp(0.3), 1e-12);
+  EXPECT_EQ(spec.resolved["mechanisms"]["aging"]["reference_age_days"], 0.0);
+  const ProtocolResult aged = run(ratio, on);
+  ASSERT_TRUE(off.ended_early.empty() && aged.ended_early.empty());
+  // A stiffer bead runs at a step shorter by sqrt(factor).
+  EXPECT_NEAR(aged.dt, off.dt / std::exp(0.15), 1e-12 * off.dt);
+  // F_aged / F over a strain range: its smallest and largest value and its geometric mean.
+  struct Ratio {
+    double lo = 1e300, hi = 0.0, mean = 0.0;
+    std::size_t n = 0;
+  };
+  const auto force_ratio = [&](double from, double to) {
+    Ratio r;
+    for (std::size_t k = 0; k < off.grid_force.size() && k < aged.grid_force.size(); ++k) {
+      const double strain = off.grid_strain[k];
+      if (strain < from - 1e-9 || strain > to + 1e-9 || !(off.grid_force[k] > 0.0)) continue;
+      const double x = aged.grid_force[k] / off.grid_force[k];
+      r.lo = std::min(r.lo, x);
+      r.hi = std::max(r.hi, x);
+      r.mean += std::log(x);
+      ++r.n;
+    }
+    r.mean = r.n > 0 ? std::exp(r.mean / static_cast<double>(r.n)) : 0.0;
+    return r;
+  };
+  // Until the first rearrangements (eps <= 0.07 on this bead) the two runs move alike and the
+  // force is the factor's (measured 1.29-1.38). Beyond, a stiffer bead's rearrangements run on
+  // a faster clock and the two trajectories part: stiffer throughout, by x 1.1-4.5 at single
+  // strains (geometric mean 1.77 over 0.1-0.3, seed 7), as two seeds of one bead differ.
+  const Ratio elastic = force_ratio(0.01, 0.07), beyond = force_ratio(0.1, 0.3);
+  std::printf(
+      "aging x %.3f: F_aged / F at eps 0.01-0.07 %.3f-%.3f (mean %.3f); 0.1-0.3 %.3f-%.3f "
+      "(mean %.3f)\n",
+      std::exp(0.3), elastic.lo, elastic.hi, elastic.mean, beyond.lo, beyond.hi, beyond.mean);
+  ASSERT_GT(elastic.n, 10u);
+  EXPECT_NEAR(elastic.mean, std::exp(0.3), 0.05);
+  EXPECT_GT(elastic.lo, 1.2);
+  EXPECT_LT(elastic.hi, 1.5);
+  ASSERT_GT(beyond.n, 30u);
+  EXPECT_GT(beyond.mean, 1.15);
+  // Refused: a factor beyond 0.1-10, and members the schema does not know.
+  Json extreme = base;
+  extreme["mechanisms"]["aging"] = {{"age_days", 1000.0}, {"stiffening_per_day", 0.01}};
+  EXPECT_THROW(parse_run(extreme, "test"), InputError);
+  Json unknown = base;
+  unknown["mechanisms"]["aging"] = {
+      {"age_days", 10.0}, {"stiffening_per_day", 0.001}, {"factor", 2.0}};
+  EXPECT_THROW(parse_run(unknown, "test"), InputError);
 }
 
 TEST(MechanismSignature, MechanismsOffLeaveTheRunUnchanged) {

@@ -896,6 +896,24 @@ TEST(DiagnoseModel, ViscoelasticBondsAndInstrumentEffectsGoWhereTheyBelong) {
   EXPECT_EQ(m[0].where, "comparison");
   EXPECT_TRUE(m[0].run_fragment.is_null());
   EXPECT_TRUE(model_settings(name_set(Mechanism::kNone, 0, three_batches()), {}).empty());
+  // Aging: one parameter set per batch age, each the solver's mechanisms.aging at that age with
+  // the fitted beta and the set's mean age as the reference (the three batches: 150, 320, 20 d).
+  const std::vector<NameGroup> aged_set =
+      make_set(hidden(Mechanism::kAging, 0), three_batches(), 1000 + 101 * 5);
+  r = name_mechanism(aged_set);
+  ASSERT_EQ(r.mechanism, Mechanism::kAging) << evidence_table(r);
+  const ModelInputs aged_in = model_inputs(aged_set);
+  EXPECT_EQ(aged_in.ages_days, (std::vector<double>{20.0, 150.0, 320.0}));
+  m = model_settings(r, aged_in);
+  ASSERT_EQ(m.size(), 1u);
+  EXPECT_EQ(m[0].where, "parameter set");
+  const nlohmann::json& by_age = m[0].settings.at("run_fragments_by_age_days");
+  ASSERT_EQ(by_age.size(), 3u) << by_age.dump();
+  const nlohmann::json& old_batch = by_age.at("320").at("mechanisms").at("aging");
+  EXPECT_EQ(old_batch.at("age_days"), 320.0);
+  EXPECT_DOUBLE_EQ(old_batch.at("stiffening_per_day").get<double>(),
+                   parameter(r, Mechanism::kAging, "beta").value);
+  EXPECT_DOUBLE_EQ(old_batch.at("reference_age_days").get<double>(), *r.reference.age_days);
 }
 
 TEST(DiagnoseReport, LocateThenNameFillsTheIssueFields) {
