@@ -258,13 +258,6 @@ nlohmann::json calibration_campaign(const diagnose::ModelSetting& m,
   return c;
 }
 
-// Steps 2-4 on the solver, prepared: for each named solver mechanism the calibration of its
-// amplitude on the solver (calibration_campaign), and for each monotonic model campaign (one
-// per bead size) a validation campaign, that campaign's run with the fitted mechanism
-// switched on (and the cohesion scaled when the fit says the baseline is the fast limit), at
-// every rate of the recording set, written to the report folder (checked by the campaign loader
-// first). Running them puts the new parameter set in the database; `diagnose` with them as the
-// model campaigns then compares the solver's "after" with the recordings, size by size.
 // Size scatter's verification: the model's bead drawn from the recordings' diameter
 // distribution (the campaign's diameter_ratio_distribution), mapped onto the model's
 // diameter_ratio by the model bead's measured size. Null with `why` when the model cannot.
@@ -311,6 +304,14 @@ nlohmann::json diameter_distribution_for(const diagnose::ModelSetting& m,
   return {{"mean", mean}, {"sd", sd}, {"min", lo}, {"max", hi}};
 }
 
+// Steps 2-4 on the solver, prepared: for each named solver mechanism the calibration of its
+// amplitude on the solver (calibration_campaign), and for each monotonic model campaign (one
+// per bead size) a validation campaign, that campaign's run with the fitted mechanism
+// switched on (and the cohesion scaled when the fit says the baseline is the fast limit), at
+// every rate of the recording set, written to the report folder (checked by the campaign loader
+// first). Running them puts the new parameter set in the database; `diagnose` with them as the
+// model campaigns then compares the solver's "after" with the recordings, size by size. Size
+// scatter has no fit: its validation campaign runs the model over the recordings' diameters.
 nlohmann::json prepare_verification(const diagnose::Diagnosis& d,
                                     const std::vector<const store::CampaignInfo*>& models,
                                     const DiagnoseArgs& args, const Context& context,
