@@ -367,6 +367,49 @@ std::vector<std::optional<double>> predict_log_force(
 
 namespace {
 
+// Each side's variance of a phase test's ln metric pooled over the set's groups that have it,
+// with the summed degrees of freedom (the groups' n - 1).
+struct PooledScatter {
+  double rec_var = 0.0, sim_var = 0.0, rec_df = 0.0, sim_df = 0.0;
+};
+
+// A group's hold or cycle evidence is scored when each side has two values for its variance.
+template <class Evidence>
+bool scored(const std::optional<Evidence>& e) {
+  return e && e->n_rec >= 2 && e->n_sim >= 2 && e->rec_var + e->sim_var > 0.0;
+}
+
+// The scatter of a phase test's ln metric pooled over the set's groups, per side, as s_pool is
+// for the loading points: three or four recordings give a variance of two or three degrees of
+// freedom, whose Welch t is so heavy-tailed that four holds each 2-4 standard errors off (the
+// proof's viscoelastic-f) weigh like noise.
+template <class Evidence>
+PooledScatter pooled_scatter(const std::vector<NameGroup>& groups,
+                             std::optional<Evidence> NameGroup::*member) {
+  double rec_ss = 0.0, sim_ss = 0.0;
+  PooledScatter p;
+  for (const NameGroup& group : groups) {
+    const std::optional<Evidence>& e = group.*member;
+    if (!scored(e)) continue;
+    rec_ss += e->rec_var * static_cast<double>(e->n_rec - 1);
+    sim_ss += e->sim_var * static_cast<double>(e->n_sim - 1);
+    p.rec_df += static_cast<double>(e->n_rec - 1);
+    p.sim_df += static_cast<double>(e->n_sim - 1);
+  }
+  if (p.rec_df > 0.0) p.rec_var = rec_ss / p.rec_df;
+  if (p.sim_df > 0.0) p.sim_var = sim_ss / p.sim_df;
+  return p;
+}
+
+// Welch's t of the sides' mean difference less a candidate's shift, each side's variance the
+// pooled one, as a normal z (phase tests: holds, cycles).
+double welch_z(double difference, const PooledScatter& p, std::size_t n_rec, std::size_t n_sim) {
+  const double a = p.rec_var / static_cast<double>(n_rec);
+  const double b = p.sim_var / static_cast<double>(n_sim);
+  const double df = (a + b) * (a + b) / (a * a / p.rec_df + b * b / p.sim_df);
+  return t_as_z(difference / std::sqrt(a + b), df);
+}
+
 // A cell: one protocol, rate and batch; what the score needs, computed once.
 struct Cell {
   std::size_t group = 0;
@@ -389,12 +432,12 @@ struct Cell {
   double hold_diameter_mm = 0.0;
   // Each side's variance of ln r pooled over every scored hold of the set, and its degrees of
   // freedom (the sum of the groups' n - 1): a hold of three recordings alone has two.
-  double hold_rec_var = 0.0, hold_sim_var = 0.0, hold_rec_df = 0.0, hold_sim_df = 0.0;
+  PooledScatter hold_scatter;
   // The group's cycle test, the same way: on its first cell, with every member of the group (its
   // metrics are over all of them) and each side's variance pooled over the set's cycles.
   const CycleEvidence* cycle = nullptr;
   std::vector<ReplicateContext> cycle_contexts;
-  double cycle_rec_var = 0.0, cycle_sim_var = 0.0, cycle_rec_df = 0.0, cycle_sim_df = 0.0;
+  PooledScatter cycle_scatter;
 };
 
 // The diameter-trend test: at least this many members, and a spread of ln d above this (sd).
@@ -511,23 +554,8 @@ void finish_cells(std::vector<Cell>& cells, const std::vector<NameGroup>& groups
   cells.erase(
       std::remove_if(cells.begin(), cells.end(), [](const Cell& c) { return c.points.empty(); }),
       cells.end());
-  // Each group's hold on its first surviving cell; a side needs two values for its variance.
-  const auto scored = [&](const std::optional<HoldEvidence>& h) {
-    return h && h->n_rec >= 2 && h->n_sim >= 2 && h->rec_var + h->sim_var > 0.0;
-  };
-  // The scatter of a hold's ln r pooled over the set's holds, per side, as s_pool is for the
-  // loading points: three or four recordings give a variance of two or three degrees of freedom,
-  // whose Welch t is so heavy-tailed that four holds each 2-4 standard errors off (the proof's
-  // viscoelastic-f) weigh like noise.
-  double rec_ss = 0.0, sim_ss = 0.0, rec_df = 0.0, sim_df = 0.0;
-  for (const NameGroup& group : groups) {
-    if (!scored(group.hold)) continue;
-    const HoldEvidence& h = *group.hold;
-    rec_ss += h.rec_var * static_cast<double>(h.n_rec - 1);
-    sim_ss += h.sim_var * static_cast<double>(h.n_sim - 1);
-    rec_df += static_cast<double>(h.n_rec - 1);
-    sim_df += static_cast<double>(h.n_sim - 1);
-  }
+  // Each group's hold on its first surviving cell, each side's variance pooled over the set's.
+  const PooledScatter hold_scatter = pooled_scatter(groups, &NameGroup::hold);
   for (std::size_t g = 0; g < groups.size(); ++g) {
     const std::optional<HoldEvidence>& h = groups[g].hold;
     if (!scored(h)) continue;
@@ -545,26 +573,12 @@ void finish_cells(std::vector<Cell>& cells, const std::vector<NameGroup>& groups
     if (!first) continue;
     first->hold = &*h;
     first->hold_diameter_mm = std::exp(log_d / static_cast<double>(n));
-    first->hold_rec_var = rec_ss / rec_df;
-    first->hold_sim_var = sim_ss / sim_df;
-    first->hold_rec_df = rec_df;
-    first->hold_sim_df = sim_df;
+    first->hold_scatter = hold_scatter;
   }
   // Each cyclic group's unloading, the same way.
-  const auto cycle_scored = [](const std::optional<CycleEvidence>& e) {
-    return e && e->n_rec >= 2 && e->n_sim >= 2 && e->rec_var + e->sim_var > 0.0;
-  };
-  double c_rec_ss = 0.0, c_sim_ss = 0.0, c_rec_df = 0.0, c_sim_df = 0.0;
-  for (const NameGroup& group : groups) {
-    if (!cycle_scored(group.cycle)) continue;
-    const CycleEvidence& e = *group.cycle;
-    c_rec_ss += e.rec_var * static_cast<double>(e.n_rec - 1);
-    c_sim_ss += e.sim_var * static_cast<double>(e.n_sim - 1);
-    c_rec_df += static_cast<double>(e.n_rec - 1);
-    c_sim_df += static_cast<double>(e.n_sim - 1);
-  }
+  const PooledScatter cycle_scatter = pooled_scatter(groups, &NameGroup::cycle);
   for (std::size_t g = 0; g < groups.size(); ++g) {
-    if (!cycle_scored(groups[g].cycle)) continue;
+    if (!scored(groups[g].cycle)) continue;
     Cell* first = nullptr;
     std::vector<ReplicateContext> members;
     for (Cell& c : cells) {
@@ -575,10 +589,7 @@ void finish_cells(std::vector<Cell>& cells, const std::vector<NameGroup>& groups
     if (!first) continue;
     first->cycle = &*groups[g].cycle;
     first->cycle_contexts = std::move(members);
-    first->cycle_rec_var = c_rec_ss / c_rec_df;
-    first->cycle_sim_var = c_sim_ss / c_sim_df;
-    first->cycle_rec_df = c_rec_df;
-    first->cycle_sim_df = c_sim_df;
+    first->cycle_scatter = cycle_scatter;
   }
 }
 
@@ -662,10 +673,7 @@ CellScore score_cell(const Cell& c, Mechanism m, const std::vector<double>& thet
     const HoldEvidence& h = *c.hold;
     const ReplicateContext ctx{c.rate_mm_s, c.hold_diameter_mm, std::nullopt};
     const double shift = predict_hold_log_shift(m, theta, h.strain, h.duration_s, ctx, ref);
-    const double a = c.hold_rec_var / static_cast<double>(h.n_rec);
-    const double b = c.hold_sim_var / static_cast<double>(h.n_sim);
-    const double df = (a + b) * (a + b) / (a * a / c.hold_rec_df + b * b / c.hold_sim_df);
-    const double z = t_as_z((h.rec_mean - h.sim_mean - shift) / std::sqrt(a + b), df);
+    const double z = welch_z(h.rec_mean - h.sim_mean - shift, c.hold_scatter, h.n_rec, h.n_sim);
     s.chi2 += z * z;
   }
   if (c.cycle) {
@@ -673,10 +681,7 @@ CellScore score_cell(const Cell& c, Mechanism m, const std::vector<double>& thet
     // as the hold test.
     const CycleEvidence& e = *c.cycle;
     const double shift = predict_cycle_log_shift(m, theta, e, c.rate_mm_s, c.cycle_contexts, ref);
-    const double a = c.cycle_rec_var / static_cast<double>(e.n_rec);
-    const double b = c.cycle_sim_var / static_cast<double>(e.n_sim);
-    const double df = (a + b) * (a + b) / (a * a / c.cycle_rec_df + b * b / c.cycle_sim_df);
-    const double z = t_as_z((e.rec_mean - e.sim_mean - shift) / std::sqrt(a + b), df);
+    const double z = welch_z(e.rec_mean - e.sim_mean - shift, c.cycle_scatter, e.n_rec, e.n_sim);
     s.chi2 += z * z;
   }
   return s;
