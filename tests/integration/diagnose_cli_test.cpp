@@ -574,9 +574,11 @@ TEST_F(DiagnoseCli, SizeScatterIsVerifiedByAnEnsembleOverTheRecordedDiameters) {
   // A model of two beads (the scatter test needs n_sim >= 2), and recordings of the first
   // bead's curve at three rates on beads whose diameters scatter by 0.2 mm (F ~ d^2, the
   // instrument simulator's similarity).
+  // To 35 % strain: the beads' size shows at every strain, and the verification's six runs cost
+  // less.
   std::ofstream(dir_ / "pair.json") << R"({"name": "sim-pair", "kind": "ensemble",
   "run": {"preset": "small", "lambda": 2, "diameter_ratio": 0.6,
-          "protocol": {"kind": "monotonic", "rate_mm_s": 100, "max_strain": 0.5}},
+          "protocol": {"kind": "monotonic", "rate_mm_s": 100, "max_strain": 0.35}},
   "seeds": {"count": 2, "first": 1}})";
   Exit e = tetragel({"run", (dir_ / "pair.json").string(), "--workers", "2", "--quiet"});
   ASSERT_EQ(e.code, 0) << e.out << e.err;

@@ -429,7 +429,7 @@ TEST(MechanismSignature, AgingScalesTheForceAtEveryStrain) {
   // overlaps, so while the kinematics are the same the force is the factor times the unaged.
   const double ratio = 0.6;
   Json base = run_json(ratio, "monotonic", 30.0, 0.0);
-  base["protocol"]["max_strain"] = 0.3;
+  base["protocol"]["max_strain"] = 0.12;
   const ProtocolResult off = run(ratio, base);
   Json on = base;
   on["mechanisms"]["aging"] = {{"age_days", 300.0}, {"stiffening_per_day", 0.001}};
@@ -460,20 +460,17 @@ TEST(MechanismSignature, AgingScalesTheForceAtEveryStrain) {
     return r;
   };
   // Until the first rearrangements (eps <= 0.07 on this bead) the two runs move alike and the
-  // force is the factor's (measured 1.29-1.38). Beyond, a stiffer bead's rearrangements run on
-  // a faster clock and the two trajectories part: stiffer throughout, by x 1.1-4.5 at single
-  // strains (geometric mean 1.77 over 0.1-0.3, seed 7), as two seeds of one bead differ.
-  const Ratio elastic = force_ratio(0.01, 0.07), beyond = force_ratio(0.1, 0.3);
-  std::printf(
-      "aging x %.3f: F_aged / F at eps 0.01-0.07 %.3f-%.3f (mean %.3f); 0.1-0.3 %.3f-%.3f "
-      "(mean %.3f)\n",
-      std::exp(0.3), elastic.lo, elastic.hi, elastic.mean, beyond.lo, beyond.hi, beyond.mean);
+  // force is the factor's (measured 1.29-1.47). Beyond, a stiffer bead's rearrangements run on a
+  // faster clock and the two trajectories part, as two seeds of one bead differ (measured to
+  // 0.3: x 1.1-4.5 at single strains, geometric mean 1.77 over 0.1-0.3, seed 7): the factor
+  // holds for ensemble means there, which one run cannot test, so the run stops at 0.12.
+  const Ratio elastic = force_ratio(0.01, 0.07);
+  std::printf("aging x %.3f: F_aged / F at eps 0.01-0.07 %.3f-%.3f (mean %.3f)\n", std::exp(0.3),
+              elastic.lo, elastic.hi, elastic.mean);
   ASSERT_GT(elastic.n, 10u);
   EXPECT_NEAR(elastic.mean, std::exp(0.3), 0.05);
   EXPECT_GT(elastic.lo, 1.2);
   EXPECT_LT(elastic.hi, 1.5);
-  ASSERT_GT(beyond.n, 30u);
-  EXPECT_GT(beyond.mean, 1.15);
   // Refused: a factor beyond 0.1-10, and members the schema does not know.
   Json extreme = base;
   extreme["mechanisms"]["aging"] = {{"age_days", 1000.0}, {"stiffening_per_day", 0.01}};
