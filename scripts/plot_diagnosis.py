@@ -72,10 +72,12 @@ def main():
         key = (c["protocol"], c.get("batch") or "")
         if key not in rows:
             rows.append(key)
-    hold_row = len(rows)
     rates = sorted({c["rate_mm_s"] for c in cells} | {h["rate_mm_s"] for h in holds})
+    # Holds in rows of their own below the cells; several holds at one rate (bead sizes, models)
+    # take one row each.
+    hold_rows = max([sum(1 for h in holds if h["rate_mm_s"] == r) for r in rates] + [0])
     ncols = len(rates)
-    nrows = len(rows) + (1 if holds else 0)
+    nrows = len(rows) + hold_rows
     fig, axes = plt.subplots(nrows, ncols, figsize=(3.1 * ncols + 0.6, 2.7 * nrows + 0.9),
                              squeeze=False)
     for ax in axes.flat:
@@ -119,8 +121,12 @@ def main():
             ax.set_ylabel("force [mN]", fontsize=8.5)
         if r == len(rows) - 1:
             ax.set_xlabel("strain", fontsize=8.5)
+    placed = {}
     for h in holds:
-        ax = axes[hold_row][rates.index(h["rate_mm_s"])]
+        k = rates.index(h["rate_mm_s"])
+        row = len(rows) + placed.get(k, 0)
+        placed[k] = placed.get(k, 0) + 1
+        ax = axes[row][k]
         ax.set_visible(True)
         curve = h["curve"]
         for side, colour, style, fill in (("recorded", "black", "-", "0.75"),
@@ -143,9 +149,10 @@ def main():
         ax.set_title(title, fontsize=8.5)
         ax.tick_params(labelsize=7.5)
         ax.set_xlabel("time since the hold's start [s]", fontsize=8.5)
-    if holds:
-        next(ax for ax in axes[hold_row] if ax.get_visible()).set_ylabel("F(t) / F(t0)",
-                                                                          fontsize=8.5)
+    for row in range(len(rows), nrows):
+        visible = [ax for ax in axes[row] if ax.get_visible()]
+        if visible:
+            visible[0].set_ylabel("F(t) / F(t0)", fontsize=8.5)
     first = next(ax for ax in axes.flat if ax.get_visible())
     handles, labels = first.get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=min(5, len(labels)), fontsize=8,
