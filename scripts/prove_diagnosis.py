@@ -392,11 +392,12 @@ def main():
             verified = json.load(open(os.path.join(report_dir, "verification.json")))
             # One entry per verified mechanism (a tie has two): the best. Monotonic cells only
             # (the verification campaigns are monotonic), with their own before.
-            best = min(verified["verified"], key=lambda v: v["mean"]["solver_after"]["relative"])
+            # The means are of the relative form (verification.json "mean": {"before": x, ...}).
+            best = min(verified["verified"], key=lambda v: v["mean"]["solver_after"])
             # Held out from the solver fit when there was one (its training cells left out).
             mean = best.get("mean_held_out") if verified.get("fitted") else best["mean"]
-            s["solver_before_relative"] = mean["before"]["relative"]
-            s["solver_after_relative"] = mean["solver_after"]["relative"]
+            s["solver_before_relative"] = mean["before"]
+            s["solver_after_relative"] = mean["solver_after"]
         results[name] = s
         print("%-16s truth %-13s named %-26s conf %.2f  concealed %-5s  RMSLE %.3f -> %.3f" % (
             name, spec["label"], s["named"], s["confidence"] or 0.0, s["concealed"],

@@ -11,13 +11,15 @@ set(TETRAGEL_TEST_COST_calibration_test 380)
 set(TETRAGEL_TEST_COST_diagnosis_proof_test 320)
 set(TETRAGEL_TEST_COST_diagnose_cli_test 240)
 set(TETRAGEL_TEST_COST_diagnose_phases_quasi_static_test 180)
-set(TETRAGEL_TEST_COST_mechanism_signature_test 100)
+set(TETRAGEL_TEST_COST_mechanism_signature_test 280)
 # Suites whose SetUpTestSuite runs the solver (a bead realisation and its synthetic recordings):
 # one ctest test for the whole executable, so that the fixture is made once, not once per test
 # (gtest_discover_tests runs every test in a process of its own). A failure names its test in the
 # output.
 set(TETRAGEL_TEST_WHOLE_calibration_test ON)
 set(TETRAGEL_TEST_WHOLE_diagnose_cli_test ON)
+# Its tests share the prepared beads (one per diameter ratio, ~5-8 s each) within one process.
+set(TETRAGEL_TEST_WHOLE_mechanism_signature_test ON)
 
 function(tetragel_add_tests tier)
   file(GLOB files CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${tier}/*_test.cpp)

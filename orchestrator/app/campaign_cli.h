@@ -49,11 +49,12 @@ nlohmann::json validation_document(store::Database& db, const store::CampaignInf
 // `tetragel run FILE --quiet [--workers N]` in this process (0 workers: one per core): submits
 // the campaign and runs it to its end; returns run's exit code (0 when every job is done).
 int run_campaign_file(const std::string& file, std::size_t workers, const Context& context);
-// `tetragel diagnose --campaign C... --recordings SET --report DIR` in this process, printing
-// nothing; returns the report.json document it wrote.
+// `tetragel diagnose --campaign C... --recordings SET --report DIR [--quasi-static]` in this
+// process, printing nothing; returns the report.json document it wrote.
 nlohmann::json diagnose_into_report(const std::vector<std::string>& campaigns,
                                     const std::string& recordings,
-                                    const std::filesystem::path& report, const Context& context);
+                                    const std::filesystem::path& report, const Context& context,
+                                    bool quasi_static = false);
 
 // A script shipped in the source tree's scripts/ (next to schemas/, whose path the build
 // records): the plot scripts.

@@ -105,13 +105,30 @@ diagnose::Diagnosis name_and_model(const diagnose::LocateResult& located,
   }
   diagnose::Diagnosis d;
   d.param_set_id = chosen;
+  // The models of several batch ages (the verification of aging: one parameter set per age,
+  // each group holding its batch's recordings) are one model: named together.
+  const auto aged = [&](const std::string& id) {
+    return std::any_of(inputs.name_groups.begin(), inputs.name_groups.end(),
+                       [&](const diagnose::NameGroup& g) {
+                         return g.param_set_id == id && g.model_age_days.has_value();
+                       });
+  };
+  const bool by_age = aged(chosen);
   std::vector<diagnose::NameGroup> groups;
+  std::set<std::string> sets, named_sets;
   for (const diagnose::NameGroup& g : inputs.name_groups) {
-    if (g.param_set_id == chosen) groups.push_back(g);
+    sets.insert(g.param_set_id);
+    if (g.param_set_id == chosen || (by_age && g.model_age_days)) {
+      groups.push_back(g);
+      named_sets.insert(g.param_set_id);
+    }
   }
-  std::set<std::string> sets;
-  for (const diagnose::NameGroup& g : inputs.name_groups) sets.insert(g.param_set_id);
-  if (sets.size() > 1) {
+  if (named_sets.size() > 1) {
+    d.notes.push_back("the " + std::to_string(named_sets.size()) +
+                      " parameter sets of the model at its batches' ages are named together, "
+                      "each with the recordings of its age");
+  }
+  if (sets.size() > named_sets.size()) {
     d.notes.push_back("the campaign has " + std::to_string(sets.size()) +
                       " parameter sets; named: " + chosen +
                       (most > 0 ? " (the most located entries)" : " (the first)"));
@@ -323,13 +340,22 @@ nlohmann::json prepare_verification(const diagnose::Diagnosis& d,
   for (const diagnose::ModelSetting& m : d.model) {
     // Size scatter is an ensemble over the recordings' diameters, with nothing to fit.
     const bool ensemble = m.mechanism == diagnose::Mechanism::kSizeScatter;
-    if (m.run_fragment.is_null() && !ensemble) continue;
+    // Aging: one run per batch age (the solver's aging at that age), the surrogate's beta: the
+    // solver's factor on every elastic constant is the surrogate's factor on the force
+    // (MechanismSignature.AgingScalesTheForceAtEveryStrain), so there is nothing to fit.
+    const nlohmann::json by_age = m.settings.value("run_fragments_by_age_days", nlohmann::json());
+    const bool aging = by_age.is_object() && !by_age.empty();
+    if (m.run_fragment.is_null() && !ensemble && !aging) continue;
+    // Neither has a time constant: on a quasi-static model the model's own rate stands for
+    // every recorded rate, as it did in the diagnosis (one ensemble, compared --quasi-static).
+    const bool rate_independent = args.quasi_static && (ensemble || aging);
+    bool rediagnose_quasi_static = false;
     const std::string mechanism = diagnose::to_string(m.mechanism);
     // The solver fit first: its best value replaces the surrogate's in the verification
     // campaigns (tetragel verify, cmd_verify.cpp).
     const std::string file_name = "calibrate-" + mechanism + ".json";
     const std::filesystem::path file = std::filesystem::path(args.report) / file_name;
-    if (!ensemble) {
+    if (!ensemble && !aging) {
       try {
         if (const nlohmann::json c = calibration_campaign(m, *models.front(), args, fit);
             !c.is_null()) {
@@ -352,82 +378,115 @@ nlohmann::json prepare_verification(const diagnose::Diagnosis& d,
       }
     }
     std::string rediagnose;
+    // The runs to verify: one, or one per batch age (its fragment and a suffix for its names).
+    std::vector<std::pair<std::string, nlohmann::json>> variants;
+    if (aging) {
+      for (const auto& [age, fragment] : by_age.items())
+        variants.emplace_back("-" + age + "d", fragment);
+    } else {
+      variants.emplace_back("", m.run_fragment);
+    }
     for (const store::CampaignInfo* info : models) {
       const nlohmann::json& model = info->record.definition;
       if (!model.contains("run")) continue;
-      std::string name = info->record.name + "-verify-" + mechanism + "-" + args.recordings;
-      if (name.size() > 100) name.resize(100);
-      nlohmann::json run = model.at("run");
-      if (run.contains("protocol")) run["protocol"].erase("rate_mm_s");
-      nlohmann::json sizes;
-      if (ensemble) {
-        std::string why;
-        sizes = diameter_distribution_for(m, *info, models.size(), fit, why);
-        if (sizes.is_null()) {
+      const bool at_model_rate = rate_independent && model.at("run").contains("protocol") &&
+                                 model.at("run").at("protocol").contains("rate_mm_s");
+      rediagnose_quasi_static = rediagnose_quasi_static || at_model_rate;
+      for (const auto& [suffix, fragment] : variants) {
+        std::string name =
+            info->record.name + "-verify-" + mechanism + suffix + "-" + args.recordings;
+        if (name.size() > 100) name.resize(100);
+        nlohmann::json run = model.at("run");
+        if (run.contains("protocol") && !at_model_rate) run["protocol"].erase("rate_mm_s");
+        nlohmann::json sizes;
+        if (ensemble) {
+          std::string why;
+          sizes = diameter_distribution_for(m, *info, models.size(), fit, why);
+          if (sizes.is_null()) {
+            campaigns.push_back(
+                {{"mechanism", mechanism}, {"model", info->record.name}, {"error", why}});
+            continue;
+          }
+          run.erase("diameter_ratio");
+        }
+        if (!fragment.is_null()) run.merge_patch(fragment);
+        if (const auto scale = m.settings.find("cohesion_scale"); scale != m.settings.end()) {
+          for (const char* h : {"h11", "h22", "h12"}) {
+            auto& cohesion = run["overrides"]["cohesion"];
+            if (cohesion.contains(h))
+              cohesion[h] = cohesion[h].get<double>() * scale->get<double>();
+          }
+        }
+        const std::string where =
+            at_model_rate ? "at the model's own rate, which stands for every recorded rate "
+                            "(quasi-static, as in the diagnosis)"
+                          : "at every monotonic rate of the set";
+        nlohmann::json v = {
+            {"name", name},
+            {"kind", at_model_rate ? "ensemble" : "validation"},
+            {"description", "tetragel diagnose: the solver verification of " + mechanism +
+                                " named against recording set '" + args.recordings +
+                                "': campaign '" + info->record.name +
+                                "''s run with the fitted mechanism switched on (report.json "
+                                "model.settings), " +
+                                where},
+            {"run", run}};
+        if (!at_model_rate) v["validation"] = {{"recordings", args.recordings}};
+        if (ensemble) {
+          v["description"] =
+              "tetragel diagnose: the solver verification of size_scatter named "
+              "against recording set '" +
+              args.recordings + "': campaign '" + info->record.name +
+              "''s run over the recordings' bead diameters (diameter_ratio_"
+              "distribution: their mean and sd mapped by the model bead's size), " +
+              where;
+          v["diameter_ratio_distribution"] = sizes;
+        } else if (model.contains("diameter_ratio_distribution")) {
+          v["diameter_ratio_distribution"] = model.at("diameter_ratio_distribution");
+        }
+        if (aging) {
+          v["description"] =
+              "tetragel diagnose: the solver verification of aging named against "
+              "recording set '" +
+              args.recordings + "': campaign '" + info->record.name + "''s run at batch age " +
+              suffix.substr(1, suffix.size() - 2) +
+              " days (run.mechanisms.aging with the fitted beta), compared with "
+              "that batch's recordings, " +
+              where;
+        }
+        if (model.contains("seeds")) v["seeds"] = model.at("seeds");
+        if (model.contains("failure_policy")) v["failure_policy"] = model.at("failure_policy");
+        // The model was compared as quasi-static at its one rate: run the mechanism at that speed,
+        // its time constants scaled to each real rate (rate-time similarity).
+        if (args.quasi_static && !at_model_rate && model.at("run").contains("protocol") &&
+            model.at("run").at("protocol").contains("rate_mm_s"))
+          v["simulated_rate_mm_s"] = model.at("run").at("protocol").at("rate_mm_s");
+        // The first model keeps the file name earlier reports used.
+        const std::string file_name = "verify-" + mechanism + suffix +
+                                      (info == models.front() ? "" : "-" + info->record.name) +
+                                      ".json";
+        const std::filesystem::path file = std::filesystem::path(args.report) / file_name;
+        try {
+          campaign::load_campaign(json::parse_document(v.dump(2), file.string()), args.report);
+        } catch (const campaign::CampaignError& e) {
           campaigns.push_back(
-              {{"mechanism", mechanism}, {"model", info->record.name}, {"error", why}});
+              {{"mechanism", mechanism}, {"model", info->record.name}, {"error", e.what()}});
           continue;
         }
-        run.erase("diameter_ratio");
+        diagnose::write_report_file(args.report, file_name, v.dump(2) + "\n");
+        // quasi_static: one ensemble at the model's rate, compared with every recorded rate.
+        campaigns.push_back({{"mechanism", mechanism},
+                             {"model", info->record.name},
+                             {"file", file.string()},
+                             {"name", name},
+                             {"quasi_static", at_model_rate}});
+        commands.push_back("tetragel run " + file.string() + " --db " + context.database);
+        rediagnose += " --campaign " + name;
       }
-      if (!m.run_fragment.is_null()) run.merge_patch(m.run_fragment);
-      if (const auto scale = m.settings.find("cohesion_scale"); scale != m.settings.end()) {
-        for (const char* h : {"h11", "h22", "h12"}) {
-          auto& cohesion = run["overrides"]["cohesion"];
-          if (cohesion.contains(h)) cohesion[h] = cohesion[h].get<double>() * scale->get<double>();
-        }
-      }
-      nlohmann::json v = {
-          {"name", name},
-          {"kind", "validation"},
-          {"description", "tetragel diagnose: the solver verification of " + mechanism +
-                              " named against recording set '" + args.recordings + "': campaign '" +
-                              info->record.name +
-                              "''s run with the fitted mechanism switched on (report.json "
-                              "model.settings), at every monotonic rate of the set"},
-          {"run", run},
-          {"validation", {{"recordings", args.recordings}}}};
-      if (ensemble) {
-        v["description"] =
-            "tetragel diagnose: the solver verification of size_scatter named "
-            "against recording set '" +
-            args.recordings + "': campaign '" + info->record.name +
-            "''s run over the recordings' bead diameters (diameter_ratio_"
-            "distribution: their mean and sd mapped by the model bead's size), at "
-            "every monotonic rate of the set";
-        v["diameter_ratio_distribution"] = sizes;
-      } else if (model.contains("diameter_ratio_distribution")) {
-        v["diameter_ratio_distribution"] = model.at("diameter_ratio_distribution");
-      }
-      if (model.contains("seeds")) v["seeds"] = model.at("seeds");
-      if (model.contains("failure_policy")) v["failure_policy"] = model.at("failure_policy");
-      // The model was compared as quasi-static at its one rate: run the mechanism at that speed,
-      // its time constants scaled to each real rate (rate-time similarity).
-      if (args.quasi_static && model.at("run").contains("protocol") &&
-          model.at("run").at("protocol").contains("rate_mm_s"))
-        v["simulated_rate_mm_s"] = model.at("run").at("protocol").at("rate_mm_s");
-      // The first model keeps the file name earlier reports used.
-      const std::string file_name =
-          "verify-" + mechanism + (info == models.front() ? "" : "-" + info->record.name) + ".json";
-      const std::filesystem::path file = std::filesystem::path(args.report) / file_name;
-      try {
-        campaign::load_campaign(json::parse_document(v.dump(2), file.string()), args.report);
-      } catch (const campaign::CampaignError& e) {
-        campaigns.push_back(
-            {{"mechanism", mechanism}, {"model", info->record.name}, {"error", e.what()}});
-        continue;
-      }
-      diagnose::write_report_file(args.report, file_name, v.dump(2) + "\n");
-      campaigns.push_back({{"mechanism", mechanism},
-                           {"model", info->record.name},
-                           {"file", file.string()},
-                           {"name", name}});
-      commands.push_back("tetragel run " + file.string() + " --db " + context.database);
-      rediagnose += " --campaign " + name;
     }
     if (!rediagnose.empty()) {
       commands.push_back("tetragel diagnose" + rediagnose + " --recordings " + args.recordings +
-                         " --report " +
+                         (rediagnose_quasi_static ? " --quasi-static" : "") + " --report " +
                          (std::filesystem::path(args.report) / ("verified-" + mechanism)).string() +
                          " --db " + context.database);
     }
@@ -515,6 +574,10 @@ nlohmann::json diagnose_campaigns(const DiagnoseArgs& args, const Context& conte
         gather.model_bead_sizes_mm.push_back(d);
         fit.bead_size_mm.emplace(info.id, d);
       }
+      // Models of several ages (the solver's aging): each batch meets the model of its age.
+      if (const auto age =
+              diagnose::run_age_days(info.record.definition.value("run", nlohmann::json())))
+        gather.model_ages_days.push_back(*age);
     }
     // Which campaign compares each protocol, (recorded) rate and bead size: two campaigns of one
     // protocol and size would compare the same recordings twice (two of one model), or mix two
@@ -522,23 +585,28 @@ nlohmann::json diagnose_campaigns(const DiagnoseArgs& args, const Context& conte
     struct Owner {
       std::string protocol;
       double rate_mm_s = 0.0, size_mm = 0.0;
+      std::optional<double> age_days;
       std::string campaign;
     };
     std::vector<Owner> owners;
     for (const store::CampaignInfo& info : infos) {
+      gather.own_age_days =
+          diagnose::run_age_days(info.record.definition.value("run", nlohmann::json()));
       diagnose::LocateInputs one =
           diagnose::gather_inputs(db, info.id, args.recordings, grid, gather);
       for (const diagnose::GroupInput& g : one.groups) {
         const double d = g.sim_size_mm.value_or(0.0);
         for (const Owner& o : owners) {
           if (o.campaign != info.record.name && o.protocol == g.protocol &&
-              stats::same_rate(o.rate_mm_s, g.rate_mm_s) && diagnose::same_bead_size(o.size_mm, d))
+              stats::same_rate(o.rate_mm_s, g.rate_mm_s) &&
+              diagnose::same_bead_size(o.size_mm, d) && o.age_days == g.model_age_days)
             throw UsageError("campaigns '" + o.campaign + "' and '" + info.record.name +
-                             "' both compare the " + g.protocol +
-                             " recordings of one bead size: give one campaign per protocol and "
+                             "' both compare the " + g.protocol + " recordings of one bead size" +
+                             (g.model_age_days ? " and age" : "") +
+                             ": give one campaign per protocol and "
                              "size, of one model (diagnose another model on its own)");
         }
-        owners.push_back({g.protocol, g.rate_mm_s, d, info.record.name});
+        owners.push_back({g.protocol, g.rate_mm_s, d, g.model_age_days, info.record.name});
       }
       merge_inputs(inputs, std::move(one));
       names += (names.empty() ? "" : ", ") + info.record.name;
@@ -609,8 +677,10 @@ int run_diagnose(const DiagnoseArgs& args, const Context& context) {
 
 nlohmann::json diagnose_into_report(const std::vector<std::string>& campaigns,
                                     const std::string& recordings,
-                                    const std::filesystem::path& report, const Context& context) {
+                                    const std::filesystem::path& report, const Context& context,
+                                    bool quasi_static) {
   DiagnoseArgs args;
+  args.quasi_static = quasi_static;
   args.campaigns = campaigns;
   args.recordings = recordings;
   args.report = report.string();

@@ -290,6 +290,9 @@ int run_verify(const VerifyArgs& args, const Context& context) {
   // The validation campaigns, with the fitted value where there is one (a copy named
   // "-calibrated"); then each mechanism's campaigns diagnosed together, one per bead size.
   std::map<std::string, std::vector<std::string>> names_by_mechanism;
+  // Mechanisms whose campaigns are one ensemble at the model's rate (rate-independent ones on a
+  // quasi-static model): diagnosed --quasi-static, that rate standing for every recorded rate.
+  std::set<std::string> quasi_static;
   Json parameter_sets = Json::array();
   const Json& campaigns = verification.at("campaigns");
   for (std::size_t i = 0; i < campaigns.size(); ++i) {
@@ -355,6 +358,7 @@ int run_verify(const VerifyArgs& args, const Context& context) {
     for (const std::string& id : ids)
       parameter_sets.push_back({{"campaign", loaded.name}, {"param_set_id", id}});
     names_by_mechanism[mechanism].push_back(loaded.name);
+    if (v.value("quasi_static", false)) quasi_static.insert(mechanism);
   }
   if (names_by_mechanism.empty() && failed_fits.empty() && failed_runs.empty()) {
     throw UsageError(report_file.string() + ": /verification/campaigns: none was prepared" +
@@ -428,7 +432,8 @@ int run_verify(const VerifyArgs& args, const Context& context) {
     const fs::path verified_dir = dir / ("verified-" + mechanism);
     std::cerr << "verify: diagnosing " << recordings << " against the solver with " << mechanism
               << " on (" << verified_dir.string() << ")\n";
-    const Json verified = diagnose_into_report(names, recordings, verified_dir, context);
+    const Json verified = diagnose_into_report(names, recordings, verified_dir, context,
+                                               quasi_static.count(mechanism) > 0);
     // The verification diagnosis's "before" is the mechanism-on model against the recordings.
     const Json& solver = verified.at("rmsle_before");
     // Held out only from this mechanism's own solver fit; without one the solver ran the

@@ -47,6 +47,9 @@ struct GroupInput {
   // The simulated bead's size [mm]: its mean initial height between the plates, the diameter
   // its strain refers to (and a solver truth's recordings get); recordings are matched to it.
   std::optional<double> sim_size_mm;
+  // The model's storage age [days] (run.mechanisms.aging.age_days) when the models of the
+  // diagnosis are of several ages; the recordings of that batch age meet it.
+  std::optional<double> model_age_days;
 };
 
 struct LocateOptions {

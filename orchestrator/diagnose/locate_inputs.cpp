@@ -46,6 +46,23 @@ bool nearest_size(double d, double own, const std::vector<double>& models) {
   return same_bead_size(nearest, own);
 }
 
+// Several distinct ages among the models (a day apart or more).
+bool several_ages(const std::vector<double>& ages_days) {
+  if (ages_days.empty()) return false;
+  const auto [lo, hi] = std::minmax_element(ages_days.begin(), ages_days.end());
+  return *hi - *lo >= 1.0;
+}
+
+// Is `own` (a model's age) the model age nearest a recording of age `age` [days]?
+bool nearest_age(const std::optional<double>& age, double own, const std::vector<double>& models) {
+  if (!age) return false;
+  double nearest = models.front();
+  for (const double m : models) {
+    if (std::abs(*age - m) < std::abs(*age - nearest)) nearest = m;
+  }
+  return std::abs(nearest - own) < 0.5;
+}
+
 std::string describe(const char* name, const recordings::Stats& s, const char* unit) {
   std::ostringstream out;
   out << name << " " << s.mean << unit;
@@ -440,6 +457,15 @@ std::optional<PhaseGroupInput> unloading_input(
 
 }  // namespace
 
+std::optional<double> run_age_days(const nlohmann::json& run) {
+  if (!run.is_object() || !run.contains("mechanisms")) return std::nullopt;
+  const nlohmann::json& m = run.at("mechanisms");
+  if (!m.is_object() || !m.contains("aging") || !m.at("aging").is_object()) return std::nullopt;
+  const nlohmann::json& age = m.at("aging").value("age_days", nlohmann::json());
+  if (!age.is_number()) return std::nullopt;
+  return age.get<double>();
+}
+
 bool same_bead_size(double a_mm, double b_mm) {
   return std::max(a_mm, b_mm) <= kSameSizeRatio * std::min(a_mm, b_mm);
 }
@@ -487,6 +513,9 @@ LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
   std::vector<bool> used(analysis.groups.size(), false);
   // Several bead sizes among the models: each recording goes to the nearest one's groups only.
   const bool by_size = several_sizes(gather.model_bead_sizes_mm);
+  // Several ages among the models (aging in the solver): each recording goes to the model of
+  // its batch's age only.
+  const bool by_age = gather.own_age_days && several_ages(gather.model_ages_days);
   std::deque<recordings::RateGroup> nearest_members;  // the groups' subsets (stable addresses)
   for (const stats::StoredGroup& g : stored) {
     std::optional<double> sim_diameter_mm, sim_size_mm, sim_reduced_modulus_pa;
@@ -507,14 +536,19 @@ LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
       if (std::string(recordings::to_string(r.protocol)) != g.key.protocol ||
           !(every_rate || same_rate(r.rate_mm_s, g.key.rate_mm_s)) || r.members.empty())
         continue;
-      if (by_size && sim_size_mm) {
+      if ((by_size && sim_size_mm) || by_age) {
         recordings::RateGroup sub;
         sub.protocol = r.protocol;
         sub.rate_mm_s = r.rate_mm_s;
         for (const std::size_t m : r.members) {
-          if (nearest_size(analysis.recordings[m].diameter_mm, *sim_size_mm,
-                           gather.model_bead_sizes_mm))
-            sub.members.push_back(m);
+          const recordings::RecordingAnalysis& a = analysis.recordings[m];
+          if (by_size && sim_size_mm &&
+              !nearest_size(a.diameter_mm, *sim_size_mm, gather.model_bead_sizes_mm))
+            continue;
+          if (by_age &&
+              !nearest_age(a.metadata.age_days, *gather.own_age_days, gather.model_ages_days))
+            continue;
+          sub.members.push_back(m);
         }
         if (sub.members.empty()) continue;
         recordings::summarise_group(sub, analysis.recordings, analysis.options);
@@ -528,7 +562,8 @@ LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
     if (matches.empty() || g.n_done == 0) {
       const std::string none = "in the campaign only: no analysed " + g.key.protocol +
                                " recording at this rate" +
-                               (by_size ? " whose diameter is nearest this model's bead" : "");
+                               (by_size ? " whose diameter is nearest this model's bead" : "") +
+                               (by_age ? " whose age is nearest this model's" : "");
       out.not_compared.push_back({g.key.protocol, "loading", g.key.rate_mm_s,
                                   matches.empty() ? none : "no done realisation"});
       continue;
@@ -561,6 +596,7 @@ LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
       in.rate_mm_s = every_rate ? match->rate_mm_s : g.key.rate_mm_s;
       in.simulated = simulated;
       in.sim_size_mm = sim_size_mm;
+      if (by_age) in.model_age_days = gather.own_age_days;
       in.recorded.resize(grid.points);
       for (std::size_t i = 0; i < grid.points && i < match->envelope.size(); ++i) {
         const recordings::Stats& s = match->envelope[i];
@@ -572,6 +608,7 @@ LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
       named.protocol = in.protocol;
       named.rate_mm_s = in.rate_mm_s;
       named.simulated = in.simulated;
+      named.model_age_days = in.model_age_days;
       for (const std::size_t m : match->members) {
         const recordings::RecordingAnalysis& a = analysis.recordings[m];
         ReplicateCurve r;

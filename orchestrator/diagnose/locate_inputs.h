@@ -7,6 +7,8 @@
 // and unloading metrics of every done realisation (its result file's /series, read by
 // stats/result_reader.h) and every analysed replicate.
 #include <cstdint>
+#include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -50,7 +52,18 @@ struct GatherOptions {
   // groups of the model nearest its own diameter (in ln d) only, so that bead batches of
   // different size each meet a model of their size; otherwise every group sees every recording.
   std::vector<double> model_bead_sizes_mm;
+  // The storage ages [days] of the model campaigns that run the solver's aging
+  // (run.mechanisms.aging.age_days, one per campaign), and this campaign's. When they differ,
+  // a recording (metadata age_days) is compared with the groups of the model nearest its age
+  // only, so that each batch meets the model of its age (the verification of a named aging);
+  // a recording without an age then meets none of them.
+  std::vector<double> model_ages_days;
+  std::optional<double> own_age_days;
 };
+
+// The storage age [days] a run definition's solver aging gives its bead
+// (run.mechanisms.aging.age_days), if it has one.
+std::optional<double> run_age_days(const nlohmann::json& run);
 
 // Two model bead diameters of one size: within 5 % (the group means of one nominal bead differ by
 // a per cent or two between protocols and seeds).

@@ -128,6 +128,9 @@ struct NameGroup {
   std::optional<double> sim_diameter_mm, sim_reduced_modulus_pa;
   // Its contact force by species pair at 30 % strain (fractions, summing to ~1), for Model.
   std::optional<ContactShares> sim_contact_shares;
+  // The model's storage age [days] when the diagnosis has models of several ages (GroupInput's
+  // model_age_days): the parameter sets of one model at its batches' ages are named together.
+  std::optional<double> model_age_days;
   // Relaxation groups: the hold, when both sides have one.
   std::optional<HoldEvidence> hold;
   // Cyclic groups: the unloading, when both sides have one.

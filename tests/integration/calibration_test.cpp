@@ -124,8 +124,8 @@ class CalibrationCampaign : public ::testing::Test {
     "parameters": {"h11": [100, 500], "s_max": [2.04, 2.16]},
     "target": {"recordings": "truth", "rate_mm_s": 100},
     "objective": {"form": "log1p", "window": [0.10, 0.40]},
-    "screening": "none", "initial_points": 4,
-    "batch_size": 3, "min_iterations": 2, "max_iterations": 2, "seed": 1
+    "screening": "none", "initial_points": 3,
+    "batch_size": 2, "min_iterations": 2, "max_iterations": 2, "seed": 1
   }
 })";
     return path;
@@ -167,7 +167,7 @@ TEST_F(CalibrationCampaign, RunsItsStagesAndResumesToTheSameResult) {
   }
   EXPECT_EQ(a.at("iterations").size(), 2u);
   EXPECT_EQ(a.at("stage"), "max_iterations");
-  EXPECT_EQ(a.at("points").size(), 4u + 3u * a.at("iterations").size());
+  EXPECT_EQ(a.at("points").size(), 3u + 2u * a.at("iterations").size());
   // What the calibration claims to know must not exclude the truth (identify.h): the
   // indistinguishable region's interval of each parameter holds its true value.
   ASSERT_FALSE(a.at("identifiability").is_null()) << a.dump();

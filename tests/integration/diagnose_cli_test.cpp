@@ -22,9 +22,11 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
+#include <tuple>
 #include <vector>
 
 #include "tests/support/process.h"
@@ -142,7 +144,12 @@ os.makedirs(out)
 merged = None
 for part in parts:
     manifest = json.load(open(os.path.join(d, part, "manifest.json")))
+    # Each part's defaults (batch, age) go into its own entries: the merged manifest's would be
+    # the first part's for all.
+    defaults = manifest.pop("defaults", {})
     for entry in manifest["recordings"]:
+        for key, value in defaults.items():
+            entry.setdefault(key, value)
         new = part + "_" + entry["file"]
         shutil.copy(os.path.join(d, part, entry["file"]), os.path.join(out, new))
         entry["file"] = new
@@ -570,6 +577,92 @@ void DiagnoseCli::rate_stiffening_of_two_sizes() {
   }
 }
 
+// Two batches of the first bead's curve, 30 and 320 days old, recorded x 0.8 and x 1.25 at three
+// rates: aging is named, and its verification is one run per batch age with the solver's aging
+// (run.mechanisms.aging at that age, the fitted beta) at the model's rate; tetragel verify runs
+// both and compares each batch with the run of its age.
+TEST_F(DiagnoseCli, AgingIsVerifiedByARunAtEachBatchAge) {
+  std::vector<std::string> parts;
+  for (const auto& [batch, age, factor] :
+       {std::tuple{"young", "30", "0.8"}, std::tuple{"old", "320", "1.25"}}) {
+    parts.push_back(std::string("aged-") + batch);
+    const Exit e = synth(parts.back(), "same", height_, {"25", "50", "100"},
+                         {"--stiffness-factor", factor, "--age-days", age, "--batch", batch,
+                          "--seed", batch == std::string("old") ? "21" : "22"});
+    ASSERT_EQ(e.code, 0) << e.out << e.err;
+  }
+  merge("aged", parts);
+  if (HasFatalFailure()) return;
+  const fs::path report = dir_ / "aged-report";
+  Exit e = tetragel({"diagnose", "--campaign", "sim", "--recordings", "aged", "--quasi-static",
+                     "--format", "json", "--report", report.string(), "--no-plot"});
+  ASSERT_EQ(e.code, 0) << e.out << e.err;
+  const Json j = Json::parse(e.out);
+  ASSERT_EQ(j.at("mechanism"), "aging") << j.at("verdict") << j.at("evidence").dump();
+  double beta = 0.0;
+  for (const Json& p : j.at("parameters"))
+    if (p.at("name") == "beta") beta = p.at("value").get<double>();
+  // ln(1.25 / 0.8) over 290 days.
+  EXPECT_NEAR(beta, std::log(1.25 / 0.8) / 290.0, 2e-4) << j.at("parameters").dump();
+  // Nothing to fit on the solver; one ensemble per batch age at the model's own rate.
+  const Json& verification = j.at("verification");
+  EXPECT_TRUE(verification.at("calibrations").empty()) << verification.dump();
+  ASSERT_EQ(verification.at("campaigns").size(), 2u) << verification.dump();
+  std::set<double> ages;
+  for (const Json& c : verification.at("campaigns")) {
+    ASSERT_TRUE(c.contains("file")) << c.dump();
+    EXPECT_TRUE(c.at("quasi_static").get<bool>());
+    const Json v = Json::parse(read_text(c.at("file").get<std::string>()));
+    EXPECT_EQ(v.at("kind"), "ensemble");
+    EXPECT_EQ(v.at("run").at("protocol").at("rate_mm_s"), 100);
+    const Json& aging = v.at("run").at("mechanisms").at("aging");
+    EXPECT_NEAR(aging.at("stiffening_per_day").get<double>(), beta, 1e-12) << aging.dump();
+    EXPECT_NEAR(aging.at("reference_age_days").get<double>(), 175.0, 1e-9) << aging.dump();
+    ages.insert(aging.at("age_days").get<double>());
+  }
+  EXPECT_EQ(ages, (std::set<double>{30.0, 320.0}));
+  EXPECT_TRUE(fs::exists(report / "verify-aging-30d.json"));
+  EXPECT_TRUE(fs::exists(report / "verify-aging-320d.json"));
+
+  const Exit verified = tetragel({"verify", report.string(), "--workers", "2", "--format", "json"});
+  ASSERT_EQ(verified.code, 0) << verified.out << verified.err;
+  const Json out = Json::parse(verified.out);
+  EXPECT_TRUE(out.at("failed_runs").empty()) << out.dump();
+  ASSERT_EQ(out.at("verified").size(), 1u) << out.dump();
+  const Json& run = out.at("verified").at(0);
+  EXPECT_EQ(run.at("mechanism"), "aging");
+  // Each batch at each rate met the run of its own age: 2 x 3 cells, each with the solver's
+  // after beside the before.
+  ASSERT_EQ(run.at("rows").size(), 6u) << run.dump();
+  std::set<std::string> batches;
+  for (const Json& r : run.at("rows")) {
+    SCOPED_TRACE(r.dump());
+    batches.insert(r.at("batch").get<std::string>());
+    EXPECT_GT(r.at("before").at("relative").get<double>(), 0.15);
+    EXPECT_TRUE(r.at("solver_after").at("relative").is_number());
+  }
+  EXPECT_EQ(batches, (std::set<std::string>{"young", "old"}));
+  // Two campaigns of one size and rate, each meeting its batch: one diagnosis (not "both compare
+  // the recordings of one bead size").
+  const Json again = Json::parse(read_text(report / "verified-aging" / "report.json"));
+  ASSERT_EQ(again.at("groups").size(), 6u) << again.at("not_compared").dump();
+  // The level: each aged run against its batch, F_sim / F_rec within half the batch's factor
+  // (ln 1.25 = 0.22) of 1, as a mean over the three rates (measured: 3 % and 8 %). Not the cells'
+  // RMSLE: with one seed the aged run's trajectory parts from the unaged one past ~12 % strain as
+  // two seeds of one bead do (MechanismSignature.AgingScalesTheForceAtEveryStrain), and the
+  // recordings are that one unaged curve times the factor.
+  std::map<std::string, std::vector<double>> ratios;
+  for (const Json& g : again.at("groups")) {
+    EXPECT_EQ(g.at("n_rec"), 5) << g.dump();
+    ratios[g.at("param_set_id").get<std::string>()].push_back(g.at("mean_log_ratio").get<double>());
+  }
+  ASSERT_EQ(ratios.size(), 2u);
+  for (const auto& [id, r] : ratios) {
+    const double mean = (r[0] + r[1] + r[2]) / 3.0;
+    EXPECT_LT(std::abs(mean), 0.5 * std::log(1.25)) << id;
+  }
+}
+
 TEST_F(DiagnoseCli, SizeScatterIsVerifiedByAnEnsembleOverTheRecordedDiameters) {
   // A model of two beads (the scatter test needs n_sim >= 2), and recordings of the first
   // bead's curve at three rates on beads whose diameters scatter by 0.2 mm (F ~ d^2, the
@@ -594,16 +687,19 @@ TEST_F(DiagnoseCli, SizeScatterIsVerifiedByAnEnsembleOverTheRecordedDiameters) {
   ASSERT_EQ(e.code, 0) << e.out << e.err;
   const Json j = Json::parse(e.out);
   ASSERT_EQ(j.at("mechanism"), "size_scatter") << j.at("verdict") << j.at("evidence").dump();
-  // The verification: no solver fit (nothing to fit), one validation campaign whose beads are
-  // drawn from the recordings' diameters, mapped onto the model's diameter_ratio by the model
-  // bead's size.
+  // The verification: no solver fit (nothing to fit), one ensemble whose beads are drawn from
+  // the recordings' diameters, mapped onto the model's diameter_ratio by the model bead's size,
+  // at the quasi-static model's own rate (size has no time constant: that rate stands for every
+  // recorded rate, as in the diagnosis).
   EXPECT_FALSE(fs::exists(report / "calibrate-size_scatter.json"));
   const Json& verification = j.at("verification");
   EXPECT_TRUE(verification.at("calibrations").empty()) << verification.dump();
   ASSERT_EQ(verification.at("campaigns").size(), 1u) << verification.dump();
   ASSERT_TRUE(verification.at("campaigns").at(0).contains("file")) << verification.dump();
+  EXPECT_TRUE(verification.at("campaigns").at(0).at("quasi_static").get<bool>());
   const Json v = Json::parse(read_text(report / "verify-size_scatter.json"));
-  EXPECT_EQ(v.at("kind"), "validation");
+  EXPECT_EQ(v.at("kind"), "ensemble");
+  EXPECT_EQ(v.at("run").at("protocol").at("rate_mm_s"), 100);
   EXPECT_FALSE(v.at("run").contains("diameter_ratio")) << v.dump();
   const Json& sizes = v.at("diameter_ratio_distribution");
   double mean_mm = 0.0, sd_mm = 0.0;
@@ -626,6 +722,7 @@ TEST_F(DiagnoseCli, SizeScatterIsVerifiedByAnEnsembleOverTheRecordedDiameters) {
   const std::string commands = verification.at("commands").dump();
   EXPECT_NE(commands.find("verify-size_scatter.json"), std::string::npos) << commands;
   EXPECT_NE(commands.find("verified-size_scatter"), std::string::npos) << commands;
+  EXPECT_NE(commands.find("--quasi-static"), std::string::npos) << commands;
   // tetragel verify runs it (nothing to fit) and diagnoses the recordings against it. The
   // ensemble widens the model's scatter; each recording still differs by its own diameter from
   // the ensemble's mean curve, so size scatter is what is still found, and the cell means'
@@ -654,7 +751,7 @@ TEST_F(DiagnoseCli, SizeScatterIsVerifiedByAnEnsembleOverTheRecordedDiameters) {
   const Exit ratios = DiagnoseCli::run(argv);
   ASSERT_EQ(ratios.code, 0) << ratios.err;
   const std::vector<double> drawn = Json::parse(ratios.out).get<std::vector<double>>();
-  ASSERT_EQ(drawn.size(), 6u);  // 2 seeds x 3 rates
+  ASSERT_EQ(drawn.size(), 2u);  // 2 seeds at the model's rate
   for (const double r : drawn) {
     EXPECT_GE(r, sizes.at("min").get<double>());
     EXPECT_LE(r, sizes.at("max").get<double>());

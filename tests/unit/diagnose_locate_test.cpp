@@ -24,7 +24,13 @@ double strain(std::size_t i) { return 0.005 * static_cast<double>(i); }
 // times exp(log_ratio(rate, strain)), n_sim realisations with the same CV.
 GroupInput group(double rate, const std::function<double(double, double)>& log_ratio,
                  double cv = 0.05, std::size_t n_sim = 10, std::size_t n_rec = 10) {
-  GroupInput g{std::string("p"), std::string("monotonic"), std::string("loading"), rate, {}, {},
+  GroupInput g{std::string("p"),
+               std::string("monotonic"),
+               std::string("loading"),
+               rate,
+               {},
+               {},
+               std::nullopt,
                std::nullopt};
   for (std::size_t i = 0; i < kPoints; ++i) {
     const double f = 0.02 * std::exp(6.5 * strain(i));

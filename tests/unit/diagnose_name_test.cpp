@@ -773,8 +773,8 @@ TEST(DiagnoseName, ConfusionMatrix) {
 std::vector<GroupInput> locate_inputs(const std::vector<NameGroup>& set) {
   std::vector<GroupInput> out;
   for (const NameGroup& g : set) {
-    GroupInput in{g.param_set_id, g.protocol, std::string("loading"), g.rate_mm_s, g.simulated, {},
-                  std::nullopt};
+    GroupInput in{g.param_set_id, g.protocol, std::string("loading"), g.rate_mm_s,
+                  g.simulated,    {},         std::nullopt,           std::nullopt};
     for (std::size_t i = 0; i < g.simulated.size(); ++i) {
       double sum = 0.0, sum2 = 0.0;
       for (const ReplicateCurve& r : g.replicates) {

@@ -263,9 +263,14 @@ TEST(DiagnosePhases, OneRealisationUsesTheRecordingsScatterOnly) {
 }
 
 TEST(DiagnosePhases, AHoldMismatchBesideALoadingMismatchIsNotOnlyInHolds) {
-  GroupInput loading{
-      std::string("p"), std::string("relaxation"), std::string("loading"), 3.0, {}, {},
-      std::nullopt};
+  GroupInput loading{std::string("p"),
+                     std::string("relaxation"),
+                     std::string("loading"),
+                     3.0,
+                     {},
+                     {},
+                     std::nullopt,
+                     std::nullopt};
   for (std::size_t i = 0; i <= 60; ++i) {
     const double f = 0.02 * std::exp(6.5 * 0.005 * static_cast<double>(i));
     loading.recorded.push_back(PointStats{10, f, 0.05});
