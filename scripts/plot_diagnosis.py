@@ -67,9 +67,24 @@ def main():
     holds = doc.get("holds") or []
     if not cells and not holds:
         raise SystemExit("%s: no held-out cell and no hold to draw" % args.data)
+    # Several bead sizes (each cell's mean diameter, more than 5 % apart): each title says its size.
+    sizes = [c["diameter_mm"] for c in cells if c.get("diameter_mm")]
+    several_sizes = bool(sizes) and max(sizes) > 1.05 * min(sizes)
+    # Size classes: diameters within 5 % of a class's first are one size.
+    classes = []
+    for d in sorted(sizes):
+        if not classes or d > 1.05 * classes[-1]:
+            classes.append(d)
+
+    def row_key(c):
+        size = ""
+        if several_sizes and c.get("diameter_mm"):
+            size = max(k for k in classes if k <= c["diameter_mm"] * 1.0000001)
+        return (c["protocol"], c.get("batch") or "", size)
+
     rows = []
     for c in cells:
-        key = (c["protocol"], c.get("batch") or "")
+        key = row_key(c)
         if key not in rows:
             rows.append(key)
     rates = sorted({c["rate_mm_s"] for c in cells} | {h["rate_mm_s"] for h in holds})
@@ -86,7 +101,7 @@ def main():
     after_label = "%s (held out)" % shown if shown not in (None, "none") else None
     lo, hi = doc["rmsle_window"]
     for c in cells:
-        r = rows.index((c["protocol"], c.get("batch") or ""))
+        r = rows.index(row_key(c))
         k = rates.index(c["rate_mm_s"])
         ax = axes[r][k]
         ax.set_visible(True)
@@ -112,6 +127,8 @@ def main():
         title = "%s %g mm/s" % (c["protocol"], c["rate_mm_s"])
         if c.get("batch"):
             title += ", %s" % c["batch"]
+        if several_sizes and c.get("diameter_mm"):
+            title += ", d %.2f mm" % c["diameter_mm"]
         title += "\nRMSLE %s → %s (floor %s)" % (number(c.get("before_relative")),
                                                  number(c.get("after_relative")),
                                                  number(c.get("floor_relative")))
@@ -121,6 +138,8 @@ def main():
             ax.set_ylabel("force [mN]", fontsize=8.5)
         if r == len(rows) - 1:
             ax.set_xlabel("strain", fontsize=8.5)
+    hold_sizes = [h["model_bead_size_mm"] for h in holds if h.get("model_bead_size_mm")]
+    several_hold_sizes = bool(hold_sizes) and max(hold_sizes) > 1.05 * min(hold_sizes)
     placed = {}
     for h in holds:
         k = rates.index(h["rate_mm_s"])
@@ -142,6 +161,8 @@ def main():
         ax.set_xscale("log")
         ratio = h.get("final_ratio") or {}
         title = "hold at ε = %s after %g mm/s" % (number(h.get("strain"), 2), h["rate_mm_s"])
+        if several_hold_sizes and h.get("model_bead_size_mm"):
+            title += ", d %.2f mm" % h["model_bead_size_mm"]
         if ratio:
             title += "\nF(t_c)/F(t0): model %s, recordings %s (z %s)" % (
                 number(ratio.get("simulated"), 2), number(ratio.get("recorded"), 2),

@@ -481,6 +481,7 @@ void compare_phases(LocateResult& out, const std::vector<PhaseGroupInput>& phase
     g.window_unit = in.window_unit;
     g.notes = in.notes;
     g.curves = in.curves;
+    g.sim_size_mm = in.sim_size_mm;
     const bool relaxes = both_relax(in, o);
     for (const PhaseMetric& m : in.metrics) {
       g.metrics.push_back(compare_metric(m, relaxes, o));

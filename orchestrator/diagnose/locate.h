@@ -180,6 +180,8 @@ struct PhaseGroupInput {
   std::vector<PhaseMetric> metrics;
   std::vector<std::string> notes;
   PhaseCurves curves;  // holds; empty otherwise
+  // The model bead's size [mm] (the loading group's sim_size_mm), for the overlays' titles.
+  std::optional<double> sim_size_mm;
 };
 
 struct PhaseOptions {
@@ -212,7 +214,8 @@ struct PhaseGroupResult {
   // and its family no significant pooled mean or slope: the mismatch is in this phase only.
   bool loading_matches = true;
   std::vector<std::string> notes;
-  PhaseCurves curves;  // the input's, for the overlays
+  PhaseCurves curves;                 // the input's, for the overlays
+  std::optional<double> sim_size_mm;  // the input's
 };
 
 // A phase metric across the k groups of a family (parameter set x protocol x phase x metric):

@@ -651,6 +651,7 @@ LocateInputs gather_inputs(store::Database& db, std::int64_t campaign_id,
       if (phase && evidence) out.name_groups.back().hold = evidence;
       if (phase && cycle) out.name_groups.back().cycle = cycle;
       if (phase) {
+        phase->sim_size_mm = sim_size_mm;
         if (!quasi_static_note.empty())
           phase->notes.insert(phase->notes.begin(), quasi_static_note);
         if (every_rate && !hold) {

@@ -1084,6 +1084,7 @@ Json hold_overlays(const LocateResult& r) {
                      {"n_rec", g.curves.recorded.size()},
                      {"final_ratio", ratio},
                      {"curve", curve}});
+    if (g.sim_size_mm) holds.back()["model_bead_size_mm"] = *g.sim_size_mm;
   }
   return holds;
 }

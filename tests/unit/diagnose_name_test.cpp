@@ -1168,6 +1168,7 @@ TEST(DiagnoseReport, OverlaysCarryTheCurvesTheTableMeasures) {
   ratio.z = 5.5;
   ratio.significant = true;
   hold.metrics.push_back(ratio);
+  hold.sim_size_mm = 1.26;  // the model bead's size, for the panel's title
   with_hold.phase_groups.push_back(hold);
   const nlohmann::json h = overlays_json(with_hold, context, one);
   ASSERT_FALSE(h.is_null());
@@ -1181,6 +1182,7 @@ TEST(DiagnoseReport, OverlaysCarryTheCurvesTheTableMeasures) {
   EXPECT_DOUBLE_EQ(c[1].at("simulated").get<double>(), 0.8);
   EXPECT_DOUBLE_EQ(c[1].at("recorded").get<double>(), 0.4);
   EXPECT_EQ(h.at("holds")[0].at("n_sim"), 2);
+  EXPECT_DOUBLE_EQ(h.at("holds")[0].at("model_bead_size_mm").get<double>(), 1.26);
   EXPECT_EQ(h.at("holds")[0].at("final_ratio").at("z"), 5.5);
   EXPECT_TRUE(h.at("holds")[0].at("final_ratio").at("significant").get<bool>());
 }
