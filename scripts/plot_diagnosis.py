@@ -9,7 +9,9 @@ named mechanism's held-out prediction (red: fitted without this cell). The valid
 strain window is shaded; the title gives the cell's RMSLE (log ratio) before -> after and the
 scatter floor an exact model would still show. A hold's panel: F(t)/F(t0) against the time
 since the hold's start (log axis), the recordings' mean and range and the model's, with the
-final ratio's comparison in the title.
+final ratio's comparison in the title. A cycle's panel (the compared unloading branches): F / F_turn
+against strain for both branches (loading thin, unloading thick), the recordings' mean and the
+model's, the recordings' unloading range shaded, with the loss ratio's comparison in the title.
 
   /usr/bin/python3 scripts/plot_diagnosis.py --data REPORT/overlays.json --out REPORT/overlays.png
 """
@@ -65,8 +67,9 @@ def main():
         doc = json.load(f)
     cells = doc["cells"]
     holds = doc.get("holds") or []
-    if not cells and not holds:
-        raise SystemExit("%s: no held-out cell and no hold to draw" % args.data)
+    cycles = doc.get("cycles") or []
+    if not cells and not holds and not cycles:
+        raise SystemExit("%s: no held-out cell, hold or cycle to draw" % args.data)
     # Several bead sizes (each cell's mean diameter, more than 5 % apart): each title says its size.
     sizes = [c["diameter_mm"] for c in cells if c.get("diameter_mm")]
     several_sizes = bool(sizes) and max(sizes) > 1.05 * min(sizes)
@@ -87,12 +90,14 @@ def main():
         key = row_key(c)
         if key not in rows:
             rows.append(key)
-    rates = sorted({c["rate_mm_s"] for c in cells} | {h["rate_mm_s"] for h in holds})
-    # Holds in rows of their own below the cells; several holds at one rate (bead sizes, models)
-    # take one row each.
+    rates = sorted({c["rate_mm_s"] for c in cells} | {h["rate_mm_s"] for h in holds} |
+                   {c["rate_mm_s"] for c in cycles})
+    # Holds in rows of their own below the cells, then the cycles; several at one rate (bead
+    # sizes, models) take one row each.
     hold_rows = max([sum(1 for h in holds if h["rate_mm_s"] == r) for r in rates] + [0])
+    cycle_rows = max([sum(1 for c in cycles if c["rate_mm_s"] == r) for r in rates] + [0])
     ncols = len(rates)
-    nrows = len(rows) + hold_rows
+    nrows = len(rows) + hold_rows + cycle_rows
     fig, axes = plt.subplots(nrows, ncols, figsize=(3.1 * ncols + 0.6, 2.7 * nrows + 0.9),
                              squeeze=False)
     for ax in axes.flat:
@@ -170,10 +175,43 @@ def main():
         ax.set_title(title, fontsize=8.5)
         ax.tick_params(labelsize=7.5)
         ax.set_xlabel("time since the hold's start [s]", fontsize=8.5)
+    cycle_sizes = [c["model_bead_size_mm"] for c in cycles if c.get("model_bead_size_mm")]
+    several_cycle_sizes = bool(cycle_sizes) and max(cycle_sizes) > 1.05 * min(cycle_sizes)
+    placed = {}
+    for c in cycles:
+        k = rates.index(c["rate_mm_s"])
+        row = len(rows) + hold_rows + placed.get(k, 0)
+        placed[k] = placed.get(k, 0) + 1
+        ax = axes[row][k]
+        ax.set_visible(True)
+        curve = c["curve"]
+        pts = [p for p in curve if p.get("recorded_unloading") is not None]
+        if pts:
+            ax.fill_between([p["strain"] for p in pts], [p["recorded_unloading_min"] for p in pts],
+                            [p["recorded_unloading_max"] for p in pts], color="0.75", alpha=0.7,
+                            lw=0)
+        for side, colour, style in (("recorded", "black", "-"), ("simulated", "tab:blue", "--")):
+            for branch, width in (("loading", 0.9), ("unloading", 1.6)):
+                key = "%s_%s" % (side, branch)
+                pts = [p for p in curve if p.get(key) is not None]
+                ax.plot([p["strain"] for p in pts], [p[key] for p in pts], style, color=colour,
+                        lw=width)
+        loss = c.get("loss_ratio") or {}
+        title = "cycle to ε = %s at %g mm/s" % (number(c.get("strain"), 2), c["rate_mm_s"])
+        if several_cycle_sizes and c.get("model_bead_size_mm"):
+            title += ", d %.2f mm" % c["model_bead_size_mm"]
+        if loss:
+            title += "\nloss ratio: model %s, recordings %s (z %s)" % (
+                number(loss.get("simulated"), 2), number(loss.get("recorded"), 2),
+                number(loss.get("z"), 2))
+        ax.set_title(title, fontsize=8.5)
+        ax.tick_params(labelsize=7.5)
+        ax.set_xlabel("strain (loading thin, unloading thick)", fontsize=8.5)
     for row in range(len(rows), nrows):
         visible = [ax for ax in axes[row] if ax.get_visible()]
         if visible:
-            visible[0].set_ylabel("F(t) / F(t0)", fontsize=8.5)
+            visible[0].set_ylabel("F(t) / F(t0)" if row < len(rows) + hold_rows
+                                  else "F / F_turn", fontsize=8.5)
     first = next(ax for ax in axes.flat if ax.get_visible())
     handles, labels = first.get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=min(5, len(labels)), fontsize=8,

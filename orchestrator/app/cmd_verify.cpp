@@ -4,11 +4,13 @@
 // per monotonic model campaign with the mechanism switched on (verify-*.json). This command runs
 // them: the fit first, its best value into copies of the validation campaigns (named
 // "-calibrated"), those at every recorded rate, and a diagnosis of the recordings against them
-// (DIR/verified-MECHANISM/). It then sets the solver's RMSLE after beside the model's before and
-// the surrogate's after, cell by cell, marks the fit's own cells, writes DIR/verification.json
-// and DIR/verification.md, and records the result in DIR/report.json (rmsle_after_solver, the
-// new parameter set). Rerunning resumes: done realisations are not run again. docs/diagnose.md,
-// "The solver fit".
+// (DIR/verified-MECHANISM/). Size scatter and aging have no fit; on a quasi-static model their
+// campaigns are ensembles at the model's rate, diagnosed --quasi-static (the entry's
+// "quasi_static"), and aging has one per batch age, each meeting its batch. It then sets the
+// solver's RMSLE after beside the model's before and the surrogate's after, cell by cell, marks the
+// fit's own cells, writes DIR/verification.json and DIR/verification.md, and records the result in
+// DIR/report.json (rmsle_after_solver, the new parameter set). Rerunning resumes: done realisations
+// are not run again. docs/diagnose.md, "The solver fit".
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -618,8 +620,10 @@ void add_verify_command(CLI::App& app, Context& context) {
   CLI::App* cmd = app.add_subcommand(
       "verify",
       "Run on the solver what diagnose --report prepared: the fit of the named mechanism's "
-      "parameter, the model with the fitted mechanism at every recorded rate, and a diagnosis "
-      "against it; prints the held-out RMSLE before and after (model, surrogate, solver) and "
+      "parameter, the model with the fitted mechanism at every recorded rate (at the model's "
+      "rate for size scatter and aging on a quasi-static model; one run per batch age for "
+      "aging), and a diagnosis against it; prints the held-out RMSLE before and after (model, "
+      "surrogate, solver) and "
       "records the new parameter set in the report (rerun to resume)");
   cmd->add_option("report", args->report, "The report folder of tetragel diagnose --report")
       ->required()

@@ -167,6 +167,9 @@ struct PhaseMetric {
 struct PhaseCurves {
   std::vector<double> x;
   std::vector<std::vector<std::optional<double>>> simulated, recorded;
+  // Cycles (the unloading phase): x the strain bins' centres, simulated and recorded the
+  // unloading branch's F / F_turn per test and these the loading branch's (CyclicMetrics).
+  std::vector<std::vector<std::optional<double>>> simulated_loading, recorded_loading;
 };
 
 struct PhaseGroupInput {
@@ -179,7 +182,7 @@ struct PhaseGroupInput {
   std::string window_unit = "s";
   std::vector<PhaseMetric> metrics;
   std::vector<std::string> notes;
-  PhaseCurves curves;  // holds; empty otherwise
+  PhaseCurves curves;  // holds and cycles; empty otherwise
   // The model bead's size [mm] (the loading group's sim_size_mm), for the overlays' titles.
   std::optional<double> sim_size_mm;
 };

@@ -450,6 +450,16 @@ std::optional<PhaseGroupInput> unloading_input(
   in.window_hi = match.max_strain.mean;
   in.window_unit = "strain";
   in.metrics = unloading_metrics(sim, rec);
+  for (std::size_t k = 0; k < recordings::kCycleBins; ++k)
+    in.curves.x.push_back((static_cast<double>(k) + 0.5) * recordings::kCycleBinStrain);
+  for (const recordings::CyclicMetrics& m : sim) {
+    in.curves.simulated.push_back(m.unloading_ratio);
+    in.curves.simulated_loading.push_back(m.loading_ratio);
+  }
+  for (const recordings::CyclicMetrics& m : rec) {
+    in.curves.recorded.push_back(m.unloading_ratio);
+    in.curves.recorded_loading.push_back(m.loading_ratio);
+  }
   evidence = cycle_evidence(sim, rec);
   add_problems(in, problems);
   return in;

@@ -1089,13 +1089,49 @@ Json hold_overlays(const LocateResult& r) {
   return holds;
 }
 
+// The compared cycles' loops: F / F_turn over strain bins, both branches of both sides
+// (mean, minimum and maximum over the tests), and the loss ratio's comparison.
+Json cycle_overlays(const LocateResult& r) {
+  Json cycles = Json::array();
+  for (const PhaseGroupResult& g : r.phase_groups) {
+    if (g.phase != "unloading" || g.curves.x.empty()) continue;
+    Json curve = Json::array();
+    for (std::size_t k = 0; k < g.curves.x.size(); ++k) {
+      Json point = {{"strain", g.curves.x[k]}};
+      side_summary(g.curves.simulated_loading, k, point, "simulated_loading");
+      side_summary(g.curves.simulated, k, point, "simulated_unloading");
+      side_summary(g.curves.recorded_loading, k, point, "recorded_loading");
+      side_summary(g.curves.recorded, k, point, "recorded_unloading");
+      curve.push_back(point);
+    }
+    Json loss = nullptr;
+    for (const PhaseMetricResult& m : g.metrics) {
+      if (m.metric.name != "loss_ratio") continue;
+      loss = {{"simulated", m.metric.simulated.mean},
+              {"recorded", m.metric.recorded.mean},
+              {"z", m.compared ? Json(m.z) : Json(nullptr)},
+              {"significant", m.significant}};
+    }
+    cycles.push_back({{"protocol", g.protocol},
+                      {"rate_mm_s", g.rate_mm_s},
+                      {"strain", opt(g.target_strain)},
+                      {"n_sim", g.curves.simulated.size()},
+                      {"n_rec", g.curves.recorded.size()},
+                      {"loss_ratio", loss},
+                      {"curve", curve}});
+    if (g.sim_size_mm) cycles.back()["model_bead_size_mm"] = *g.sim_size_mm;
+  }
+  return cycles;
+}
+
 }  // namespace
 
 Json overlays_json(const LocateResult& result, const ReportContext& context, const Diagnosis& d) {
   const NameResult& n = d.name;
   const Json holds = hold_overlays(result);
+  const Json cycles = cycle_overlays(result);
   const bool cells_shown = n.possible && !n.rmsle.empty();
-  if (!cells_shown && holds.empty()) return nullptr;
+  if (!cells_shown && holds.empty() && cycles.empty()) return nullptr;
   Json tied = Json::array();
   for (const Mechanism m : n.tied) tied.push_back(to_string(m));
   Json cells = Json::array();
@@ -1130,7 +1166,8 @@ Json overlays_json(const LocateResult& result, const ReportContext& context, con
           {"rmsle_window", {n.options.rmsle_lo, n.options.rmsle_hi}},
           {"force_unit", "N"},
           {"cells", cells},
-          {"holds", holds}};
+          {"holds", holds},
+          {"cycles", cycles}};
 }
 
 void write_report_file(const std::filesystem::path& dir, const std::string& name,

@@ -1185,6 +1185,42 @@ TEST(DiagnoseReport, OverlaysCarryTheCurvesTheTableMeasures) {
   EXPECT_DOUBLE_EQ(h.at("holds")[0].at("model_bead_size_mm").get<double>(), 1.26);
   EXPECT_EQ(h.at("holds")[0].at("final_ratio").at("z"), 5.5);
   EXPECT_TRUE(h.at("holds")[0].at("final_ratio").at("significant").get<bool>());
+  EXPECT_TRUE(h.at("cycles").empty());
+
+  // A cycle: both branches of both sides per strain bin, with the loss ratio's comparison; a
+  // cycle alone makes a figure too.
+  LocateResult with_cycle;
+  PhaseGroupResult cycle;
+  cycle.protocol = "cyclic";
+  cycle.phase = "unloading";
+  cycle.rate_mm_s = 1.0;
+  cycle.target_strain = 0.3;
+  cycle.curves.x = {0.105, 0.205};
+  cycle.curves.simulated_loading = {{0.3, 0.6}, {0.4, 0.8}};
+  cycle.curves.simulated = {{0.2, 0.5}, {std::nullopt, 0.7}};
+  cycle.curves.recorded_loading = {{0.35, 0.7}};
+  cycle.curves.recorded = {{0.1, 0.4}};
+  PhaseMetricResult loss;
+  loss.metric.name = "loss_ratio";
+  loss.metric.simulated.mean = 0.4;
+  loss.metric.recorded.mean = 0.6;
+  loss.compared = true;
+  loss.z = -3.0;
+  cycle.metrics.push_back(loss);
+  with_cycle.phase_groups.push_back(cycle);
+  const nlohmann::json y = overlays_json(with_cycle, context, one);
+  ASSERT_FALSE(y.is_null());
+  ASSERT_EQ(y.at("cycles").size(), 1u);
+  const nlohmann::json& yc = y.at("cycles")[0];
+  EXPECT_EQ(yc.at("n_sim"), 2);
+  EXPECT_EQ(yc.at("n_rec"), 1);
+  EXPECT_EQ(yc.at("loss_ratio").at("z"), -3.0);
+  const nlohmann::json& p0 = yc.at("curve")[0];
+  EXPECT_DOUBLE_EQ(p0.at("strain").get<double>(), 0.105);
+  EXPECT_DOUBLE_EQ(p0.at("simulated_loading").get<double>(), 0.35);
+  EXPECT_DOUBLE_EQ(p0.at("simulated_unloading").get<double>(), 0.2);  // one test has it
+  EXPECT_DOUBLE_EQ(p0.at("recorded_unloading_max").get<double>(), 0.1);
+  EXPECT_DOUBLE_EQ(yc.at("curve")[1].at("simulated_unloading_min").get<double>(), 0.5);
 }
 
 }  // namespace

@@ -359,6 +359,31 @@ TEST(RecordingsCyclic, TriangleCycleAgainstClosedForms) {
   EXPECT_NEAR(m->loss_ratio, h_r / h_max, 1e-9);
   EXPECT_NEAR(*m->residual_strain, h_r / d, 1e-6);
   EXPECT_NEAR(m->max_strain, h_max / d, 1e-12);
+  // The loop's shape: F / F_p per strain bin of 0.01, the mean over the bin's samples of each
+  // branch (the closed forms F / F_p = s / h_max loading and (s - h_r) / (h_max - h_r)
+  // unloading, averaged here over the samples whose strain s / d falls in the bin). The
+  // unloading branch ends where the force is back to zero (the residual strain, 0.075).
+  ASSERT_EQ(m->loading_ratio.size(), kCycleBins);
+  ASSERT_EQ(m->unloading_ratio.size(), kCycleBins);
+  const auto expected = [&](std::size_t k, bool loading) {
+    double sum = 0.0;
+    int n = 0;
+    for (std::size_t i = loading ? 0 : 600; i < (loading ? 601 : s.size()); ++i) {
+      if (static_cast<std::size_t>(s[i] / d / kCycleBinStrain) != k) continue;
+      sum += loading ? s[i] / h_max : (s[i] - h_r) / (h_max - h_r);
+      ++n;
+    }
+    EXPECT_GE(n, 19) << k;  // strain steps of 0.0005: 20 samples per bin
+    return sum / n;
+  };
+  for (const std::size_t k : {8u, 20u, 28u}) {
+    ASSERT_TRUE(m->loading_ratio[k] && m->unloading_ratio[k]) << k;
+    EXPECT_NEAR(*m->loading_ratio[k], expected(k, true), 1e-9) << k;
+    EXPECT_NEAR(*m->unloading_ratio[k], expected(k, false), 1e-9) << k;
+    EXPECT_LT(*m->unloading_ratio[k], *m->loading_ratio[k]);  // the loop
+  }
+  EXPECT_FALSE(m->unloading_ratio[3].has_value());
+  EXPECT_FALSE(m->loading_ratio[40].has_value());  // beyond the turn
 }
 
 TEST(RecordingsCyclic, ResidualStrainFromTheUnloadingFoot) {

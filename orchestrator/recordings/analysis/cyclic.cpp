@@ -8,6 +8,31 @@
 #include "orchestrator/recordings/analysis/signal.h"
 
 namespace tetragel::recordings {
+namespace {
+
+// The mean of f / peak over the samples [from, to] of each strain bin.
+std::vector<std::optional<double>> binned_ratio(std::span<const double> s,
+                                                const std::vector<double>& f, std::size_t from,
+                                                std::size_t to, double contact, double diameter,
+                                                double peak) {
+  std::vector<double> sum(kCycleBins, 0.0);
+  std::vector<std::size_t> count(kCycleBins, 0);
+  for (std::size_t i = from; i <= to && i < s.size(); ++i) {
+    const double strain = (s[i] - contact) / diameter;
+    if (!(strain >= 0.0)) continue;
+    const auto k = static_cast<std::size_t>(strain / kCycleBinStrain);
+    if (k >= kCycleBins) continue;
+    sum[k] += std::max(0.0, f[i]) / peak;
+    ++count[k];
+  }
+  std::vector<std::optional<double>> out(kCycleBins);
+  for (std::size_t k = 0; k < kCycleBins; ++k) {
+    if (count[k] > 0) out[k] = sum[k] / static_cast<double>(count[k]);
+  }
+  return out;
+}
+
+}  // namespace
 
 std::optional<CyclicMetrics> analyse_cycle(std::span<const double> travel,
                                            std::span<const double> force, double contact,
@@ -84,6 +109,10 @@ std::optional<CyclicMetrics> analyse_cycle(std::span<const double> travel,
   m.unloading_work_mj = -trapezoid(unloading_s, unloading_f);
   m.hysteresis_mj = m.loading_work_mj - m.unloading_work_mj;
   m.loss_ratio = m.loading_work_mj > 0.0 ? m.hysteresis_mj / m.loading_work_mj : 0.0;
+  if (f[turn] > 0.0) {
+    m.loading_ratio = binned_ratio(s, f, first, turn, contact, diameter, f[turn]);
+    m.unloading_ratio = binned_ratio(s, f, turn, last, contact, diameter, f[turn]);
+  }
   return m;
 }
 

@@ -7,10 +7,13 @@
 //   residual strain = strain where the unloading force returns to zero (plastic set): the
 //   zero of a power law F = k (s - s_r)^m fitted to the unloading foot, since the force
 //   crosses any detectable threshold before it reaches zero.
-// Works are in N mm = mJ.
+// Works are in N mm = mJ. The loop's shape, for the diagnosis's overlays: both branches'
+// smoothed force over the force at the turn, F / F_turn, averaged over strain bins of
+// kCycleBinStrain from 0 (bin k holds strains [k w, (k + 1) w)).
 #include <cstddef>
 #include <optional>
 #include <span>
+#include <vector>
 
 namespace tetragel::recordings {
 
@@ -34,7 +37,13 @@ struct CyclicMetrics {
   std::optional<double> residual_strain;
   // Where the smoothed unloading force crosses zero_force_n.
   std::optional<double> threshold_residual_strain;
+  // F / F_turn per strain bin (kCycleBins of kCycleBinStrain), loading (contact to the turn)
+  // and unloading (the turn to zero force); nullopt where a branch has no sample in a bin.
+  std::vector<std::optional<double>> loading_ratio, unloading_ratio;
 };
+
+constexpr std::size_t kCycleBins = 60;
+constexpr double kCycleBinStrain = 0.01;
 
 // `travel_mm` grows with compression, `force_n` is baseline-subtracted; the strain is
 // (travel - contact_travel_mm) / diameter_mm. nullopt when there is no turning point (the
