@@ -140,6 +140,8 @@ diagnose::Diagnosis name_and_model(const diagnose::LocateResult& located,
   options.window_lo = locate_options.window_lo;
   options.window_hi = locate_options.window_hi;
   d.name = diagnose::name_mechanism(groups, options);
+  if (const auto unscored = diagnose::unscored_residual_strain(located))
+    d.notes.push_back(*unscored);
   d.model = diagnose::model_settings(d.name, diagnose::model_inputs(groups));
   return d;
 }

@@ -592,4 +592,43 @@ LocateResult locate(const std::vector<GroupInput>& inputs,
   return out;
 }
 
+std::optional<std::string> unscored_residual_strain(const LocateResult& result) {
+  std::size_t cycles = 0, significant = 0, larger = 0;
+  double sim = 0.0, rec = 0.0, lo = 0.0, hi = 0.0;
+  for (const PhaseGroupResult& g : result.phase_groups) {
+    if (g.phase != "unloading") continue;
+    for (const PhaseMetricResult& m : g.metrics) {
+      if (m.metric.name != "residual_strain" || !m.compared) continue;
+      ++cycles;
+      if (!m.significant) continue;
+      if (significant == 0) lo = hi = g.rate_mm_s;
+      lo = std::min(lo, g.rate_mm_s);
+      hi = std::max(hi, g.rate_mm_s);
+      ++significant;
+      larger += m.metric.simulated.mean > m.metric.recorded.mean;
+      sim += m.metric.simulated.mean;
+      rec += m.metric.recorded.mean;
+    }
+  }
+  if (significant == 0) return std::nullopt;
+  const double n = static_cast<double>(significant);
+  std::ostringstream s;
+  s.precision(3);
+  s << "not scored by Name: the residual strain after a cycle differs at " << significant << " of "
+    << cycles << " compared cycles (" << lo;
+  if (hi > lo) s << "–" << hi;
+  s << " mm/s), the model " << sim / n << " against the recordings' " << rec / n << " (mean); ";
+  if (larger == significant) {
+    s << "the model keeps more of its compression than the beads (it is more plastic)";
+  } else if (larger == 0) {
+    s << "the model recovers more of its compression than the beads";
+  } else {
+    s << "in both directions";
+  }
+  s << ". Name scores cycles by their hysteresis, and no candidate predicts the set, so the "
+       "winner's fit cannot take this up: it points at the network's plasticity (the bonds' "
+       "breaking, cohesion s_max) or at how the recordings' unloading was made";
+  return s.str();
+}
+
 }  // namespace tetragel::diagnose

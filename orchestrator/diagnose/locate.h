@@ -273,4 +273,11 @@ LocateResult locate(const std::vector<GroupInput>& inputs,
                     const std::vector<PhaseGroupInput>& phases, const LocateOptions& options = {},
                     const PhaseOptions& phase_options = {});
 
+// A mismatch that Name's registry does not score: the unloading's residual strain (the bead's
+// plastic set after a cycle), significant in one or more cycles. Name scores a cycle by its
+// hysteresis only, and no candidate's surrogate predicts the set, so the winner cannot take it
+// up; the sentence says where, by how much and which way. nullopt when no cycle's residual
+// strain differs significantly.
+std::optional<std::string> unscored_residual_strain(const LocateResult& result);
+
 }  // namespace tetragel::diagnose

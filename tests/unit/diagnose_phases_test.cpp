@@ -319,6 +319,45 @@ TEST(DiagnosePhases, UnloadingMetricsLocateTooLittleHysteresis) {
   EXPECT_EQ(metric(r, "loss_ratio").direction, Pattern::kHysteresisTooSmall);
   EXPECT_FALSE(metric(r, "residual_strain").significant);
   EXPECT_EQ(r.located.size(), 2u);
+  // The same residual strain on both sides: nothing left unscored.
+  EXPECT_FALSE(unscored_residual_strain(r).has_value());
+}
+
+TEST(DiagnosePhases, AResidualStrainMismatchIsSaidToBeOutsideTheRegistry) {
+  // The model keeps 0.27 of its compression after a cycle, the beads 0.09 (the plastic small
+  // bead against recordings of an elastic unloading): located, and named as what Name's
+  // candidates do not predict.
+  std::vector<CyclicMetrics> sim, rec;
+  for (int i = 0; i < 5; ++i) {
+    CyclicMetrics m;
+    m.loading_work_mj = 1.0;
+    m.hysteresis_mj = 0.4 * (1.0 + 0.05 * (i - 2));
+    m.loss_ratio = m.hysteresis_mj;
+    m.residual_strain = 0.27 + 0.004 * (i - 2);
+    sim.push_back(m);
+    m.residual_strain = 0.09 + 0.005 * (2 - i);
+    rec.push_back(m);
+  }
+  std::vector<PhaseGroupInput> groups;
+  for (const double rate : {0.3, 3.0}) {
+    PhaseGroupInput g;
+    g.param_set_id = "p";
+    g.protocol = "cyclic";
+    g.phase = "unloading";
+    g.rate_mm_s = rate;
+    g.window_hi = 0.3;
+    g.window_unit = "strain";
+    g.metrics = unloading_metrics(sim, rec);
+    groups.push_back(g);
+  }
+  const LocateResult r = locate({}, groups);
+  EXPECT_EQ(metric(r, "residual_strain").direction, Pattern::kResidualStrainTooLarge);
+  const std::optional<std::string> note = unscored_residual_strain(r);
+  ASSERT_TRUE(note.has_value());
+  EXPECT_NE(note->find("differs at 2 of 2 compared cycles (0.3–3 mm/s)"), std::string::npos)
+      << *note;
+  EXPECT_NE(note->find("the model 0.27 against the recordings' 0.09"), std::string::npos) << *note;
+  EXPECT_NE(note->find("more plastic"), std::string::npos) << *note;
 }
 
 // A simulated run with a closed-form hold: loading at constant speed to travel s1, then
