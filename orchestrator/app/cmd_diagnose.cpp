@@ -496,8 +496,10 @@ nlohmann::json prepare_verification(const diagnose::Diagnosis& d,
   if (campaigns.empty()) return nullptr;
   return {{"status",
            "prepared, not run: a calibration of the winner's parameter on the solver and "
-           "validation campaigns with the winner switched on (one per monotonic model campaign) "
-           "are in the report folder; `tetragel verify` (command) runs the calibration, puts its "
+           "validation campaigns with the winner switched on (one per monotonic model campaign; "
+           "for aging one per batch age; size scatter and aging, which have nothing to fit, as "
+           "ensembles at a quasi-static model's rate) are in the report folder; `tetragel verify` "
+           "(command) runs the calibration, puts its "
            "best value into the validation campaigns, runs them and diagnoses the recordings "
            "against them for the solver's RMSLE after (rmsle_after here is the surrogate's; "
            "commands are the same steps one by one, with the surrogate's values)"},
