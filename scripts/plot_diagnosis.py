@@ -58,6 +58,24 @@ def number(x, digits=3):
     return "–" if x is None else "%.*g" % (digits, x)
 
 
+def several(sizes):
+    """More than one bead size among these diameters [mm] (more than 5 % apart)."""
+    return bool(sizes) and max(sizes) > 1.05 * min(sizes)
+
+
+def phase_title(head, entry, sized, label, comparison):
+    """A hold's or cycle's title: what it is, its model bead's size when the panels are of
+    several sizes, and a metric's comparison (model, recordings, z)."""
+    title = head
+    if sized and entry.get("model_bead_size_mm"):
+        title += ", d %.2f mm" % entry["model_bead_size_mm"]
+    if comparison:
+        title += "\n%s: model %s, recordings %s (z %s)" % (
+            label, number(comparison.get("simulated"), 2), number(comparison.get("recorded"), 2),
+            number(comparison.get("z"), 2))
+    return title
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--data", required=True, help="overlays.json of a diagnosis report")
@@ -72,7 +90,7 @@ def main():
         raise SystemExit("%s: no held-out cell, hold or cycle to draw" % args.data)
     # Several bead sizes (each cell's mean diameter, more than 5 % apart): each title says its size.
     sizes = [c["diameter_mm"] for c in cells if c.get("diameter_mm")]
-    several_sizes = bool(sizes) and max(sizes) > 1.05 * min(sizes)
+    several_sizes = several(sizes)
     # Size classes: diameters within 5 % of a class's first are one size.
     classes = []
     for d in sorted(sizes):
@@ -143,8 +161,8 @@ def main():
             ax.set_ylabel("force [mN]", fontsize=8.5)
         if r == len(rows) - 1:
             ax.set_xlabel("strain", fontsize=8.5)
-    hold_sizes = [h["model_bead_size_mm"] for h in holds if h.get("model_bead_size_mm")]
-    several_hold_sizes = bool(hold_sizes) and max(hold_sizes) > 1.05 * min(hold_sizes)
+    several_hold_sizes = several([h["model_bead_size_mm"] for h in holds
+                                  if h.get("model_bead_size_mm")])
     placed = {}
     for h in holds:
         k = rates.index(h["rate_mm_s"])
@@ -164,19 +182,13 @@ def main():
             ax.plot(ts, [p[side] for p in pts], style, color=colour, lw=1.5 if side == "recorded"
                     else 1.3)
         ax.set_xscale("log")
-        ratio = h.get("final_ratio") or {}
-        title = "hold at ε = %s after %g mm/s" % (number(h.get("strain"), 2), h["rate_mm_s"])
-        if several_hold_sizes and h.get("model_bead_size_mm"):
-            title += ", d %.2f mm" % h["model_bead_size_mm"]
-        if ratio:
-            title += "\nF(t_c)/F(t0): model %s, recordings %s (z %s)" % (
-                number(ratio.get("simulated"), 2), number(ratio.get("recorded"), 2),
-                number(ratio.get("z"), 2))
-        ax.set_title(title, fontsize=8.5)
+        head = "hold at ε = %s after %g mm/s" % (number(h.get("strain"), 2), h["rate_mm_s"])
+        ax.set_title(phase_title(head, h, several_hold_sizes, "F(t_c)/F(t0)",
+                                 h.get("final_ratio")), fontsize=8.5)
         ax.tick_params(labelsize=7.5)
         ax.set_xlabel("time since the hold's start [s]", fontsize=8.5)
-    cycle_sizes = [c["model_bead_size_mm"] for c in cycles if c.get("model_bead_size_mm")]
-    several_cycle_sizes = bool(cycle_sizes) and max(cycle_sizes) > 1.05 * min(cycle_sizes)
+    several_cycle_sizes = several([c["model_bead_size_mm"] for c in cycles
+                                   if c.get("model_bead_size_mm")])
     placed = {}
     for c in cycles:
         k = rates.index(c["rate_mm_s"])
@@ -196,15 +208,9 @@ def main():
                 pts = [p for p in curve if p.get(key) is not None]
                 ax.plot([p["strain"] for p in pts], [p[key] for p in pts], style, color=colour,
                         lw=width)
-        loss = c.get("loss_ratio") or {}
-        title = "cycle to ε = %s at %g mm/s" % (number(c.get("strain"), 2), c["rate_mm_s"])
-        if several_cycle_sizes and c.get("model_bead_size_mm"):
-            title += ", d %.2f mm" % c["model_bead_size_mm"]
-        if loss:
-            title += "\nloss ratio: model %s, recordings %s (z %s)" % (
-                number(loss.get("simulated"), 2), number(loss.get("recorded"), 2),
-                number(loss.get("z"), 2))
-        ax.set_title(title, fontsize=8.5)
+        head = "cycle to ε = %s at %g mm/s" % (number(c.get("strain"), 2), c["rate_mm_s"])
+        ax.set_title(phase_title(head, c, several_cycle_sizes, "loss ratio", c.get("loss_ratio")),
+                     fontsize=8.5)
         ax.tick_params(labelsize=7.5)
         ax.set_xlabel("strain (loading thin, unloading thick)", fontsize=8.5)
     for row in range(len(rows), nrows):

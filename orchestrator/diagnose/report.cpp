@@ -1057,6 +1057,17 @@ void side_summary(const std::vector<std::vector<std::optional<double>>>& tests, 
   point[key + "_max"] = n == 0 ? Json(nullptr) : Json(hi);
 }
 
+// A phase metric's comparison for an overlay's title: both sides' means and z; null when the
+// group has no such metric.
+Json metric_comparison(const PhaseGroupResult& g, const std::string& name) {
+  const PhaseMetricResult* m = metric_named(g, name);
+  if (m == nullptr) return nullptr;
+  return {{"simulated", m->metric.simulated.mean},
+          {"recorded", m->metric.recorded.mean},
+          {"z", m->compared ? Json(m->z) : Json(nullptr)},
+          {"significant", m->significant}};
+}
+
 Json hold_overlays(const LocateResult& r) {
   Json holds = Json::array();
   for (const PhaseGroupResult& g : r.phase_groups) {
@@ -1068,14 +1079,7 @@ Json hold_overlays(const LocateResult& r) {
       side_summary(g.curves.recorded, k, point, "recorded");
       curve.push_back(point);
     }
-    Json ratio = nullptr;
-    for (const PhaseMetricResult& m : g.metrics) {
-      if (m.metric.name != "final_ratio") continue;
-      ratio = {{"simulated", m.metric.simulated.mean},
-               {"recorded", m.metric.recorded.mean},
-               {"z", m.compared ? Json(m.z) : Json(nullptr)},
-               {"significant", m.significant}};
-    }
+    const Json ratio = metric_comparison(g, "final_ratio");
     holds.push_back({{"protocol", g.protocol},
                      {"rate_mm_s", g.rate_mm_s},
                      {"strain", opt(g.target_strain)},
@@ -1104,14 +1108,7 @@ Json cycle_overlays(const LocateResult& r) {
       side_summary(g.curves.recorded, k, point, "recorded_unloading");
       curve.push_back(point);
     }
-    Json loss = nullptr;
-    for (const PhaseMetricResult& m : g.metrics) {
-      if (m.metric.name != "loss_ratio") continue;
-      loss = {{"simulated", m.metric.simulated.mean},
-              {"recorded", m.metric.recorded.mean},
-              {"z", m.compared ? Json(m.z) : Json(nullptr)},
-              {"significant", m.significant}};
-    }
+    const Json loss = metric_comparison(g, "loss_ratio");
     cycles.push_back({{"protocol", g.protocol},
                       {"rate_mm_s", g.rate_mm_s},
                       {"strain", opt(g.target_strain)},

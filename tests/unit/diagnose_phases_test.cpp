@@ -290,29 +290,37 @@ TEST(DiagnosePhases, AHoldMismatchBesideALoadingMismatchIsNotOnlyInHolds) {
   EXPECT_TRUE(hold_found);
 }
 
-TEST(DiagnosePhases, UnloadingMetricsLocateTooLittleHysteresis) {
+// A cyclic group at `rate`: 5 loops a side, hysteresis (= loss ratio, loading work 1 mJ) around
+// h_sim and h_rec by 5 % steps, residual strains around r_sim and r_rec by steps of dr_sim and
+// dr_rec (in opposite order on the two sides).
+PhaseGroupInput cyclic_group(double rate, double h_sim, double h_rec, double r_sim, double dr_sim,
+                             double r_rec, double dr_rec) {
   std::vector<CyclicMetrics> sim, rec;
   for (int i = 0; i < 5; ++i) {
     CyclicMetrics m;
     m.loading_work_mj = 1.0;
-    m.hysteresis_mj = 0.10 * (1.0 + 0.05 * (i - 2));
+    m.hysteresis_mj = h_sim * (1.0 + 0.05 * (i - 2));
     m.loss_ratio = m.hysteresis_mj;
-    m.residual_strain = 0.09 + 0.002 * (i - 2);
+    m.residual_strain = r_sim + dr_sim * (i - 2);
     sim.push_back(m);
-    m.hysteresis_mj = 0.40 * (1.0 + 0.05 * (i - 2));
+    m.hysteresis_mj = h_rec * (1.0 + 0.05 * (i - 2));
     m.loss_ratio = m.hysteresis_mj;
-    m.residual_strain = 0.09 + 0.003 * (2 - i);
+    m.residual_strain = r_rec + dr_rec * (2 - i);
     rec.push_back(m);
   }
   PhaseGroupInput g;
   g.param_set_id = "p";
   g.protocol = "cyclic";
   g.phase = "unloading";
-  g.rate_mm_s = 1.0;
+  g.rate_mm_s = rate;
   g.window_hi = 0.3;
   g.window_unit = "strain";
   g.metrics = unloading_metrics(sim, rec);
-  const LocateResult r = locate({}, {g});
+  return g;
+}
+
+TEST(DiagnosePhases, UnloadingMetricsLocateTooLittleHysteresis) {
+  const LocateResult r = locate({}, {cyclic_group(1.0, 0.10, 0.40, 0.09, 0.002, 0.09, 0.003)});
   EXPECT_EQ(r.phase_tests, 3u);
   EXPECT_EQ(metric(r, "hysteresis_mj").direction, Pattern::kHysteresisTooSmall);
   EXPECT_NEAR(*metric(r, "hysteresis_mj").ratio, 0.25, 1e-3);
@@ -327,29 +335,9 @@ TEST(DiagnosePhases, AResidualStrainMismatchIsSaidToBeOutsideTheRegistry) {
   // The model keeps 0.27 of its compression after a cycle, the beads 0.09 (the plastic small
   // bead against recordings of an elastic unloading): located, and named as what Name's
   // candidates do not predict.
-  std::vector<CyclicMetrics> sim, rec;
-  for (int i = 0; i < 5; ++i) {
-    CyclicMetrics m;
-    m.loading_work_mj = 1.0;
-    m.hysteresis_mj = 0.4 * (1.0 + 0.05 * (i - 2));
-    m.loss_ratio = m.hysteresis_mj;
-    m.residual_strain = 0.27 + 0.004 * (i - 2);
-    sim.push_back(m);
-    m.residual_strain = 0.09 + 0.005 * (2 - i);
-    rec.push_back(m);
-  }
   std::vector<PhaseGroupInput> groups;
-  for (const double rate : {0.3, 3.0}) {
-    PhaseGroupInput g;
-    g.param_set_id = "p";
-    g.protocol = "cyclic";
-    g.phase = "unloading";
-    g.rate_mm_s = rate;
-    g.window_hi = 0.3;
-    g.window_unit = "strain";
-    g.metrics = unloading_metrics(sim, rec);
-    groups.push_back(g);
-  }
+  for (const double rate : {0.3, 3.0})
+    groups.push_back(cyclic_group(rate, 0.4, 0.4, 0.27, 0.004, 0.09, 0.005));
   const LocateResult r = locate({}, groups);
   EXPECT_EQ(metric(r, "residual_strain").direction, Pattern::kResidualStrainTooLarge);
   const std::optional<std::string> note = unscored_residual_strain(r);
