@@ -9,7 +9,7 @@ named mechanism's held-out prediction (red: fitted without this cell). The valid
 strain window is shaded; the title gives the cell's RMSLE (log ratio) before -> after and the
 scatter floor an exact model would still show. A hold's panel: F(t)/F(t0) against the time
 since the hold's start (log axis), the recordings' mean and range and the model's, with the
-final ratio's comparison in the title. A cycle's panel (the compared unloading branches): F / F_turn
+final ratio's comparison in the title. A cycle's panel (the compared unloading branches): F / F_peak
 against strain for both branches (loading thin, unloading thick), the recordings' mean and the
 model's, the recordings' unloading range shaded, with the loss ratio's comparison in the title.
 
@@ -217,7 +217,7 @@ def main():
         visible = [ax for ax in axes[row] if ax.get_visible()]
         if visible:
             visible[0].set_ylabel("F(t) / F(t0)" if row < len(rows) + hold_rows
-                                  else "F / F_turn", fontsize=8.5)
+                                  else "F / F_peak", fontsize=8.5)
     first = next(ax for ax in axes.flat if ax.get_visible())
     handles, labels = first.get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=min(5, len(labels)), fontsize=8,

@@ -168,7 +168,7 @@ struct PhaseCurves {
   std::vector<double> x;
   std::vector<std::vector<std::optional<double>>> simulated, recorded;
   // Cycles (the unloading phase): x the strain bins' centres, simulated and recorded the
-  // unloading branch's F / F_turn per test and these the loading branch's (CyclicMetrics).
+  // unloading branch's F / F_peak per test and these the loading branch's (CyclicMetrics).
   std::vector<std::vector<std::optional<double>>> simulated_loading, recorded_loading;
 };
 

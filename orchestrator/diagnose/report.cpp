@@ -1093,7 +1093,7 @@ Json hold_overlays(const LocateResult& r) {
   return holds;
 }
 
-// The compared cycles' loops: F / F_turn over strain bins, both branches of both sides
+// The compared cycles' loops: F / F_peak over strain bins, both branches of both sides
 // (mean, minimum and maximum over the tests), and the loss ratio's comparison.
 Json cycle_overlays(const LocateResult& r) {
   Json cycles = Json::array();

@@ -257,6 +257,35 @@ TEST(DiagnosePhasesQuasiStatic, ReplayedBranchesAndOneAcceleratedModelForEveryRa
             << side;
       }
     }
+    // And the loops: F / F_peak of both branches on strain bins of 0.01 for each side's tests
+    // (the two sides are beads of their own: their loops differ as the beads' curves do). Each
+    // side's loading reaches its peak, and its unloading falls below its loading (the
+    // hysteresis); nothing is left unscored by Name (the recordings replay the model's
+    // unloading: the same residual strain).
+    std::size_t cycles = 0;
+    for (const Json& g : j.at("phase_groups")) cycles += g.at("phase") == "unloading";
+    ASSERT_EQ(overlays.at("cycles").size(), cycles);
+    ASSERT_GT(cycles, 0u);
+    for (const Json& c : overlays.at("cycles")) {
+      SCOPED_TRACE(c.dump());
+      const Json& curve = c.at("curve");
+      ASSERT_EQ(curve.size(), 60u);
+      ASSERT_FALSE(c.at("loss_ratio").is_null());
+      for (const std::string side : {"simulated", "recorded"}) {
+        double top = 0.0;
+        std::size_t below = 0;
+        for (const Json& p : curve) {
+          const Json &up = p.at(side + "_loading"), &down = p.at(side + "_unloading");
+          if (!up.is_null()) top = std::max(top, up.get<double>());
+          if (!up.is_null() && !down.is_null() && down.get<double>() < up.get<double>()) ++below;
+        }
+        EXPECT_LE(top, 1.0 + 1e-9) << side;
+        EXPECT_GT(top, 0.7) << side;
+        EXPECT_GE(below, 1u) << side;
+      }
+    }
+    for (const Json& note : j.at("name_rule").at("notes"))
+      EXPECT_EQ(note.get<std::string>().find("not scored by Name"), std::string::npos) << note;
     EXPECT_EQ(j.at("campaign"), "model-cycle, model-hold");
     EXPECT_EQ(j.at("groups").size(), 4u);
     EXPECT_EQ(j.at("phase_groups").size(), 4u);

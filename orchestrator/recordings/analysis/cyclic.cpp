@@ -109,9 +109,12 @@ std::optional<CyclicMetrics> analyse_cycle(std::span<const double> travel,
   m.unloading_work_mj = -trapezoid(unloading_s, unloading_f);
   m.hysteresis_mj = m.loading_work_mj - m.unloading_work_mj;
   m.loss_ratio = m.loading_work_mj > 0.0 ? m.hysteresis_mj / m.loading_work_mj : 0.0;
-  if (f[turn] > 0.0) {
-    m.loading_ratio = binned_ratio(s, f, first, turn, contact, diameter, f[turn]);
-    m.unloading_ratio = binned_ratio(s, f, turn, last, contact, diameter, f[turn]);
+  // The loading's peak (smoothed): a coarse bead's force can drop before the probe turns.
+  const double peak = *std::max_element(f.begin() + static_cast<std::ptrdiff_t>(first),
+                                        f.begin() + static_cast<std::ptrdiff_t>(turn) + 1);
+  if (peak > 0.0) {
+    m.loading_ratio = binned_ratio(s, f, first, turn, contact, diameter, peak);
+    m.unloading_ratio = binned_ratio(s, f, turn, last, contact, diameter, peak);
   }
   return m;
 }

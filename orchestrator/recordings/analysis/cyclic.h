@@ -8,7 +8,7 @@
 //   zero of a power law F = k (s - s_r)^m fitted to the unloading foot, since the force
 //   crosses any detectable threshold before it reaches zero.
 // Works are in N mm = mJ. The loop's shape, for the diagnosis's overlays: both branches'
-// smoothed force over the force at the turn, F / F_turn, averaged over strain bins of
+// smoothed force over the loading's peak force, F / F_peak, averaged over strain bins of
 // kCycleBinStrain from 0 (bin k holds strains [k w, (k + 1) w)).
 #include <cstddef>
 #include <optional>
@@ -37,7 +37,7 @@ struct CyclicMetrics {
   std::optional<double> residual_strain;
   // Where the smoothed unloading force crosses zero_force_n.
   std::optional<double> threshold_residual_strain;
-  // F / F_turn per strain bin (kCycleBins of kCycleBinStrain), loading (contact to the turn)
+  // F / F_peak per strain bin (kCycleBins of kCycleBinStrain), loading (contact to the turn)
   // and unloading (the turn to zero force); nullopt where a branch has no sample in a bin.
   std::vector<std::optional<double>> loading_ratio, unloading_ratio;
 };
