@@ -22,11 +22,13 @@
 //
 // Mechanisms (docs/mechanisms.md): kMaxwell (a Maxwell element on bonded pairs; its state lives in
 // ContactHistory::bond) is a template flag, so that with it off the loop is the same code as
-// without it. Drainage is not in the pair loop at all: its pore-pressure forces are a pass after
-// it (pore_pressure_forces), its drag implicit in the half kicks
-// (System::drainage_drag, solver/engine/drainage_drag.cpp), both serial and run only when drainage
-// is on. Drainage widens the neighbour list for its pairs; the pair loop's first pass keeps only
-// the pairs in contact (or cohesion) range, so it evaluates the same contacts as without drainage.
+// without it. Drainage is not in the pair loop at all: one walk of the list after it collects the
+// drag's and the pore pressure's pairs (collect_drainage_pairs), whose passes give the drag
+// coefficients and the pore-pressure forces (pore_pressure_forces); the drag is implicit in the
+// half kicks (System::drainage_drag, solver/engine/drainage_drag.cpp). Both are serial and run only
+// when drainage is on. Drainage widens the neighbour list for its pairs; the pair loop's first pass
+// keeps only the pairs in contact (or cohesion) range, so it evaluates the same contacts as without
+// drainage.
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -365,38 +367,61 @@ void fill_fields(const System& s, PairLoopScratch::PairFields& t) {
   }
 }
 
-// The coefficient c_f = (mu / k) V_f / W_f of every fluid sphere (laws.h), from the weight sum
-// W_f over its network partners within the drag range; 0 for all other spheres. Also the list of
-// those pairs with their weights (the drag's solve and its step number read it).
-void drainage_coefficients(const System& s, PairLoopScratch& scratch) {
+// One walk of the neighbour list for both drainage passes: the fluid-network pairs within the
+// drag range with their weights (if drag), and the pairs within the pore kernel's support (if
+// pore), each in list order.
+void collect_drainage_pairs(const System& s, bool drag, bool pore, PairLoopScratch& scratch) {
   const SphereArrays& sp = s.spheres;
   const NeighborList& nl = s.neighbors;
   const std::size_t n = sp.size();
   const std::size_t ns = s.n_species;
-  std::vector<double>& wsum = scratch.drainage_weight_sum;
-  std::vector<double>& coef = scratch.drainage_coefficient;
   std::vector<PairLoopScratch::DrainagePair>& pairs = scratch.drainage_pairs;
-  wsum.assign(n, 0.0);
-  coef.assign(n, 0.0);
+  std::vector<PairLoopScratch::PorePair>& pore_pairs = scratch.pore_pairs;
   pairs.clear();
+  pore_pairs.clear();
   const SpeciesIndex fluid = s.drainage.fluid;
   const double f = s.drainage.params.range_factor;
   const double inv_f2 = 1.0 / (f * f);
+  const double fp = pore ? s.drainage.pore_pressure->range_factor : 0.0;
   for (std::size_t i = 0; i < n; ++i) {
     const PairConstants* row = s.pair.data() + sp.species[i] * ns;
+    const bool i_fluid = sp.species[i] == fluid;
     for (std::uint32_t k = nl.offsets_[i]; k < nl.offsets_[i + 1]; ++k) {
       const std::uint32_t j = nl.neighbors_[k];
-      if (!row[sp.species[j]].drainage) continue;
+      const PairConstants& pc = row[sp.species[j]];
+      const bool with_drag = drag && pc.drainage;
+      const bool with_pore = pore && pc.pore;
+      if (!with_drag && !with_pore) continue;
+      const Vec3 d = sp.position[i] - sp.position[j];
+      const double r2 = norm2(d);
       const double rsum = sp.radius[i] + sp.radius[j];
-      const double w =
-          contact::drainage_weight(norm2(sp.position[i] - sp.position[j]), inv_f2 / (rsum * rsum));
-      if (w <= 0.0) continue;
-      const bool i_fluid = sp.species[i] == fluid;
-      wsum[i_fluid ? i : j] += w;
-      pairs.push_back({static_cast<std::uint32_t>(i_fluid ? i : j),
-                       static_cast<std::uint32_t>(i_fluid ? j : i), w});
+      if (with_drag) {
+        const double w = contact::drainage_weight(r2, inv_f2 / (rsum * rsum));
+        if (w > 0.0)
+          pairs.push_back({static_cast<std::uint32_t>(i_fluid ? i : j),
+                           static_cast<std::uint32_t>(i_fluid ? j : i), w});
+      }
+      if (with_pore) {
+        const double support = fp * rsum;
+        if (r2 < support * support)
+          pore_pairs.push_back({static_cast<std::uint32_t>(i), j, std::sqrt(r2), d});
+      }
     }
   }
+}
+
+// The coefficient c_f = (mu / k) V_f / W_f of every fluid sphere (laws.h), from the weight sum
+// W_f over its network partners within the drag range (the collected pairs); 0 for all other
+// spheres.
+void drainage_coefficients(const System& s, PairLoopScratch& scratch) {
+  const SphereArrays& sp = s.spheres;
+  const std::size_t n = sp.size();
+  std::vector<double>& wsum = scratch.drainage_weight_sum;
+  std::vector<double>& coef = scratch.drainage_coefficient;
+  wsum.assign(n, 0.0);
+  coef.assign(n, 0.0);
+  for (const PairLoopScratch::DrainagePair& q : scratch.drainage_pairs) wsum[q.fluid] += q.weight;
+  const SpeciesIndex fluid = s.drainage.fluid;
   for (std::size_t i = 0; i < n; ++i) {
     if (sp.species[i] != fluid) continue;
     const double r = sp.radius[i];
@@ -405,28 +430,21 @@ void drainage_coefficients(const System& s, PairLoopScratch& scratch) {
 }
 
 // The volume fraction phi_i = sum_j V_j W(r_ij, f_p (r_i + r_j)) of every fluid sphere (laws.h),
-// itself included; 0 for the other rows.
-void fill_pore_volume_fractions(const System& s, std::vector<double>& phi) {
+// itself included, from the collected pore pairs; 0 for the other rows.
+void pore_volume_fractions_of(const System& s, const std::vector<PairLoopScratch::PorePair>& pairs,
+                              std::vector<double>& phi) {
   const SphereArrays& sp = s.spheres;
-  const NeighborList& nl = s.neighbors;
   const std::size_t n = sp.size();
-  const std::size_t ns = s.n_species;
   const SpeciesIndex fluid = s.drainage.fluid;
   const double fp = s.drainage.pore_pressure->range_factor;
   phi.assign(n, 0.0);
   for (std::size_t i = 0; i < n; ++i)
     if (sp.species[i] == fluid)
       phi[i] = sphere_volume(sp.radius[i]) * contact::pore_kernel(0.0, 2.0 * fp * sp.radius[i]);
-  for (std::size_t i = 0; i < n; ++i) {
-    const PairConstants* row = s.pair.data() + sp.species[i] * ns;
-    for (std::uint32_t k = nl.offsets_[i]; k < nl.offsets_[i + 1]; ++k) {
-      const std::uint32_t j = nl.neighbors_[k];
-      if (!row[sp.species[j]].pore) continue;
-      const double w = contact::pore_kernel(norm(sp.position[i] - sp.position[j]),
-                                            fp * (sp.radius[i] + sp.radius[j]));
-      if (sp.species[i] == fluid) phi[i] += sphere_volume(sp.radius[j]) * w;
-      if (sp.species[j] == fluid) phi[j] += sphere_volume(sp.radius[i]) * w;
-    }
+  for (const PairLoopScratch::PorePair& q : pairs) {
+    const double w = contact::pore_kernel(q.r, fp * (sp.radius[q.i] + sp.radius[q.j]));
+    if (sp.species[q.i] == fluid) phi[q.i] += sphere_volume(sp.radius[q.j]) * w;
+    if (sp.species[q.j] == fluid) phi[q.j] += sphere_volume(sp.radius[q.i]) * w;
   }
 }
 
@@ -435,31 +453,24 @@ void fill_pore_volume_fractions(const System& s, std::vector<double>& phi) {
 // mechanism switched on (System::pore_reference empty), so the prepared state is unstressed.
 void pore_pressure_forces(System& s, PairLoopScratch& scratch) {
   SphereArrays& sp = s.spheres;
-  const NeighborList& nl = s.neighbors;
   const std::size_t n = sp.size();
-  const std::size_t ns = s.n_species;
   const contact::PorePressureParams& pp = *s.drainage.pore_pressure;
   std::vector<double>& phi = scratch.pore_phi;
   std::vector<double>& big_p = scratch.pore_p_over_phi2;
-  fill_pore_volume_fractions(s, phi);
+  pore_volume_fractions_of(s, scratch.pore_pairs, phi);
   if (s.pore_reference.size() != n) s.pore_reference = phi;
   big_p.assign(n, 0.0);
   for (std::size_t i = 0; i < n; ++i)
     if (phi[i] > 0.0)
       big_p[i] =
           contact::pore_pressure(pp.bulk_modulus, phi[i], s.pore_reference[i]) / (phi[i] * phi[i]);
-  for (std::size_t i = 0; i < n; ++i) {
-    const PairConstants* row = s.pair.data() + sp.species[i] * ns;
-    for (std::uint32_t k = nl.offsets_[i]; k < nl.offsets_[i + 1]; ++k) {
-      const std::uint32_t j = nl.neighbors_[k];
-      if (!row[sp.species[j]].pore || big_p[i] + big_p[j] == 0.0) continue;
-      const Vec3 d = sp.position[i] - sp.position[j];
-      const Vec3 f = contact::pore_pressure_force(
-          sphere_volume(sp.radius[i]), sphere_volume(sp.radius[j]), big_p[i], big_p[j], norm(d),
-          pp.range_factor * (sp.radius[i] + sp.radius[j]), d);
-      sp.force[i] += f;
-      sp.force[j] -= f;
-    }
+  for (const PairLoopScratch::PorePair& q : scratch.pore_pairs) {
+    if (big_p[q.i] + big_p[q.j] == 0.0) continue;
+    const Vec3 f = contact::pore_pressure_force(
+        sphere_volume(sp.radius[q.i]), sphere_volume(sp.radius[q.j]), big_p[q.i], big_p[q.j], q.r,
+        pp.range_factor * (sp.radius[q.i] + sp.radius[q.j]), q.d);
+    sp.force[q.i] += f;
+    sp.force[q.j] -= f;
   }
 }
 
@@ -594,8 +605,11 @@ void dispatch_rolling(System& s, PairLoopScratch& scratch, std::uint64_t epoch) 
 
 std::vector<double> System::pore_volume_fractions() const {
   std::vector<double> phi;
-  if (models.drainage == DrainageKind::kDarcy && drainage.pore_pressure)
-    fill_pore_volume_fractions(*this, phi);
+  if (models.drainage == DrainageKind::kDarcy && drainage.pore_pressure) {
+    PairLoopScratch scratch;  // a diagnostic: its own walk, the force evaluation's untouched
+    collect_drainage_pairs(*this, false, true, scratch);
+    pore_volume_fractions_of(*this, scratch.pore_pairs, phi);
+  }
   return phi;
 }
 
@@ -648,6 +662,7 @@ void System::compute_forces() {
   else
     dispatch_rolling<TangentialKind::kNone>(*this, pair_scratch_, epoch_);
   if (models.drainage == DrainageKind::kDarcy) {
+    collect_drainage_pairs(*this, true, drainage.pore_pressure.has_value(), pair_scratch_);
     drainage_coefficients(*this, pair_scratch_);
     if (drainage.pore_pressure) pore_pressure_forces(*this, pair_scratch_);
   }

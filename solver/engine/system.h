@@ -1,6 +1,7 @@
 #pragma once
 // One DEM system: particles, walls, the chosen contact laws with their per-species-pair constants,
 // body forces, and the time integration. Built by solver/io/scene.cpp (or the bead generator).
+#include <array>
 #include <cstdint>
 #include <functional>
 #include <limits>
@@ -121,7 +122,14 @@ struct PairLoopScratch {
     double weight;               // w of laws.h
   };
   std::vector<DrainagePair> drainage_pairs;
-  // Pore pressure: volume fraction phi and p / phi^2 of every fluid sphere (0 for others).
+  // Pore pressure: the pairs within the kernel's support, in list order, and the volume fraction
+  // phi and p / phi^2 of every fluid sphere (0 for others).
+  struct PorePair {
+    std::uint32_t i, j;  // sphere rows
+    double r;            // |x_i - x_j|
+    Vec3 d;              // x_i - x_j
+  };
+  std::vector<PorePair> pore_pairs;
   std::vector<double> pore_phi, pore_p_over_phi2;
 };
 
@@ -144,6 +152,19 @@ struct DragSolveStats {
   double mean_iterations() const {
     return solves > 0 ? static_cast<double>(iterations) / static_cast<double>(solves) : 0.0;
   }
+};
+
+// The implicit drag's solve (solver/engine/drainage_drag.cpp). A network node's generalized
+// velocity: a body's V and omega (a free network sphere's v and 0).
+struct DragNodeVector {
+  Vec3 lin, ang;
+};
+// The pairs of one fluid sphere with one network node, summed: g = h sum gamma_p, c = h sum
+// gamma_p a_p (a_p the member's arm from its body's centre; 0 for a free network sphere).
+struct DragLink {
+  std::uint32_t node;  // network node
+  double g;            // [kg]
+  Vec3 c;              // [kg m]
 };
 
 class System {
@@ -243,30 +264,32 @@ class System {
   // The Darcy drag over a half kick of length h, implicit: solves (M + h G) v' = M v for the
   // velocities after the explicit half kick (solver/engine/drainage_drag.cpp).
   void drainage_drag(double h);
-  // The fluid-network pairs of the last force evaluation and the solve's preconditioner for h.
+  // The fluid-network links of the last force evaluation and the solve's blocks for h.
   void build_drag_links(double h);
   // The preconditioned residual norm that ends a drag solve, relative to the cold start's (from
   // the explicitly kicked velocities), and the iteration cap beyond which the step fails.
   static constexpr double kDragSolveTolerance = 1e-8;
   static constexpr int kDragSolveMaxIterations = 500;
   struct DragLinks {
-    struct Pair {
-      std::uint32_t fluid;    // free-sphere row of the fluid sphere
-      std::uint32_t partner;  // free-sphere row, or n_free + tetrapod row
-      double gamma;           // c_f w [kg/s]
-      Vec3 arm;               // member centre - body centre (0: a free partner)
-    };
-    std::uint64_t epoch = ~std::uint64_t{0};  // force evaluation the pairs were built at
-    double h = 0.0;                           // the half kick the preconditioner is for
-    std::vector<Pair> pairs;
-    // Translational nodes (free spheres, then bodies) and body rotations.
-    std::vector<double> mass, diag_lin;  // diag_lin, diag_ang: inverse diagonal of M + h G
-    std::vector<Vec3> diag_ang;
-    std::vector<char> coupled;
+    std::uint64_t epoch = ~std::uint64_t{0};  // force evaluation the links were built at
+    double h = 0.0;                           // the half kick the blocks are for
+    // Fluid spheres with a link, and their links (CSR: fluid k's are [link_offsets[k], [k+1])).
+    std::vector<std::uint32_t> fluid_row, link_offsets;
+    std::vector<double> fluid_mass, fluid_inv_diag;  // m_f, 1 / (m_f + sum of its links' g)
+    std::vector<DragLink> links;
+    // Network nodes with a link: translational row (free sphere, or n_free + body), mass, and the
+    // 6 x 6 blocks (row-major): A's diagonal block, and the Cholesky factor of the Schur
+    // complement's (the preconditioner).
+    std::vector<std::uint32_t> node_row;
+    std::vector<double> node_mass;
+    std::vector<std::array<double, 36>> node_block, node_precondition;
     double coupled_mass = 0.0;
-    std::vector<Vec3> x_lin, x_ang, r_lin, r_ang, p_lin, p_ang, q_lin, q_ang, z_lin, z_ang;
-    std::vector<Vec3> v_star_lin, v_star_ang;  // the velocities after the explicit half kick
-    std::vector<Vec3> delta_lin, delta_ang;    // the last solve's correction (the warm start)
+    std::vector<std::int32_t> row_fluid, row_node;  // row -> fluid / node index, -1: none
+    std::vector<std::uint32_t> pair_fluid, fluid_start, fluid_fill;  // the build's sort by fluid
+    std::vector<DragLink> arms;  // the build's pairs, one per arm (its c holds the arm a)
+    std::vector<DragNodeVector> x, r, p, q, z, rhs, v_star;  // the conjugate gradients, per node
+    std::vector<Vec3> fluid_scratch;
+    std::vector<Vec3> delta_lin, delta_ang;  // the last solve's correction (the warm start)
     DragSolveStats stats;
   };
   DragLinks drag_;
