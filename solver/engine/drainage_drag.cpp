@@ -23,10 +23,10 @@
 //   v_f' = D^-1 (M_f v_f* - A_fn v_n'),
 // preconditioned by S's own 6 x 6 diagonal blocks (inverted through their Cholesky factors).
 // The pairs of one fluid sphere with one node are summed into a link C = h sum_p gamma_p
-// [I, -[a_p]x] (C x = g V + omega x c), so a link stands for all the pairs it sums. On the shared benchmark scene
-// (tetragel-bench --case drainage) this takes 2.0 and 3.3 iterations per half kick at k = 1e-12
-// and 1e-13 m^2, against 5.4 and 9.6 of the full system's CG with a diagonal preconditioner
-// (docs/mechanisms.md §2 has the throughputs).
+// [I, -[a_p]x] (C x = g V + omega x c), so a link stands for all the pairs it sums. On the shared
+// benchmark scene (tetragel-bench --case drainage) this takes 2.0 and 3.3 iterations per half kick
+// at k = 1e-12 and 1e-13 m^2, against 5.4 and 9.6 of the full system's CG with a diagonal
+// preconditioner (docs/mechanisms.md §2 has the throughputs).
 //
 // The CG starts from v_n* or warm from v_n* plus the previous solve's correction, whichever
 // leaves the smaller residual, and stops at kDragSolveTolerance of the cold residual. The small
