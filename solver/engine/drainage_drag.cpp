@@ -235,6 +235,9 @@ void System::build_drag_links(double h) {
     d.link_offsets.push_back(static_cast<std::uint32_t>(d.links.size()));
     d.coupled_mass += d.fluid_mass[k];
   }
+  // The maps are done with: reset before anything below can throw.
+  for (std::size_t k = 0; k < nf; ++k) d.row_fluid[d.fluid_row[k]] = -1;
+  for (std::size_t n = 0; n < nn; ++n) d.row_node[d.node_row[n]] = -1;
   d.node_mass.resize(nn);
   d.node_precondition.resize(nn);
   std::vector<Block>& schur = d.node_precondition;  // S's blocks, factorised in place below
@@ -271,8 +274,6 @@ void System::build_drag_links(double h) {
     if (!cholesky(block, schur[n]) && !cholesky(d.node_block[n], schur[n]))
       throw std::runtime_error("drainage: a network node's drag block is not positive definite");
   }
-  for (std::size_t k = 0; k < nf; ++k) d.row_fluid[d.fluid_row[k]] = -1;
-  for (std::size_t n = 0; n < nn; ++n) d.row_node[d.node_row[n]] = -1;
   d.epoch = epoch_;
   d.h = h;
 }
