@@ -46,30 +46,37 @@ namespace {
 using NodeVector = DragNodeVector;
 using Block = std::array<double, 36>;  // a symmetric 6 x 6 block, row-major
 
-// b(r0 + i, c0 + j) += s [v]x(i, j), [v]x the matrix of v x (.).
-void add_skew(Block& b, int r0, int c0, const Vec3& v, double s) {
-  auto at = [&](int i, int j) -> double& {
-    return b[static_cast<std::size_t>((r0 + i) * 6 + c0 + j)];
-  };
-  at(0, 1) -= s * v.z;
-  at(0, 2) += s * v.y;
-  at(1, 0) += s * v.z;
-  at(1, 2) -= s * v.x;
-  at(2, 0) -= s * v.y;
-  at(2, 1) += s * v.x;
+// [[(m + g) I, -[c]x], [[c]x, inertia I + Q]] of the moments (row-major).
+Block block_of(const DragMoments& mo, double m, double inertia) {
+  Block b{};
+  auto at = [&](int i, int j) -> double& { return b[static_cast<std::size_t>(i * 6 + j)]; };
+  const Vec3& c = mo.c;
+  for (int i = 0; i < 3; ++i) at(i, i) = m + mo.g;
+  // -[c]x in the upper right, [c]x in the lower left ([c]x = [[0, -cz, cy], [cz, 0, -cx],
+  // [-cy, cx, 0]]).
+  at(0, 4) = c.z;
+  at(0, 5) = -c.y;
+  at(1, 3) = -c.z;
+  at(1, 5) = c.x;
+  at(2, 3) = c.y;
+  at(2, 4) = -c.x;
+  at(3, 1) = -c.z;
+  at(3, 2) = c.y;
+  at(4, 0) = c.z;
+  at(4, 2) = -c.x;
+  at(5, 0) = -c.y;
+  at(5, 1) = c.x;
+  at(3, 3) = inertia + mo.q[0];
+  at(4, 4) = inertia + mo.q[1];
+  at(5, 5) = inertia + mo.q[2];
+  at(3, 4) = at(4, 3) = mo.q[3];
+  at(3, 5) = at(5, 3) = mo.q[4];
+  at(4, 5) = at(5, 4) = mo.q[5];
+  return b;
 }
 
-// The lower-right 3 x 3 block += s (|v|^2 I - v v^T) (= s [v]x^T [v]x).
-void add_gram(Block& b, const Vec3& v, double s) {
-  const double c[3] = {v.x, v.y, v.z};
-  const double v2 = norm2(v);
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j)
-      b[static_cast<std::size_t>((3 + i) * 6 + 3 + j)] += s * ((i == j ? v2 : 0.0) - c[i] * c[j]);
-}
-
-// The Cholesky factor L (lower, L L^T = a) of a symmetric positive definite block; false if it
-// is not one.
+// The Cholesky factor L (lower, L L^T = a) of a symmetric positive definite block, its diagonal
+// stored as 1 / L_ii; false if the block is not positive definite.
 bool cholesky(const Block& a, Block& l) {
   l.fill(0.0);
   auto at = [&](int i, int j) -> double& { return l[static_cast<std::size_t>(i * 6 + j)]; };
@@ -77,11 +84,11 @@ bool cholesky(const Block& a, Block& l) {
     double d = a[static_cast<std::size_t>(j * 6 + j)];
     for (int k = 0; k < j; ++k) d -= at(j, k) * at(j, k);
     if (!(d > 0.0)) return false;
-    at(j, j) = std::sqrt(d);
+    at(j, j) = 1.0 / std::sqrt(d);
     for (int i = j + 1; i < 6; ++i) {
       double s = a[static_cast<std::size_t>(i * 6 + j)];
       for (int k = 0; k < j; ++k) s -= at(i, k) * at(j, k);
-      at(i, j) = s / at(j, j);
+      at(i, j) = s * at(j, j);
     }
   }
   return true;
@@ -95,12 +102,12 @@ NodeVector cholesky_solve(const Block& l, const NodeVector& r) {
   for (int i = 0; i < 6; ++i) {
     double s = b[i];
     for (int k = 0; k < i; ++k) s -= at(i, k) * y[k];
-    y[i] = s / at(i, i);
+    y[i] = s * at(i, i);
   }
   for (int i = 5; i >= 0; --i) {
     double s = y[i];
     for (int k = i + 1; k < 6; ++k) s -= at(k, i) * x[k];
-    x[i] = s / at(i, i);
+    x[i] = s * at(i, i);
   }
   return {{x[0], x[1], x[2]}, {x[3], x[4], x[5]}};
 }
@@ -141,7 +148,6 @@ void System::build_drag_links(double h) {
   d.links.clear();
   d.node_row.clear();
   d.node_mass.clear();
-  d.node_block.clear();
   d.node_precondition.clear();
   d.coupled_mass = 0.0;
   const SphereArrays& sp = spheres;
@@ -181,13 +187,13 @@ void System::build_drag_links(double h) {
   }
   const std::size_t nf = d.fluid_row.size();
   for (std::size_t k = 0; k < nf; ++k) start[k + 1] += start[k];
-  // Each pair as an arm {node, h gamma, a}, and the nodes' blocks of A: [[(m + g) I, -[c]x],
-  // [[c]x, I_b + Q]], g, c, Q the sums over the node's pairs of h gamma, h gamma a and
-  // h gamma (|a|^2 I - a a^T); the masses are added below.
+  // Each pair as an arm {node, h gamma, a}, and the moments of each node's pairs (DragMoments).
   std::vector<DragLink>& arms = d.arms;
   arms.resize(start[nf]);
   std::vector<std::uint32_t>& fill = d.fluid_fill;
   fill.assign(start.begin(), start.end() - 1);
+  std::vector<DragMoments>& moments = d.node_moments;
+  moments.clear();
   for (std::size_t i = 0; i < pair_fluid.size(); ++i) {
     const std::uint32_t k = pair_fluid[i];
     if (k == kNone) continue;
@@ -203,32 +209,27 @@ void System::build_drag_links(double h) {
     if (node < 0) {
       node = static_cast<std::int32_t>(d.node_row.size());
       d.node_row.push_back(row);
-      d.node_block.emplace_back();
-      d.node_block.back().fill(0.0);
+      moments.emplace_back();
     }
     const double g = h * coef[q.fluid] * q.weight;
-    Block& b = d.node_block[static_cast<std::size_t>(node)];
-    for (int j = 0; j < 3; ++j) b[static_cast<std::size_t>(j * 6 + j)] += g;
-    add_skew(b, 0, 3, a, -g);
-    add_skew(b, 3, 0, a, g);
-    add_gram(b, a, g);
+    moments[static_cast<std::size_t>(node)].add(g, a);
     arms[fill[k]++] = {static_cast<std::uint32_t>(node), g, a};
   }
   const std::size_t nn = d.node_row.size();
-  // Links: one fluid sphere's pairs with one node summed (its few pairs sorted by node).
+  // Links: one fluid sphere's pairs with one node summed (a fluid sphere has a few nodes).
   d.fluid_mass.resize(nf);
   d.fluid_inv_diag.resize(nf);
   for (std::size_t k = 0; k < nf; ++k) {
-    std::sort(arms.begin() + start[k], arms.begin() + start[k + 1],
-              [](const DragLink& x, const DragLink& y) { return x.node < y.node; });
     double diag = sp.mass[d.fluid_row[k]];
     d.fluid_mass[k] = diag;
+    const std::size_t first = d.links.size();
     for (std::uint32_t i = start[k]; i < start[k + 1]; ++i) {
       const DragLink& arm = arms[i];  // its c is the arm a
-      if (d.links.size() == d.link_offsets.back() || d.links.back().node != arm.node)
-        d.links.push_back({arm.node, 0.0, {}});
-      d.links.back().g += arm.g;
-      d.links.back().c += arm.c * arm.g;
+      std::size_t l = first;
+      while (l < d.links.size() && d.links[l].node != arm.node) ++l;
+      if (l == d.links.size()) d.links.push_back({arm.node, 0.0, {}});
+      d.links[l].g += arm.g;
+      d.links[l].c += arm.c * arm.g;
       diag += arm.g;
     }
     d.fluid_inv_diag[k] = 1.0 / diag;
@@ -238,35 +239,30 @@ void System::build_drag_links(double h) {
   // The maps are done with: reset before anything below can throw.
   for (std::size_t k = 0; k < nf; ++k) d.row_fluid[d.fluid_row[k]] = -1;
   for (std::size_t n = 0; n < nn; ++n) d.row_node[d.node_row[n]] = -1;
+  // A's diagonal blocks, and S's: A_nn less the node's links' C^T C / d_f, C^T C = [[g^2 I,
+  // -g [c]x], [g [c]x, |c|^2 I - c c^T]], which are the moments of weight g^2 / d_f at the arm
+  // c / g. S's moments are built in d.node_moments from A's.
   d.node_mass.resize(nn);
+  d.node_block.resize(nn);
   d.node_precondition.resize(nn);
-  std::vector<Block>& schur = d.node_precondition;  // S's blocks, factorised in place below
+  // A free network sphere has no rotation here: a unit block that its zero right side leaves 0.
+  auto inertia = [&](std::size_t n) { return d.node_row[n] >= n_free ? t.inertia : 1.0; };
   for (std::size_t n = 0; n < nn; ++n) {
-    const bool body = d.node_row[n] >= n_free;
-    const double m = body ? t.mass : sp.mass[d.node_row[n]];
-    // A free network sphere has no rotation here: a unit block that its zero right side leaves 0.
-    const double inertia = body ? t.inertia : 1.0;
-    d.node_mass[n] = m;
-    d.coupled_mass += m;
-    Block& a = d.node_block[n];
-    for (int i = 0; i < 3; ++i) {
-      a[static_cast<std::size_t>(i * 6 + i)] += m;
-      a[static_cast<std::size_t>((3 + i) * 6 + 3 + i)] += inertia;
-    }
-    schur[n] = a;
+    d.node_mass[n] = d.node_row[n] >= n_free ? t.mass : sp.mass[d.node_row[n]];
+    d.coupled_mass += d.node_mass[n];
+    d.node_block[n] = block_of(moments[n], d.node_mass[n], inertia(n));
   }
-  // S's diagonal blocks: A_nn - sum over the node's links of C^T C / d_f, with C^T C =
-  // [[g^2 I, -g [c]x], [g [c]x, |c|^2 I - c c^T]].
   for (std::size_t k = 0; k < nf; ++k)
     for (std::uint32_t i = d.link_offsets[k]; i < d.link_offsets[k + 1]; ++i) {
       const DragLink& l = d.links[i];
       const double w = d.fluid_inv_diag[k];
-      Block& b = schur[l.node];
-      for (int j = 0; j < 3; ++j) b[static_cast<std::size_t>(j * 6 + j)] -= w * l.g * l.g;
-      add_skew(b, 0, 3, l.c, w * l.g);
-      add_skew(b, 3, 0, l.c, -w * l.g);
-      add_gram(b, l.c, -w);
+      DragMoments& mo = moments[l.node];
+      mo.g -= w * l.g * l.g;
+      mo.c -= l.c * (w * l.g);
+      mo.add_gram(-w, l.c);
     }
+  std::vector<Block>& schur = d.node_precondition;  // S's blocks, factorised in place below
+  for (std::size_t n = 0; n < nn; ++n) schur[n] = block_of(moments[n], d.node_mass[n], inertia(n));
   for (std::size_t n = 0; n < nn; ++n) {
     // The block is positive definite in exact arithmetic; should round-off spoil it (a fluid
     // sphere held by one node alone under a drag far beyond the masses), A's own block serves.
@@ -322,56 +318,76 @@ void System::drainage_drag(double h) {
       }
     }
   };
-  // The right side M_n v_n* + sum C^T M_f v_f* / d_f.
   std::vector<NodeVector>& x = d.x;
   std::vector<NodeVector>& r = d.r;
   std::vector<NodeVector>& p = d.p;
   std::vector<NodeVector>& q = d.q;
   std::vector<NodeVector>& z = d.z;
-  std::vector<NodeVector>& rhs = d.rhs;
-  for (std::vector<NodeVector>* v : {&x, &r, &p, &q, &z, &rhs}) v->resize(nn);
+  for (std::vector<NodeVector>* v : {&x, &r, &p, &q, &z}) v->resize(nn);
+  // The residuals of the cold start v_n* and of the warm one v_n* + delta (the previous solve's
+  // correction, half a step ago: nearly the same S and v*), in one pass. With the right side
+  // M_n v_n* + sum C^T M_f v_f* / d_f,
+  //   r_cold = (M_n - A_nn) v_n* + sum_f C^T (m_f v_f* + C v_n*) / d_f,
+  //   r_warm = r_cold - S delta = r_cold - A_nn delta + sum_f C^T (C delta) / d_f,
+  // into r and q (the warm start itself into p, its delta into z).
+  const bool warm = d.delta_lin.size() == nl && d.delta_ang.size() == t.size();
   for (std::size_t n = 0; n < nn; ++n) {
-    const bool body = d.node_row[n] >= n_free;
-    rhs[n] = {vs[n].lin * d.node_mass[n], body ? vs[n].ang * t.inertia : Vec3{}};
-  }
-  for (std::size_t k = 0; k < nf; ++k) {
-    const Vec3 s = sp.velocity[d.fluid_row[k]] * (d.fluid_mass[k] * d.fluid_inv_diag[k]);
-    for (std::uint32_t i = d.link_offsets[k]; i < d.link_offsets[k + 1]; ++i) {
-      const NodeVector imp = link_impulse(d.links[i], s);
-      rhs[d.links[i].node].lin += imp.lin;
-      rhs[d.links[i].node].ang += imp.ang;
+    const std::uint32_t row = d.node_row[n];
+    const NodeVector a = times(d.node_block[n], vs[n]);
+    const bool body = row >= n_free;
+    r[n] = {vs[n].lin * d.node_mass[n] - a.lin, body ? vs[n].ang * t.inertia - a.ang : -a.ang};
+    if (warm) {
+      const NodeVector delta{d.delta_lin[row], body ? d.delta_ang[row - n_free] : Vec3{}};
+      p[n] = {vs[n].lin + delta.lin, vs[n].ang + delta.ang};
+      z[n] = delta;
+      const NodeVector ad = times(d.node_block[n], delta);
+      q[n] = {r[n].lin - ad.lin, r[n].ang - ad.ang};
     }
   }
-  // r = rhs - S x and its preconditioned norm, for a start x.
-  auto residual = [&](const std::vector<NodeVector>& start, std::vector<NodeVector>& res,
-                      std::vector<NodeVector>& pre) {
-    schur(start, res);
+  for (std::size_t k = 0; k < nf; ++k) {
+    Vec3 cold = sp.velocity[d.fluid_row[k]] * d.fluid_mass[k];
+    Vec3 shift{};
+    for (std::uint32_t i = d.link_offsets[k]; i < d.link_offsets[k + 1]; ++i) {
+      const DragLink& l = d.links[i];
+      cold += link_velocity(l, vs[l.node]);
+      if (warm) shift += link_velocity(l, z[l.node]);
+    }
+    cold *= d.fluid_inv_diag[k];
+    shift *= d.fluid_inv_diag[k];
+    for (std::uint32_t i = d.link_offsets[k]; i < d.link_offsets[k + 1]; ++i) {
+      const DragLink& l = d.links[i];
+      const NodeVector imp = link_impulse(l, cold);
+      r[l.node].lin += imp.lin;
+      r[l.node].ang += imp.ang;
+      if (warm) {
+        const NodeVector imp_warm = link_impulse(l, cold + shift);
+        q[l.node].lin += imp_warm.lin;
+        q[l.node].ang += imp_warm.ang;
+      }
+    }
+  }
+  auto precondition = [&](const std::vector<NodeVector>& res, std::vector<NodeVector>& pre) {
     double rz = 0.0;
     for (std::size_t n = 0; n < nn; ++n) {
-      res[n] = {rhs[n].lin - res[n].lin, rhs[n].ang - res[n].ang};
       pre[n] = cholesky_solve(d.node_precondition[n], res[n]);
       rz += dot(res[n], pre[n]);
     }
     return rz;
   };
   x = vs;
-  double rz = residual(x, r, z);
+  double rz = precondition(r, z);
   const double stop = kDragSolveTolerance * kDragSolveTolerance * rz;
-  // Warm start: the previous solve's correction (half a step ago, nearly the same S and v*),
-  // kept when its residual is the smaller; the stop stays relative to the cold residual.
-  if (rz > stop && d.delta_lin.size() == nl && d.delta_ang.size() == t.size()) {
-    for (std::size_t n = 0; n < nn; ++n) {
-      const std::uint32_t row = d.node_row[n];
-      p[n] = {vs[n].lin + d.delta_lin[row],
-              row >= n_free ? vs[n].ang + d.delta_ang[row - n_free] : Vec3{}};
-    }
-    const double rz_warm = residual(p, q, z);
+  // The warm start is kept when its residual is the smaller; the stop stays relative to the cold
+  // residual.
+  if (warm && rz > stop) {
+    std::vector<NodeVector>& zw = d.z_warm;
+    zw.resize(nn);
+    const double rz_warm = precondition(q, zw);
     if (rz_warm < rz) {
       x.swap(p);
       r.swap(q);
+      z.swap(zw);
       rz = rz_warm;
-    } else {
-      for (std::size_t n = 0; n < nn; ++n) z[n] = cholesky_solve(d.node_precondition[n], r[n]);
     }
   }
   p = z;

@@ -167,6 +167,27 @@ struct DragLink {
   Vec3 c;              // [kg m]
 };
 
+// The moments of a network node's pairs that its 6 x 6 block needs: g = sum s, c = sum s a and
+// the Gram part Q = sum s (|a|^2 I - a a^T) = sum s [a]x^T [a]x (xx, yy, zz, xy, xz, yz).
+struct DragMoments {
+  double g = 0.0;
+  Vec3 c;
+  double q[6] = {};
+  void add(double s, const Vec3& a) {  // one pair of weight s at the arm a
+    g += s;
+    c += a * s;
+    add_gram(s, a);
+  }
+  void add_gram(double s, const Vec3& a) {
+    q[0] += s * (a.y * a.y + a.z * a.z);
+    q[1] += s * (a.x * a.x + a.z * a.z);
+    q[2] += s * (a.x * a.x + a.y * a.y);
+    q[3] -= s * a.x * a.y;
+    q[4] -= s * a.x * a.z;
+    q[5] -= s * a.y * a.z;
+  }
+};
+
 class System {
  public:
   SphereArrays spheres;
@@ -286,8 +307,9 @@ class System {
     double coupled_mass = 0.0;
     std::vector<std::int32_t> row_fluid, row_node;  // row -> fluid / node index, -1: none
     std::vector<std::uint32_t> pair_fluid, fluid_start, fluid_fill;  // the build's sort by fluid
+    std::vector<DragMoments> node_moments;  // the build's moments of A's, then S's, blocks
     std::vector<DragLink> arms;  // the build's pairs, one per arm (its c holds the arm a)
-    std::vector<DragNodeVector> x, r, p, q, z, rhs, v_star;  // the conjugate gradients, per node
+    std::vector<DragNodeVector> x, r, p, q, z, z_warm, v_star;  // the conjugate gradients, per node
     std::vector<Vec3> fluid_scratch;
     std::vector<Vec3> delta_lin, delta_ang;  // the last solve's correction (the warm start)
     DragSolveStats stats;

@@ -1,10 +1,11 @@
 // Drainage (solver/contact/laws.h, solver/engine/drainage_drag.cpp, docs/mechanisms.md §2).
 // The drag: the weight and the coefficient against their closed forms; through a System (spheres
 // apart, so drainage is the only force): one step against a dense solve of the implicit system
-// (M + h G) v' = M v (a tetrapod's rotation included), a fluid sphere in a uniformly moving heavy
-// network and in a ring against the closed form of the implicit update and against Darcy's
-// exponential, a steady force driving a fluid sphere through a free or a tetrapod network at
-// Darcy's flux at any step number (where the split update of earlier versions drifted
+// (M + h G) v' = M v (a tetrapod's rotation included), one iteration when one tetrapod is the
+// whole network (the Schur complement's preconditioner is then exact), a fluid sphere in a
+// uniformly moving heavy network and in a ring against the closed form of the implicit update and
+// against Darcy's exponential, a steady force driving a fluid sphere through a free or a tetrapod
+// network at Darcy's flux at any step number (where the split update of earlier versions drifted
 // (x/2) coth(x/2) too fast), a random cloud conserving momentum and losing kinetic energy at any
 // step number and matching the explicit drag for small steps, the step number and its limit.
 // The pore pressure: the kernel (normalised, compact, its gradient), the equation of state and its
@@ -336,6 +337,33 @@ TEST(MechanismDrainage, SteadyForceOnATetrapodDriftsAtDarcysFlux) {
     EXPECT_TRUE(RelativelyNear(u, force / gamma, 1e-5)) << "x = " << x << ": " << u;
     EXPECT_LT(norm(sys.tetrapods.angular_momentum[0]) / sys.tetrapods.inertia * circum,
               1e-6 * force / gamma);
+  }
+}
+
+TEST(MechanismDrainage, OneTetrapodNetworkIsSolvedInOneIteration) {
+  // The solve eliminates the fluid exactly and preconditions the network's Schur complement S by
+  // its own 6 x 6 diagonal blocks. With one tetrapod as the whole network S is one block, so the
+  // preconditioner is S^-1 and each solve ends after one iteration, at any step number; a wrong
+  // block (a sign in the C^T C / d_f correction, a missing arm term) would take more.
+  using namespace test;
+  const double circum = 1.0e-4, speed = 1e-3;
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const std::vector<Vec3> fluid = {{3.2e-4, 0, 0},     {0, 3.3e-4, 0.5e-4}, {0, -0.4e-4, 3.4e-4},
+                                   {-3.1e-4, 1e-4, 0}, {1e-4, -3.2e-4, 0},  {0.5e-4, 0, -3.3e-4}};
+  std::vector<Vec3> fv;
+  for (std::size_t k = 0; k < fluid.size(); ++k) fv.push_back(Vec3{u(rng), u(rng), u(rng)} * speed);
+  for (const double dt : {1e-8, 4e-6}) {  // step numbers ~0.01 and > 10
+    Json s = drag_scene(fluid, fv, {}, {}, dt);
+    s["tetrapod"] = {{"species", "net"}, {"sphere_radius", kRn}, {"circumradius", circum}};
+    s["tetrapods"] = Json::array({{{"position", vec({0, 0, 0})},
+                                   {"velocity", vec({0.3 * speed, -0.2 * speed, 0.1 * speed})},
+                                   {"angular_velocity", vec({2.0 * speed / circum, 0, 0})}}});
+    System sys = test::build_system(s);
+    for (int n = 0; n < 3; ++n) sys.step();
+    const DragSolveStats stats = sys.drag_solve_stats();
+    ASSERT_EQ(stats.solves, 6u) << dt;
+    EXPECT_LE(stats.max_iterations, 1) << dt;
   }
 }
 
