@@ -301,8 +301,6 @@ void System::drainage_drag(double h) {
   for (std::size_t k = 0; k < nf; ++k) p0 += sp.velocity[d.fluid_row[k]] * d.fluid_mass[k];
 
   // y = S x: A's diagonal blocks, less each fluid sphere's C^T (sum of C x) / d_f.
-  std::vector<Vec3>& u = d.fluid_scratch;
-  u.resize(nf);
   auto schur = [&](const std::vector<NodeVector>& x, std::vector<NodeVector>& y) {
     for (std::size_t n = 0; n < nn; ++n) y[n] = times(d.node_block[n], x[n]);
     for (std::size_t k = 0; k < nf; ++k) {
@@ -430,6 +428,8 @@ void System::drainage_drag(double h) {
   }
 
   // The fluid from the network: v_f = (m_f v_f* + sum C v_n) / d_f.
+  std::vector<Vec3>& u = d.fluid_scratch;
+  u.resize(nf);
   Vec3 p1{};
   for (std::size_t k = 0; k < nf; ++k) {
     Vec3 s = sp.velocity[d.fluid_row[k]] * d.fluid_mass[k];
